@@ -1,0 +1,58 @@
+"""Standard MRAC (Eq 2.10): W_hat' = -Gamma phi(x) e^T P B, u = u_n - W_hat^T phi(x)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bases import Basis
+from .design import Design
+from .law import Internals, Law, ReferenceModel
+from .validation import require_spd
+
+
+class StandardMRAC(Law):
+    """Eq 2.7 with the update law of Eq 2.10, e = x_r - x.
+
+    Discretization: the reference model exactly (ZOH in r); the weights by an explicit Euler
+    step over each sample with the regressor and error at the start of the interval. The law
+    has no stiff term (its rate does not grow with the weights), so Euler keeps its
+    continuous-time behaviour at the thesis's 100 Hz.
+    """
+
+    name = "mrac"
+
+    def __init__(self, design: Design, basis: Basis, Gamma, dt: float,
+                 W0: np.ndarray | None = None) -> None:
+        super().__init__(design.n, design.m, design.q, dt)
+        self.design = design
+        self.basis = basis
+        self.Gamma = require_spd("Gamma", np.eye(basis.size) * Gamma if np.isscalar(Gamma)
+                                 else Gamma)
+        self.PB = design.P @ design.B
+        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
+        self.W_hat = np.zeros((basis.size, design.m)) if W0 is None else np.array(W0, float)
+        self._r_prev = np.zeros(design.q)
+        self._phi_prev = np.zeros(basis.size)
+        self._e = np.zeros(design.n)
+
+    def _initialize(self, x, r, u0) -> None:
+        self.reference.reset(x)
+        self._r_prev = r
+        self._phi_prev = self.basis(x)
+        self._e = np.zeros(self.n)
+
+    def _advance(self, x, r, u_applied) -> None:
+        # Eq 2.10 over the last interval, evaluated at its start
+        self.W_hat = self.W_hat - self.dt * self.Gamma @ np.outer(self._phi_prev,
+                                                                   self._e @ self.PB)
+        self.reference.advance(self._r_prev)
+        self._r_prev = r
+        self._phi_prev = self.basis(x)
+        self._e = self.reference.x_r - x
+
+    def _control(self, x, r) -> np.ndarray:
+        return self.design.nominal(x, r) - self.W_hat.T @ self._phi_prev
+
+    def internals(self) -> Internals:
+        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(), "x_r": self.reference.x_r.copy(),
+                "Delta_hat": self.W_hat.T @ self._phi_prev}

@@ -1,0 +1,36 @@
+"""The ``mission`` command: what to fly and reproduce, on the ground."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import run_examples
+
+    run_examples(args.only, Path(args.out))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mission", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    rep = sub.add_parser("reproduce", help="run the thesis's numerical examples")
+    rep.add_argument("--only", nargs="+", metavar="NAME", help="examples to run (default all)")
+    rep.add_argument("--out", default="runs/reproduce", help="output folder")
+    rep.set_defaults(func=_reproduce)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, OSError) as exc:
+        print(f"mission: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("mission: interrupted", file=sys.stderr)
+        return 130

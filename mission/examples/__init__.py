@@ -1,0 +1,16 @@
+"""The thesis's numerical examples that ``mission reproduce`` runs, by name.
+
+Each example module exposes ``KEY`` (its section in results.json) and
+``run(ctx: ExampleContext) -> ExampleResult``.
+"""
+
+from __future__ import annotations
+
+EXAMPLES: dict[str, str] = {
+    "wing-rock": "mission.examples.wing_rock",
+    "roll-lambda": "mission.examples.roll_lambda",
+    "roll-integrator": "mission.examples.roll_integrator",
+    "cg-second-order": "mission.examples.cg_second_order",
+    "cg-third-order": "mission.examples.cg_third_order",
+    "tecs": "mission.examples.tecs",
+}
