@@ -1,0 +1,244 @@
+"""The companion's MAVLink link: the only module of ``companion`` that imports pymavlink.
+
+Connection strings are pymavlink's: ``udpin:0.0.0.0:14550`` (what ArduPilot SITL and MAVProxy's
+``--out`` feed), ``udpout:HOST:PORT``, ``tcp:HOST:PORT``, ``tcpin:HOST:PORT``, or a serial
+device (``/dev/ttyUSB0`` or ``/dev/ttyACM0,115200``). MAVLink 2, optionally signed.
+
+The companion identifies as an onboard controller (MAV_TYPE_ONBOARD_CONTROLLER) with a
+configurable sysid/compid; ArduPilot accepts RC overrides only from sysid == SYSID_MYGCS.
+Every frame in and out goes to the tlog (``companion.tlog``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import time
+from collections import deque
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+
+from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
+
+from .tlog import TlogWriter  # noqa: E402
+
+mavlink = mavutil.mavlink
+MAV_COMP_ID_ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
+
+_NET = re.compile(r"^(udpin|udpout|udp|tcp|tcpin):([^:]+):(\d{1,5})$")
+_SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,(\d+))?$")
+
+
+class LinkError(RuntimeError):
+    """A link problem a user can cause or see: bad connection string, no vehicle, dead link."""
+
+
+def parse_connection(connection: str) -> tuple[str, int | None]:
+    """Check a connection string; returns (pymavlink device, baud or None).
+
+    Raises LinkError with the expected forms if the string is not one of them.
+    """
+    m = _NET.match(connection)
+    if m:
+        port = int(m.group(3))
+        if not 0 < port < 65536:
+            raise LinkError(f"bad port {port} in connection string {connection!r}")
+        return connection, None
+    m = _SERIAL.match(connection)
+    if m:
+        return m.group(1), int(m.group(3)) if m.group(3) else 57600
+    raise LinkError(
+        f"bad connection string {connection!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, "
+        "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device such as /dev/ttyUSB0,57600")
+
+
+def load_signing_key(path: str | Path) -> bytes:
+    """A 32-byte MAVLink 2 signing key: the file's bytes if it holds exactly 32, else the
+    SHA-256 of its text (MAVProxy's ``signing setup PASSPHRASE`` convention)."""
+    data = Path(path).read_bytes()
+    if len(data) == 32:
+        return data
+    text = data.decode("utf-8", errors="strict").strip()
+    if not text:
+        raise LinkError(f"signing key file {path} is empty")
+    return hashlib.sha256(text.encode()).digest()
+
+
+class Link:
+    """One MAVLink connection with tlog, heartbeat and the vehicle it talks to."""
+
+    def __init__(self, connection: str, *, sysid: int = 255,
+                 compid: int = MAV_COMP_ID_ONBOARD_COMPUTER,
+                 signing_key: bytes | None = None, tlog_path: str | Path | None = None,
+                 heartbeat_s: float = 1.0) -> None:
+        if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
+            raise LinkError(f"sysid and compid must be 1..255, got {sysid}/{compid}")
+        device, baud = parse_connection(connection)
+        try:
+            self.conn = mavutil.mavlink_connection(
+                device, baud=baud or 57600, source_system=sysid, source_component=compid,
+                dialect="ardupilotmega", autoreconnect=False)
+        except (OSError, ValueError) as exc:
+            raise LinkError(f"cannot open {connection!r}: {exc}") from exc
+        self.connection = connection
+        self.sysid, self.compid = sysid, compid
+        if signing_key is not None:
+            self.conn.setup_signing(signing_key, sign_outgoing=True)
+        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.target_system = 0
+        self.target_component = 0
+        self._pending: deque = deque()
+        self._heartbeat_s = heartbeat_s
+        self._last_heartbeat = -1e9
+        self._datagrams = isinstance(self.conn, mavutil.mavudp)
+        self.bad_frames = 0
+        self.received = 0
+        self.sent = 0
+
+    # --- sending ------------------------------------------------------------------------
+
+    def send(self, msg) -> None:
+        """Encode, send and log one message."""
+        try:
+            self.conn.mav.send(msg)
+        except OSError as exc:
+            raise LinkError(f"send on {self.connection} failed: {exc}") from exc
+        self.sent += 1
+        if self.tlog is not None:
+            self.tlog.write(msg.get_msgbuf())
+
+    def heartbeat_if_due(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
+        if now - self._last_heartbeat >= self._heartbeat_s:
+            self._last_heartbeat = now
+            self.send(self.conn.mav.heartbeat_encode(
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                mavlink.MAV_STATE_ACTIVE))
+
+    # --- receiving ----------------------------------------------------------------------
+
+    def poll(self, timeout_s: float = 0.0) -> list:
+        """Every message available now, waiting up to ``timeout_s`` for the first one.
+
+        Garbage and frames that fail CRC or signing are counted in ``bad_frames`` and dropped.
+        """
+        out = list(self._pending)
+        self._pending.clear()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                batch = self._receive()
+            except OSError as exc:
+                raise LinkError(f"receive on {self.connection} failed: {exc}") from exc
+            if not batch:
+                if out or time.monotonic() >= deadline:
+                    break
+                self.conn.select(min(0.005, max(0.0, deadline - time.monotonic())))
+                continue
+            for msg in batch:
+                self._accept(msg, out)
+        if self.tlog is not None:
+            self.tlog.flush_if_due()
+        return out
+
+    def _receive(self) -> list:
+        """Messages from the transport. On UDP each datagram is parsed on its own and what is
+        left of it afterwards (a truncated frame) is dropped: pymavlink's stream parser would
+        otherwise complete the fragment with the next datagram's bytes and lose a good frame."""
+        if not self._datagrams:
+            msg = self.conn.recv_match(blocking=False)
+            return [] if msg is None else [msg]
+        data = self.conn.recv()
+        if not data:
+            return []
+        mav = self.conn.mav
+        msgs = mav.parse_buffer(data) or []
+        if mav.buf_len() > 0:
+            self.bad_frames += 1
+            mav.buf = bytearray()
+            mav.buf_index = 0
+            mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        return msgs
+
+    def _accept(self, msg, out: list) -> None:
+        if msg.get_type() == "BAD_DATA":
+            self.bad_frames += 1
+            return
+        self.received += 1
+        if self.tlog is not None:
+            self.tlog.write(msg.get_msgbuf())
+        if (msg.get_type() == "HEARTBEAT" and self.target_system == 0
+                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID):
+            self.target_system = msg.get_srcSystem()
+            self.target_component = msg.get_srcComponent()
+        out.append(msg)
+
+    def wait_vehicle(self, timeout_s: float) -> None:
+        """Wait for an autopilot's heartbeat (sending ours meanwhile, so udpout peers learn us)."""
+        deadline = time.monotonic() + timeout_s
+        while self.target_system == 0:
+            if time.monotonic() > deadline:
+                raise LinkError(f"no autopilot heartbeat on {self.connection} within "
+                                f"{timeout_s:.0f} s")
+            self.heartbeat_if_due()
+            self._pending.extend(self.poll(0.05))
+
+    # --- requests -----------------------------------------------------------------------
+
+    def read_params(self, names: list[str], timeout_s: float = 3.0,
+                    retry_s: float = 0.5) -> dict[str, float]:
+        """Read parameters by name; names the vehicle never answered are missing from the
+        result. Other messages received meanwhile are kept for the next ``poll``."""
+        wanted = set(names)
+        values: dict[str, float] = {}
+        deadline = time.monotonic() + timeout_s
+        last_ask = -1e9
+        while wanted - values.keys() and time.monotonic() < deadline:
+            if time.monotonic() - last_ask > retry_s:
+                last_ask = time.monotonic()
+                for name in wanted - values.keys():
+                    self.send(self.conn.mav.param_request_read_encode(
+                        self.target_system, self.target_component, name.encode(), -1))
+            for msg in self.poll(0.05):
+                if msg.get_type() == "PARAM_VALUE" and msg.param_id in wanted:
+                    values[msg.param_id] = float(msg.param_value)
+                else:
+                    self._pending.append(msg)
+        return values
+
+    def set_message_interval(self, message_id: int, rate_hz: float) -> None:
+        self.send(self.conn.mav.command_long_encode(
+            self.target_system, self.target_component,
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message_id, 1e6 / rate_hz, 0, 0, 0, 0, 0))
+
+    def rc_override(self, channels: list[int]) -> None:
+        """RC_CHANNELS_OVERRIDE for channels 1-8 (0 releases a channel, 65535 leaves it)."""
+        ch = (list(channels) + [0] * 8)[:8]
+        self.send(self.conn.mav.rc_channels_override_encode(
+            self.target_system, self.target_component, *ch))
+
+    def statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        self.send(self.conn.mav.statustext_encode(severity, text.encode()[:50]))
+
+    def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
+        if len(name) > 10:
+            raise ValueError(f"NAMED_VALUE_FLOAT names have at most 10 characters: {name!r}")
+        self.send(self.conn.mav.named_value_float_encode(time_boot_ms, name.encode(), value))
+
+    def debug_float_array(self, time_usec: int, name: str, array_id: int,
+                          data: list[float]) -> None:
+        padded = (list(data) + [0.0] * 58)[:58]
+        self.send(self.conn.mav.debug_float_array_encode(time_usec, name.encode()[:10],
+                                                         array_id, padded))
+
+    def command_ack(self, command: int, result: int, target_system: int,
+                    target_component: int) -> None:
+        self.send(self.conn.mav.command_ack_encode(command, result, 0, 0, target_system,
+                                                   target_component))
+
+    def close(self) -> None:
+        if self.tlog is not None:
+            self.tlog.close()
+        self.conn.close()
