@@ -1,0 +1,105 @@
+"""The vehicle's state as telemetry tells it, with a receipt time per source.
+
+Sources and what they give (SI units, radians):
+- ATTITUDE: roll, pitch, yaw and the body rates p, q, r;
+- VFR_HUD: airspeed, groundspeed, altitude (MSL), climb rate, throttle;
+- GLOBAL_POSITION_INT: altitude MSL and above home, vertical speed;
+- AOA_SSA: angle of attack and sideslip (ArduPilot sends degrees);
+- SERVO_OUTPUT_RAW: the PWM the autopilot drove each servo with, the *applied* input that the
+  laws' filters need (Eq 2.12);
+- HEARTBEAT: armed flag and custom mode; RC_CHANNELS: the pilot's switch channel.
+
+A message carrying a non-finite number is kept out of the state and counted in
+``rejected``, with the field named in ``last_rejection``, so a NaN never reaches a law.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+SOURCES = ("ATTITUDE", "VFR_HUD", "GLOBAL_POSITION_INT", "AOA_SSA", "SERVO_OUTPUT_RAW",
+           "HEARTBEAT", "RC_CHANNELS")
+
+_FIELDS = {
+    "ATTITUDE": ("roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed"),
+    "VFR_HUD": ("airspeed", "groundspeed", "alt", "climb", "throttle"),
+    "GLOBAL_POSITION_INT": ("alt", "relative_alt", "vz"),
+    "AOA_SSA": ("AOA", "SSA"),
+}
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+
+
+@dataclass
+class VehicleState:
+    """Latest telemetry; ``received[source]`` is the monotonic time it last arrived."""
+
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+    p: float = 0.0
+    q: float = 0.0
+    r: float = 0.0
+    airspeed: float = 0.0
+    groundspeed: float = 0.0
+    alt_msl: float = 0.0
+    alt_rel: float = 0.0
+    climb: float = 0.0
+    throttle_pct: float = 0.0
+    alpha: float = 0.0
+    beta: float = 0.0
+    servo_pwm: list[int] = field(default_factory=lambda: [0] * 16)
+    rc_pwm: list[int] = field(default_factory=lambda: [0] * 18)
+    armed: bool = False
+    custom_mode: int = -1
+    vehicle_time_ms: int = 0
+    received: dict[str, float] = field(default_factory=dict)
+    rejected: int = 0
+    last_rejection: str = ""
+
+    def update(self, msg, t_rx: float) -> str | None:
+        """Fold one message in; returns its source name if it is one we use, else None."""
+        kind = msg.get_type()
+        if kind not in SOURCES:
+            return None
+        for name in _FIELDS.get(kind, ()):
+            value = getattr(msg, name)
+            if not math.isfinite(value):
+                self.rejected += 1
+                self.last_rejection = f"{kind}.{name} = {value}"
+                return None
+        getattr(self, "_" + kind.lower())(msg)
+        self.received[kind] = t_rx
+        return kind
+
+    def age(self, source: str, now: float) -> float:
+        """Seconds since ``source`` last arrived (inf if never)."""
+        return now - self.received.get(source, -math.inf)
+
+    def _attitude(self, m) -> None:
+        self.roll, self.pitch, self.yaw = m.roll, m.pitch, m.yaw
+        self.p, self.q, self.r = m.rollspeed, m.pitchspeed, m.yawspeed
+        self.vehicle_time_ms = m.time_boot_ms
+
+    def _vfr_hud(self, m) -> None:
+        self.airspeed, self.groundspeed = m.airspeed, m.groundspeed
+        self.climb, self.throttle_pct = m.climb, float(m.throttle)
+        self.alt_msl = m.alt
+
+    def _global_position_int(self, m) -> None:
+        self.alt_msl = m.alt / 1000.0
+        self.alt_rel = m.relative_alt / 1000.0
+        self.climb = -m.vz / 100.0
+
+    def _aoa_ssa(self, m) -> None:
+        self.alpha, self.beta = math.radians(m.AOA), math.radians(m.SSA)
+
+    def _servo_output_raw(self, m) -> None:
+        self.servo_pwm = [getattr(m, f"servo{i}_raw", 0) or 0 for i in range(1, 17)]
+
+    def _rc_channels(self, m) -> None:
+        self.rc_pwm = [getattr(m, f"chan{i}_raw", 0) or 0 for i in range(1, 19)]
+
+    def _heartbeat(self, m) -> None:
+        self.armed = bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
+        self.custom_mode = m.custom_mode

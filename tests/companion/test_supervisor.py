@@ -1,0 +1,96 @@
+"""Engage/disengage decisions from telemetry decoded by pymavlink (real frames, packed and
+parsed), including NaN telemetry, stale sources and the pilot's switch."""
+
+import math
+import os
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+from companion.supervisor import SafetyLimits, Supervisor  # noqa: E402
+from companion.telemetry import VehicleState  # noqa: E402
+
+MAV = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+
+
+def roundtrip(msg):
+    """Pack with pymavlink and parse the bytes back, as the link would receive them."""
+    parser = mavlink.MAVLink(None)
+    return parser.decode(bytearray(msg.pack(MAV)))
+
+
+def frames(roll=0.0, airspeed=50.0, armed=True, mode=5, aoa=2.0, rc5=2000):
+    base = 128 | 1 if armed else 1
+    return [
+        roundtrip(mavlink.MAVLink_heartbeat_message(1, 3, base, mode, 4, 3)),
+        roundtrip(mavlink.MAVLink_attitude_message(1000, roll, 0.05, 1.0, 0.0, 0.0, 0.0)),
+        roundtrip(mavlink.MAVLink_vfr_hud_message(airspeed, airspeed, 0, 55, 1000.0, 0.0)),
+        roundtrip(mavlink.MAVLink_aoa_ssa_message(1000, aoa, 0.5)),
+        roundtrip(mavlink.MAVLink_servo_output_raw_message(1000, 0, *([1500] * 8))),
+        roundtrip(mavlink.MAVLink_rc_channels_message(1000, 8, *([1500] * 4), rc5,
+                                                      *([1500] * 13), 255)),
+    ]
+
+
+def fed(state, now, **kw):
+    for m in frames(**kw):
+        state.update(m, now)
+    return state
+
+
+def test_engages_when_armed_in_mode_and_fresh_and_disengages_on_stale():
+    sup = Supervisor(SafetyLimits())
+    state = fed(VehicleState(), 0.0)
+    assert state.alpha == pytest.approx(math.radians(2.0))
+    assert sup.update(state, 0.1) == "ENGAGED"
+    assert sup.update(state, 0.25) is None
+    event = sup.update(state, 0.45)  # nothing new for 0.45 s > 0.3 s
+    assert event.startswith("DISENGAGED") and "stale" in event
+
+
+def test_nan_telemetry_is_rejected_and_goes_stale():
+    sup = Supervisor(SafetyLimits())
+    state = fed(VehicleState(), 0.0)
+    assert sup.update(state, 0.0) == "ENGAGED"
+    bad = roundtrip(mavlink.MAVLink_attitude_message(1100, float("nan"), 0.0, 0.0, 0, 0, 0))
+    assert state.update(bad, 0.2) is None
+    assert state.roll == 0.0 and state.rejected == 1 and "roll" in state.last_rejection
+    for m in frames()[2:]:
+        state.update(m, 0.4)
+    assert "ATTITUDE stale" in sup.update(state, 0.4)
+
+
+@pytest.mark.parametrize("kw,reason", [
+    (dict(roll=math.radians(70)), "bank"),
+    (dict(airspeed=10.0), "airspeed"),
+    (dict(mode=0), "mode"),
+    (dict(armed=False), "disarmed"),
+])
+def test_envelope_mode_and_arming(kw, reason):
+    sup = Supervisor(SafetyLimits())
+    assert sup.update(fed(VehicleState(), 0.0), 0.0) == "ENGAGED"
+    assert reason in sup.update(fed(VehicleState(), 0.1, **kw), 0.1)
+
+
+def test_pilot_switch_and_no_reengage_until_toggled():
+    sup = Supervisor(SafetyLimits(switch_channel=5))
+    assert sup.update(fed(VehicleState(), 0.0, rc5=1000), 0.0) is None
+    state = fed(VehicleState(), 0.1)
+    assert sup.update(state, 0.1) == "ENGAGED"
+    # a non-finite number in the loop disengages; conditions are fine again but the
+    # companion waits for the pilot to toggle the switch
+    assert "non-finite" in sup.update(state, 0.2, finite=False)
+    assert sup.update(fed(state, 0.3), 0.3) is None
+    assert sup.update(fed(state, 0.4, rc5=1000), 0.4) is None
+    assert sup.update(fed(state, 0.5), 0.5) == "ENGAGED"
+    assert sup.stop() == "DISENGAGED: stop requested"
+    assert sup.update(fed(state, 0.6), 0.6) is None
+
+
+def test_bad_limits_are_named():
+    with pytest.raises(ValueError, match="stale_s"):
+        SafetyLimits(stale_s=0)
+    with pytest.raises(ValueError, match="max_airspeed_mps"):
+        SafetyLimits(min_airspeed_mps=50, max_airspeed_mps=40)
