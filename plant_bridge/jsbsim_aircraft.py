@@ -1,0 +1,539 @@
+"""A JSBSim aircraft behind the :class:`~plant_bridge.aircraft.AircraftPlant` interface.
+
+Any JSBSim model by name (the pip package's ``aircraft/``: c172p, c172x, F4N, J3Cub, ...) or by
+path to an aircraft folder or XML file. The model is loaded from an instrumented copy written in
+a temporary directory (``plant_bridge.faults.write_instrumented_copy``: fault hooks added, the
+model's ``<output>`` directives removed) and trimmed in straight and level flight.
+
+Sign conventions, found by experiment on c172p, J3Cub and F4N (a +0.2 step of each JSBSim
+command from trim, rate after 0.25 s; ``tests/plant_bridge/test_jsbsim_aircraft.py`` checks the
+mapped result):
+
+==========  ============================  =================  ============================
+surface     JSBSim ``fcs/*-cmd-norm`` +   aircraft.py +      mapping
+==========  ============================  =================  ============================
+aileron     rolls right (p > 0)           rolls right        jsbsim = +aileron
+elevator    pitches nose down (q < 0)     pitches nose up    jsbsim = -elevator
+rudder      yaws nose left (r < 0)        yaws nose right    jsbsim = -rudder
+throttle    0..1 more thrust              0..1               jsbsim = throttle (all engines)
+==========  ============================  =================  ============================
+
+The ``fcs/*-pos-norm`` outputs carry the sign of their command. JSBSim's trim writes elevator trim
+into ``fcs/pitch-trim-cmd-norm`` and aileron, rudder and throttle trim into their
+``*-cmd-norm``; the FCS of these models sums ``*-cmd-norm`` and ``*-trim-cmd-norm``. The plant
+keeps the three ``*-trim-cmd-norm`` at their trimmed values and writes
+``*-cmd-norm = jsbsim_absolute - trim_cmd``, so ``trim`` (absolute, aircraft.py signs) reproduces
+the trimmed JSBSim inputs exactly and any command goes on top of JSBSim's trim.
+
+Airspeed: ``airspeed_mps`` and ``AircraftState.airspeed_mps`` are *calibrated* airspeed
+(JSBSim ``vc``), which is what ArduPilot's VFR_HUD airspeed reports; :func:`calibrated_from_true`
+converts a true airspeed (e.g. the thesis's F-4 case, 186 m/s TAS at 24000 ft).
+
+Per integration step the plant applies, in order: the actuator transport delay (a FIFO of past
+commands at the integration rate), the surface rate limit, the mapping above, ``FGFDMExec.run``.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import tempfile
+from collections import deque
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+from plant_bridge.aircraft import AircraftState, Controls, FaultSpec
+from plant_bridge.faults import (
+    EFFECTIVENESS_PROPERTY,
+    FAULTS,
+    FORCE_FAULTS,
+    FORCE_MAGNITUDE_PROPERTY,
+    MOMENT_FAULTS,
+    MOMENT_MAGNITUDE_PROPERTY,
+    SURFACE_LOSS_FAULTS,
+    InstrumentedModel,
+    check_fault,
+    write_instrumented_copy,
+)
+
+FT = 0.3048
+KT = 1852.0 / 3600.0
+LBF = 4.4482216152605
+LBF_FT = LBF * FT
+LB = 0.45359237
+SLUG = LB * 9.80665 / FT
+INCH = 0.0254
+
+_TURB_MILSPEC = 3
+"""``atmosphere/turb-type`` of JSBSim's MIL-F-8785C Dryden model (ttMilspec; checked: with type 3
+and severity 0 the air is still, type 2 (Culp) is not)."""
+_TURB_WIND20_KT = {0: 0.0, 1: 15.0, 2: 15.0, 3: 15.0, 4: 30.0, 5: 30.0, 6: 45.0, 7: 45.0}
+"""Wind at 20 ft AGL per severity index: JSBSim's reference pairs are 3 light / 15 kt,
+4 moderate / 30 kt, 6 severe / 45 kt (FGWinds.h, after MIL-F-8785C figures 7 and 9)."""
+_MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
+
+_HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad",
+                      "attitude/theta-rad", "velocities/p-rad_sec", "velocities/q-rad_sec",
+                      "velocities/r-rad_sec")
+"""Checked after every ``step`` call, so that a diverged simulation raises, not NaN silently."""
+
+_TRIM_ACCEL_TOL_FPS2 = 0.1
+_TRIM_ANGACC_TOL_RPS2 = 0.01
+_TRIM_SPEED_TOL = 0.02
+
+
+class TrimError(ValueError):
+    """The aircraft does not trim in straight and level flight at the requested condition."""
+
+
+class _LogCapture(jsbsim.FGLogger):
+    """Collects JSBSim's log messages (e.g. "udot doesn't appear to be trimmable")."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lines: list[str] = []
+
+    def set_level(self, level: jsbsim.LogLevel) -> None:
+        pass
+
+    def message(self, message: str) -> None:
+        self.lines.append(message.strip())
+
+    def file_location(self, filename: str, line: int) -> None:
+        pass
+
+    def format(self, format: jsbsim.LogFormat) -> None:  # noqa: A002 (FGLogger's name)
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def text(self) -> str:
+        return "; ".join(line for line in self.lines if line)
+
+
+@contextmanager
+def _captured_jsbsim_log() -> Iterator[_LogCapture]:
+    """Route JSBSim's console messages into a list for the duration (restoring the logger)."""
+    previous = jsbsim.get_logger()
+    capture = _LogCapture()
+    jsbsim.set_logger(capture)
+    try:
+        yield capture
+    finally:
+        jsbsim.set_logger(previous)
+
+
+def calibrated_from_true(true_mps: float, altitude_m: float) -> float:
+    """Calibrated airspeed for ``true_mps`` at ``altitude_m`` in the ISA (subsonic pitot)."""
+    temperature = 288.15 - 0.0065 * min(altitude_m, 11000.0)
+    pressure = 101325.0 * (temperature / 288.15) ** 5.25588
+    if altitude_m > 11000.0:
+        pressure *= math.exp(-9.80665 * (altitude_m - 11000.0) / (287.053 * 216.65))
+    gamma = 1.4
+    a = math.sqrt(gamma * 287.053 * temperature)
+    impact = pressure * ((1 + 0.2 * (true_mps / a) ** 2) ** 3.5 - 1)
+    a0 = math.sqrt(gamma * 287.053 * 288.15)
+    return a0 * math.sqrt(5 * ((impact / 101325.0 + 1) ** (2 / 7) - 1))
+
+
+def _resolve_aircraft(aircraft: str) -> tuple[str, Path, Path, Path]:
+    """(model name, source XML, engine folder, systems folder) of a model name or path."""
+    package = Path(jsbsim.get_default_root_dir())
+    aircraft = str(aircraft)
+    as_path = Path(aircraft).expanduser()
+    if as_path.is_dir():
+        xml = as_path / f"{as_path.name}.xml"
+    elif "/" in aircraft or "\\" in aircraft or as_path.suffix:
+        xml = as_path
+    else:
+        xml = package / "aircraft" / aircraft / f"{aircraft}.xml"
+    if not xml.is_file() or xml.suffix != ".xml":
+        known = sorted(p.name for p in (package / "aircraft").iterdir() if p.is_dir())
+        raise ValueError(
+            f"unknown JSBSim aircraft {aircraft!r}: not a model of the jsbsim package "
+            f"(e.g. c172p, c172x, F4N, J3Cub; {len(known)} in {package / 'aircraft'}) nor an "
+            f"aircraft folder holding <name>/<name>.xml or an aircraft XML file"
+        )
+    xml = xml.resolve()
+    own_root = xml.parent.parent.parent
+    engine = own_root / "engine" if (own_root / "engine").is_dir() else package / "engine"
+    systems = own_root / "systems" if (own_root / "systems").is_dir() else package / "systems"
+    return xml.stem, xml, engine, systems
+
+
+class JsbsimAircraft:
+    """A trimmed JSBSim aircraft with the fault set of :mod:`plant_bridge.faults`.
+
+    ``airspeed_mps`` is calibrated airspeed; ``altitude_m`` above mean sea level; ``heading_deg``
+    true. ``dt_s`` is the integration step; ``seed`` seeds the sensor noise (numpy) and JSBSim's
+    turbulence (``atmosphere/randomseed``). Raises ``ValueError`` for a bad aircraft or argument
+    and :class:`TrimError` when straight and level trim fails.
+    """
+
+    def __init__(
+        self,
+        aircraft: str = "c172p",
+        *,
+        airspeed_mps: float = 50.0,
+        altitude_m: float = 1000.0,
+        heading_deg: float = 0.0,
+        lat_deg: float = -35.363261,
+        lon_deg: float = 149.165230,
+        dt_s: float = 1 / 120,
+        seed: int = 0,
+    ) -> None:
+        for label, value in (("airspeed_mps", airspeed_mps), ("altitude_m", altitude_m),
+                             ("heading_deg", heading_deg), ("lat_deg", lat_deg),
+                             ("lon_deg", lon_deg), ("dt_s", dt_s)):
+            if not math.isfinite(value):
+                raise ValueError(f"{label}: expected a finite number, got {value}")
+        if airspeed_mps <= 0 or dt_s <= 0 or dt_s > 0.1:
+            raise ValueError(f"airspeed_mps must be > 0 and dt_s in (0, 0.1], got "
+                             f"{airspeed_mps} and {dt_s}")
+        aircraft = str(aircraft)
+        self.aircraft = aircraft
+        self.dt_s = float(dt_s)
+        self.seed = int(seed)
+        self._condition = (f"{aircraft} at {airspeed_mps:g} m/s calibrated, {altitude_m:g} m, "
+                           f"heading {heading_deg:g} deg")
+        name, source, engine, systems = _resolve_aircraft(aircraft)
+        self.model_name = name
+
+        jsbsim.FGJSBBase().debug_lvl = 0  # silence the banner before FGFDMExec is built
+        with (tempfile.TemporaryDirectory(prefix="jsbsim-plant-") as scratch,
+              _captured_jsbsim_log() as log):
+            self.model: InstrumentedModel = write_instrumented_copy(source, Path(scratch), name)
+            fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+            fdm.set_debug_level(0)
+            fdm.set_output_path(scratch)
+            try:
+                loaded = fdm.load_model_with_paths(name, scratch, str(engine), str(systems))
+            except jsbsim.BaseError as error:
+                raise ValueError(f"JSBSim could not load aircraft {aircraft!r}: {error} "
+                                 f"{log.text()}") from None
+            if not loaded:
+                raise ValueError(f"JSBSim could not load aircraft {aircraft!r} ({source}): "
+                                 f"{log.text()}")
+        self._fdm = fdm
+        self._pm = fdm.get_property_manager()
+        self._getters: dict[str, Callable[[], float]] = {}
+        fdm.set_dt(self.dt_s)
+        fdm["atmosphere/randomseed"] = self.seed
+        fdm["simulation/randomseed"] = self.seed
+        self._n_engines = fdm.get_propulsion().get_num_engines()
+
+        self._trim_offsets = (0.0, 0.0, 0.0)
+        self.trim = self._trim(airspeed_mps, altitude_m, heading_deg, lat_deg, lon_deg)
+
+        self._faults: dict[str, float] = {n: s.default for n, s in FAULTS.items()}
+        self._mass_ref_kg = fdm["inertia/mass-slugs"] * SLUG
+        self._cg_ref_in = tuple(fdm[f"inertia/cg-{a}-in"] for a in "xyz")
+        for index in self.model.point_mass_index.values():
+            for axis, value in zip("XYZ", self._cg_ref_in, strict=True):
+                fdm[f"inertia/pointmass-location-{axis}-inches[{index}]"] = value
+        for axis in FORCE_FAULTS.values():
+            for coord, value in zip("xyz", self._cg_ref_in, strict=True):
+                fdm[f"external_reactions/fault-force-{axis}/location-{coord}-in"] = value
+
+        self._nodes = {p: self._node(p) for p in (
+            "fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm")}
+        self._throttle_nodes = [self._node(f"fcs/throttle-cmd-norm[{i}]")
+                                for i in range(self._n_engines)]
+        self._surface_nodes = [self._first_node(names) for names in (
+            ("fcs/left-aileron-pos-norm", "fcs/aileron-pos-norm"),
+            ("fcs/elevator-pos-norm",), ("fcs/rudder-pos-norm",), ("fcs/throttle-pos-norm",))]
+
+        trim_vector = np.array([self.trim.aileron, self.trim.elevator, self.trim.rudder,
+                                self.trim.throttle])
+        self._command = trim_vector.copy()
+        self._actuator = trim_vector.copy()
+        self._history: deque[np.ndarray] = deque(
+            [trim_vector.copy()] * (math.ceil(_MAX_DELAY_S / self.dt_s) + 1),
+            maxlen=math.ceil(_MAX_DELAY_S / self.dt_s) + 1)
+        self._delay_steps = 0
+        self._steps = 0
+        self._rng = np.random.default_rng(self.seed)
+        self._noise_step = -1
+        self._noise = [0.0] * 5
+
+    # --- set-up -------------------------------------------------------------------------------
+
+    def _node(self, path: str) -> jsbsim.FGPropertyNode:
+        node = self._pm.get_node(path)
+        if node is None:
+            raise ValueError(f"aircraft {self.aircraft!r} has no JSBSim property {path}")
+        return node
+
+    def _value(self, path: str) -> float:
+        """Value of a JSBSim property through a cached node (faster than ``fdm[path]``)."""
+        getter = self._getters.get(path)
+        if getter is None:
+            getter = self._getters[path] = self._node(path).get_double_value
+        return getter()
+
+    def _write(self, path: str, value: float) -> None:
+        """Set an existing JSBSim property (never create one: a typo here must raise)."""
+        self._node(path).set_double_value(value)
+
+    def _first_node(self, paths: tuple[str, ...]) -> jsbsim.FGPropertyNode | None:
+        for path in paths:
+            if self._pm.hasNode(path):
+                return self._pm.get_node(path)
+        return None
+
+    def _trim(self, airspeed_mps: float, altitude_m: float, heading_deg: float,
+              lat_deg: float, lon_deg: float) -> Controls:
+        fdm = self._fdm
+        # Position first: setting the latitude re-derives vc from vt, so the airspeed goes last.
+        fdm["ic/lat-geod-deg"] = lat_deg
+        fdm["ic/long-gc-deg"] = lon_deg
+        fdm["ic/h-sl-ft"] = altitude_m / FT
+        fdm["ic/psi-true-deg"] = heading_deg
+        fdm["ic/vc-kts"] = airspeed_mps / KT
+        for gear in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
+            if self._pm.hasNode(gear):
+                fdm[gear] = 0.0
+        if not fdm.run_ic():
+            raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
+        fdm["propulsion/set-running"] = -1
+        with _captured_jsbsim_log() as log:
+            try:
+                fdm["simulation/do_simple_trim"] = 1
+            except jsbsim.BaseError as error:
+                raise TrimError(f"no straight and level trim for {self._condition}: {error} "
+                                f"({log.text()})") from None
+        residual = {name: fdm[f"accelerations/{name}"] for name in (
+            "udot-ft_sec2", "vdot-ft_sec2", "wdot-ft_sec2",
+            "pdot-rad_sec2", "qdot-rad_sec2", "rdot-rad_sec2")}
+        linear = max(abs(v) for k, v in residual.items() if "ft" in k)
+        angular = max(abs(v) for k, v in residual.items() if "rad" in k)
+        speed_error = abs(fdm["velocities/vc-fps"] * FT - airspeed_mps) / airspeed_mps
+        if (linear > _TRIM_ACCEL_TOL_FPS2 or angular > _TRIM_ANGACC_TOL_RPS2
+                or speed_error > _TRIM_SPEED_TOL):
+            raise TrimError(f"no straight and level trim for {self._condition}: residual "
+                            f"accelerations {residual}, airspeed error {speed_error:.1%}")
+        roll_t, pitch_t, yaw_t = (fdm[f"fcs/{a}-trim-cmd-norm"] if self._pm.hasNode(
+            f"fcs/{a}-trim-cmd-norm") else 0.0 for a in ("roll", "pitch", "yaw"))
+        self._trim_offsets = (roll_t, pitch_t, yaw_t)
+        trim = Controls(
+            aileron=fdm["fcs/aileron-cmd-norm"] + roll_t,
+            elevator=-(fdm["fcs/elevator-cmd-norm"] + pitch_t),
+            rudder=-(fdm["fcs/rudder-cmd-norm"] + yaw_t),
+            throttle=fdm["fcs/throttle-cmd-norm[0]"] if self._n_engines else 0.0,
+        )
+        surfaces = (trim.aileron, trim.elevator, trim.rudder)
+        if max(abs(s) for s in surfaces) >= 1.0 or not 0.0 <= trim.throttle < 1.0:
+            raise TrimError(f"no straight and level trim for {self._condition}: controls "
+                            f"saturate ({trim})")
+        return trim
+
+    # --- AircraftPlant ------------------------------------------------------------------------
+
+    def set_controls(self, controls: Controls) -> None:
+        """Command absolute surfaces (aircraft.py signs, clipped to [-1, 1]) and throttle [0, 1]."""
+        values = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError(f"non-finite control command {controls}")
+        self._command = np.array([
+            min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
+            min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0)])
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` integration steps (delay, rate limit, mapping, JSBSim run each step)."""
+        try:
+            n = operator.index(n)
+        except TypeError:
+            raise ValueError(f"step count must be a whole number, got {n!r}") from None
+        if n < 0:
+            raise ValueError(f"step count must be >= 0, got {n}")
+        roll_t, pitch_t, yaw_t = self._trim_offsets
+        ail, elev, rud = (self._nodes[f"fcs/{s}-cmd-norm"] for s in
+                          ("aileron", "elevator", "rudder"))
+        rate = self._faults["SIM_ACT_RATE"]
+        max_move = rate * self.dt_s
+        for _ in range(n):
+            self._history.append(self._command)
+            target = self._history[-1 - self._delay_steps]
+            if rate > 0:
+                move = np.clip(target[:3] - self._actuator[:3], -max_move, max_move)
+                self._actuator[:3] += move
+            else:
+                self._actuator[:3] = target[:3]
+            self._actuator[3] = target[3]
+            ail.set_double_value(self._actuator[0] - roll_t)
+            elev.set_double_value(-self._actuator[1] - pitch_t)
+            rud.set_double_value(-self._actuator[2] - yaw_t)
+            for node in self._throttle_nodes:
+                node.set_double_value(self._actuator[3])
+            if not self._fdm.run():
+                raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
+            self._steps += 1
+        if n and not all(math.isfinite(self._value(p)) for p in _HEALTH_PROPERTIES):
+            raise RuntimeError(f"JSBSim state of {self.aircraft!r} became non-finite at "
+                               f"t = {self._fdm.get_sim_time():.3f} s")
+
+    def _surfaces(self) -> Controls:
+        signs = (1.0, -1.0, -1.0, 1.0)
+        values = [sign * node.get_double_value() if node is not None else float(self._actuator[i])
+                  for i, (sign, node) in enumerate(zip(signs, self._surface_nodes, strict=True))]
+        return Controls(*values)
+
+    def _sensor_noise(self) -> list[float]:
+        """Standard normal draws for gyro x/y/z, airspeed, baro; one set per integration step."""
+        if self._noise_step != self._steps:
+            self._noise = self._rng.standard_normal(5).tolist()
+            self._noise_step = self._steps
+        return self._noise
+
+    def state(self) -> AircraftState:
+        """Measured state: gyro noise and bias, airspeed noise, baro noise applied."""
+        v, f = self._value, self._faults
+        noise = self._sensor_noise()
+        gyro_std = f["SIM_GYR_NOISE"]
+        baro = f["SIM_BARO_NOISE"] * noise[4]
+        mass = v("inertia/mass-slugs")
+        return AircraftState(
+            t_s=self._fdm.get_sim_time(),
+            lat_deg=v("position/lat-geod-deg"),
+            lon_deg=v("position/long-gc-deg"),
+            alt_msl_m=v("position/h-sl-ft") * FT + baro,
+            alt_agl_m=v("position/h-agl-ft") * FT + baro,
+            roll_rad=v("attitude/phi-rad"),
+            pitch_rad=v("attitude/theta-rad"),
+            yaw_rad=math.remainder(v("attitude/psi-rad"), 2 * math.pi),
+            p_rps=v("velocities/p-rad_sec") + f["SIM_GYR_BIAS_X"] + gyro_std * noise[0],
+            q_rps=v("velocities/q-rad_sec") + f["SIM_GYR_BIAS_Y"] + gyro_std * noise[1],
+            r_rps=v("velocities/r-rad_sec") + f["SIM_GYR_BIAS_Z"] + gyro_std * noise[2],
+            airspeed_mps=v("velocities/vc-fps") * FT + f["SIM_ASPD_NOISE"] * noise[3],
+            groundspeed_mps=v("velocities/vg-fps") * FT,
+            climb_mps=v("velocities/h-dot-fps") * FT,
+            v_north_mps=v("velocities/v-north-fps") * FT,
+            v_east_mps=v("velocities/v-east-fps") * FT,
+            v_down_mps=v("velocities/v-down-fps") * FT,
+            alpha_rad=v("aero/alpha-rad"),
+            beta_rad=v("aero/beta-rad"),
+            ax_mps2=v("forces/fbx-total-lbs") / mass * FT,
+            ay_mps2=v("forces/fby-total-lbs") / mass * FT,
+            az_mps2=v("forces/fbz-total-lbs") / mass * FT,
+            surfaces=self._surfaces(),
+        )
+
+    def faults(self) -> dict[str, FaultSpec]:
+        """Every fault of :data:`plant_bridge.faults.FAULTS`, by parameter name."""
+        return dict(FAULTS)
+
+    def set_fault(self, name: str, value: float) -> None:
+        """Set one fault now (``ValueError`` for an unknown name or a bad value)."""
+        value = check_fault(name, value)
+        if name in SURFACE_LOSS_FAULTS:
+            surface = SURFACE_LOSS_FAULTS[name]
+            if value and surface not in self.model.surfaces_with_loss():
+                raise ValueError(f"{name}: aircraft {self.aircraft!r} has no aerodynamic "
+                                 f"function of the {surface} deflection to scale")
+            self._write(EFFECTIVENESS_PROPERTY.format(surface=surface), 1.0 - value)
+        elif name in MOMENT_FAULTS:
+            self._write(MOMENT_MAGNITUDE_PROPERTY.format(axis=MOMENT_FAULTS[name]), value / LBF_FT)
+        elif name in FORCE_FAULTS:
+            self._write(FORCE_MAGNITUDE_PROPERTY.format(axis=FORCE_FAULTS[name]), value / LBF)
+        self._faults[name] = value
+        if name in ("SIM_MASS_ADD", "SIM_CG_X"):
+            self._apply_mass()
+        elif name == "SIM_ACT_DELAY":
+            self._delay_steps = round(value / self.dt_s)
+        elif name in ("SIM_WIND_SPD", "SIM_WIND_DIR"):
+            speed = self._faults["SIM_WIND_SPD"]
+            from_rad = math.radians(self._faults["SIM_WIND_DIR"])
+            self._write("atmosphere/wind-north-fps", -speed * math.cos(from_rad) / FT)
+            self._write("atmosphere/wind-east-fps", -speed * math.sin(from_rad) / FT)
+            self._write("atmosphere/wind-down-fps", 0.0)
+        elif name == "SIM_TURB":
+            severity = round(value)
+            self._write("atmosphere/turb-type", _TURB_MILSPEC if severity else 0)
+            self._write("atmosphere/turbulence/milspec/severity", severity)
+            self._write("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+                        _TURB_WIND20_KT[severity] * KT / FT)
+
+    def _apply_mass(self) -> None:
+        """Write the SIM_MASS_ADD point mass and the SIM_CG_X ballast pair (faults.py)."""
+        index = self.model.point_mass_index
+        added_kg, shift_m = self._faults["SIM_MASS_ADD"], self._faults["SIM_CG_X"]
+        self._write(f"inertia/pointmass-weight-lbs[{index['fault-mass-add']}]", added_kg / LB)
+        # The pair +M at CG + dx, -M at CG: the CG moves by dx, the inertia about it is kept.
+        ballast_kg = (self._mass_ref_kg + added_kg) if shift_m else 0.0
+        moved = index["fault-cg-ballast-moved"]
+        removed = index["fault-cg-ballast-removed"]
+        # Structural frame: x positive aft, so a forward shift moves the ballast to smaller x.
+        self._write(f"inertia/pointmass-location-X-inches[{moved}]",
+                    self._cg_ref_in[0] - shift_m / INCH)
+        self._write(f"inertia/pointmass-weight-lbs[{moved}]", ballast_kg / LB)
+        self._write(f"inertia/pointmass-weight-lbs[{removed}]", -ballast_kg / LB)
+
+    def truth(self) -> dict[str, float]:
+        """True state, wind, mass properties, surface positions and every fault in force."""
+        v = self._value
+        surfaces = self._surfaces()
+        truth = {
+            "t_s": self._fdm.get_sim_time(),
+            "roll_rad": v("attitude/phi-rad"),
+            "pitch_rad": v("attitude/theta-rad"),
+            "yaw_rad": math.remainder(v("attitude/psi-rad"), 2 * math.pi),
+            "p_rps": v("velocities/p-rad_sec"),
+            "q_rps": v("velocities/q-rad_sec"),
+            "r_rps": v("velocities/r-rad_sec"),
+            "alpha_rad": v("aero/alpha-rad"),
+            "beta_rad": v("aero/beta-rad"),
+            "airspeed_cas_mps": v("velocities/vc-fps") * FT,
+            "airspeed_tas_mps": v("velocities/vt-fps") * FT,
+            "alt_msl_m": v("position/h-sl-ft") * FT,
+            "alt_agl_m": v("position/h-agl-ft") * FT,
+            "wind_north_mps": v("atmosphere/total-wind-north-fps") * FT,
+            "wind_east_mps": v("atmosphere/total-wind-east-fps") * FT,
+            "wind_down_mps": v("atmosphere/total-wind-down-fps") * FT,
+            "mass_kg": v("inertia/mass-slugs") * SLUG,
+            "cg_x_shift_m": -(v("inertia/cg-x-in") - self._cg_ref_in[0]) * INCH,
+            "surface_aileron": surfaces.aileron,
+            "surface_elevator": surfaces.elevator,
+            "surface_rudder": surfaces.rudder,
+            "surface_throttle": surfaces.throttle,
+            "actuator_aileron": float(self._actuator[0]),
+            "actuator_elevator": float(self._actuator[1]),
+            "actuator_rudder": float(self._actuator[2]),
+            "actuator_throttle": float(self._actuator[3]),
+        }
+        truth.update(self._faults)
+        return truth
+
+    # --- analysis -----------------------------------------------------------------------------
+
+    def linearize(self) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
+        """JSBSim's FGLinearization at the current state (the trim point right after build).
+
+        Returns ``(A, B, state_names, input_names)`` with SI units (ft -> m) and inputs in the
+        aircraft.py signs (``throttle, aileron, elevator, rudder``: JSBSim's elevator and rudder
+        columns negated). Fault hooks are part of the model, so a fault in force is linearized
+        too; plant-side delay and rate limit are not. FGLinearization leaves dt at 0: reset here.
+        """
+        linearization = jsbsim.FGLinearization(self._fdm)
+        self._fdm.set_dt(self.dt_s)
+        A = np.array(linearization.system_matrix, dtype=float)
+        B = np.array(linearization.input_matrix, dtype=float)
+        scale = np.array([FT if unit in ("ft", "ft/s") else 1.0
+                          for unit in linearization.x_units])
+        A = scale[:, None] * A / scale[None, :]
+        B = scale[:, None] * B
+        unit_tags = {"ft/s": "mps", "ft": "m", "rad": "rad", "rad/s": "rps", "rev/min": "rpm"}
+        names = [f"{n.lower()}_{unit_tags.get(u, u.replace('/', 'p'))}"
+                 for n, u in zip(linearization.x_names, linearization.x_units, strict=True)]
+        input_signs = {"ThtlCmd": ("throttle", 1.0), "DaCmd": ("aileron", 1.0),
+                       "DeCmd": ("elevator", -1.0), "DrCmd": ("rudder", -1.0)}
+        inputs = []
+        for column, name in enumerate(linearization.u_names):
+            label, sign = input_signs.get(name, (name.lower(), 1.0))
+            B[:, column] *= sign
+            inputs.append(label)
+        return A, B, names, inputs
