@@ -10,10 +10,9 @@ Conventions (SI and radians inside):
   [0, 1]. The plant maps them to its own model's conventions.
 - ``AircraftState``: what sensors of a real aircraft would measure (after the plant's sensor
   noise and bias), attitude as Euler angles (roll right, pitch up, yaw clockwise from north
-  positive), body rates p, q, r, calibrated airspeed (what ArduPilot's VFR_HUD reports), altitude above
-  mean sea level, NED velocity,
-  angle of attack and sideslip, specific force in body axes, and the surface positions actually
-  reached (after actuator delay and rate limits).
+  positive), body rates p, q, r, calibrated airspeed (what ArduPilot's VFR_HUD reports),
+  altitude above mean sea level, NED velocity, angle of attack and sideslip, specific force in
+  body axes, and the surface positions actually reached (after actuator delay and rate limits).
 """
 
 from __future__ import annotations
