@@ -23,7 +23,9 @@ REQUIRED_SOURCES = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "SERVO_OUTPUT_RAW")
 class SafetyLimits:
     """Engage conditions and envelope; angles in radians, speeds in m/s, heights in m."""
 
-    engage_mode: int = 5  # ArduPlane FBWA: the autopilot's stabilizer holds when we release
+    # ArduPlane MANUAL: only there do RC overrides drive the surfaces directly (in FBWA they
+    # are attitude demands to the autopilot's own stabilizer)
+    engage_mode: int = 0
     stale_s: float = 0.3
     max_bank_rad: float = math.radians(60.0)
     min_airspeed_mps: float = 15.0

@@ -21,7 +21,7 @@ def roundtrip(msg):
     return parser.decode(bytearray(msg.pack(MAV)))
 
 
-def frames(roll=0.0, airspeed=50.0, armed=True, mode=5, aoa=2.0, rc5=2000):
+def frames(roll=0.0, airspeed=50.0, armed=True, mode=0, aoa=2.0, rc5=2000):
     base = 128 | 1 if armed else 1
     return [
         roundtrip(mavlink.MAVLink_heartbeat_message(1, 3, base, mode, 4, 3)),
@@ -65,7 +65,7 @@ def test_nan_telemetry_is_rejected_and_goes_stale():
 @pytest.mark.parametrize("kw,reason", [
     (dict(roll=math.radians(70)), "bank"),
     (dict(airspeed=10.0), "airspeed"),
-    (dict(mode=0), "mode"),
+    (dict(mode=5), "mode"),
     (dict(armed=False), "disarmed"),
 ])
 def test_envelope_mode_and_arming(kw, reason):
