@@ -1,0 +1,182 @@
+"""The fake vehicle's run loop: plant + autopilot face + clock + fault schedule + truth log.
+
+One control frame (``1/rate_hz`` of sim time):
+
+1. the clock waits (servicing the link) until the frame may start;
+2. faults due by the frame's start time are applied to the plant;
+3. the face turns mode, overrides and the stabilizer into ``Controls``;
+4. the plant integrates ``n`` steps of ``plant.dt_s`` (``n`` alternates so that the frame
+   boundaries stay on the integration grid on average, e.g. 2, 3, 2, 3, 2 at 50 Hz / 120 Hz:
+   step ``k`` ends at integration step ``round(k * sim_rate / rate)``);
+5. the truth log gets one row; the face publishes what is due at the new frame time.
+
+Telemetry time stamps are the frame time ``k / rate_hz`` (not wall time) in every clock mode, so
+that the same inputs give the same flight and the same log in real time, speed-up and lockstep.
+``request_stop`` (from a signal handler) ends the loop at the next frame boundary; the truth log is
+flushed every second of sim time and closed on exit, so nothing already written is lost.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from plant_bridge.aircraft import AircraftPlant, AircraftState
+from plant_bridge.autopilot_face import AutopilotFace
+from plant_bridge.clock import FrameClock
+from plant_bridge.fault_schedule import FaultSchedule
+
+
+@dataclass
+class RunSummary:
+    """What a run did (for the CLI and the benchmark)."""
+
+    frames: int = 0
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    integration_steps: int = 0
+    faults_applied: list[str] = field(default_factory=list)
+    counters: dict[str, int] = field(default_factory=dict)
+    overruns: int = 0
+    lockstep_timeouts: int = 0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Sim seconds per wall second."""
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+
+
+class TruthLog:
+    """CSV, one row per frame: frame time, true state and faults (``plant.truth()``), mode,
+    armed flag, RC overrides in force and the controls applied."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            self._fh: IO[str] | None = self.path.open("w", newline="")
+        except OSError as e:
+            raise ValueError(f"truth log {str(self.path)!r}: {e.strerror}") from None
+        self._writer: csv.DictWriter | None = None
+
+    def write(self, row: dict[str, float | int | str]) -> None:
+        if self._fh is None:
+            return
+        if self._writer is None:
+            self._writer = csv.DictWriter(self._fh, fieldnames=list(row), extrasaction="ignore",
+                                          restval="")
+            self._writer.writeheader()
+        self._writer.writerow(row)
+
+    def flush(self) -> None:
+        if self._fh is not None:
+            self._fh.flush()
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.flush()
+            self._fh.close()
+            self._fh = None
+
+
+class Bridge:
+    """Runs the fake vehicle until ``duration_s`` of sim time or ``request_stop``."""
+
+    def __init__(
+        self,
+        plant: AircraftPlant,
+        face: AutopilotFace,
+        clock: FrameClock,
+        *,
+        schedule: FaultSchedule | None = None,
+        truth_log: TruthLog | None = None,
+        duration_s: float | None = None,
+    ) -> None:
+        rate = clock.rate_hz
+        sim_rate = 1.0 / plant.dt_s
+        if rate > sim_rate * (1 + 1e-9):
+            raise ValueError(f"frame rate {rate:g} Hz exceeds the integration rate {sim_rate:g} Hz")
+        self.plant = plant
+        self.face = face
+        self.clock = clock
+        self.schedule = schedule
+        self.truth_log = truth_log
+        self.duration_s = duration_s
+        self.rate_hz = rate
+        self.steps_per_frame = sim_rate / rate
+        self._stop = False
+        self.frame = 0
+        self.summary = RunSummary()
+
+    def request_stop(self) -> None:
+        """End the run at the next frame boundary (safe from a signal handler)."""
+        self._stop = True
+
+    def frame_time(self, k: int) -> float:
+        return k / self.rate_hz
+
+    def _steps_for_frame(self, k: int) -> int:
+        return round((k + 1) * self.steps_per_frame) - round(k * self.steps_per_frame)
+
+    def run(self, max_frames: int | None = None) -> RunSummary:
+        """Fly; returns the summary. Closes the truth log, never the face (the caller's)."""
+        face, plant, clock = self.face, self.plant, self.clock
+        wall0 = time.monotonic()
+        state: AircraftState = plant.state()
+        face.publish(state, self.frame_time(self.frame))
+        clock.start()
+        flush_every = max(1, int(self.rate_hz))
+        try:
+            while not self._stop:
+                if self.duration_s is not None and self.frame_time(self.frame) >= self.duration_s:
+                    break
+                if max_frames is not None and self.summary.frames >= max_frames:
+                    break
+                clock.wait_frame(face.poll, lambda: face.answers_since_publish > 0)
+                if self._stop:
+                    break
+                t = self.frame_time(self.frame)
+                if self.schedule is not None:
+                    for ev in self.schedule.apply_due(plant, t):
+                        self.summary.faults_applied.append(f"{ev.t_s:g}s {ev.name}={ev.value:g}")
+                        face.statustext(6, f"SIM fault {ev.name}={ev.value:g}")
+                controls = face.controls(state, 1.0 / self.rate_hz)
+                plant.set_controls(controls)
+                n = self._steps_for_frame(self.frame)
+                plant.step(n)
+                self.summary.integration_steps += n
+                self.frame += 1
+                self.summary.frames += 1
+                state = plant.state()
+                if self.truth_log is not None:
+                    self.truth_log.write(self._row(t + 1.0 / self.rate_hz, controls))
+                    if self.frame % flush_every == 0:
+                        self.truth_log.flush()
+                face.publish(state, self.frame_time(self.frame))
+        finally:
+            if self.truth_log is not None:
+                self.truth_log.close()
+            s = self.summary
+            s.sim_time_s = self.frame_time(self.frame)
+            s.wall_time_s = time.monotonic() - wall0
+            s.counters = face.counters.as_dict()
+            s.overruns = getattr(clock, "overruns", 0)
+            s.lockstep_timeouts = getattr(clock, "timeouts", 0)
+        return self.summary
+
+    def _row(self, t_s: float, controls: object) -> dict[str, float | int | str]:
+        face = self.face
+        row: dict[str, float | int | str] = {"frame": self.frame, "t_s": round(t_s, 6)}
+        for k, v in self.plant.truth().items():
+            row["sim_t_s" if k == "t_s" else k] = v
+        row["mode"] = face.mode
+        row["armed"] = int(face.armed)
+        for fn in ("ROLL", "PITCH", "THROTTLE", "YAW"):
+            row[f"rc_{fn.lower()}_pwm"] = face.overridden(fn) or 0
+        row["cmd_aileron"] = controls.aileron
+        row["cmd_elevator"] = controls.elevator
+        row["cmd_rudder"] = controls.rudder
+        row["cmd_throttle"] = controls.throttle
+        return row

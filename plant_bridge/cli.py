@@ -1,0 +1,168 @@
+"""``plant-bridge``: run the fake ArduPlane-like vehicle (JSBSim behind a MAVLink face).
+
+    plant-bridge --aircraft c172p --out udpout:127.0.0.1:14550 [--out ...]
+                 [--clock realtime|lockstep|speedup=N] [--airspeed-mps 50 --altitude-m 1000
+                 --heading-deg 0] [--rate-hz 50] [--sim-rate-hz 120] [--scenario faults.toml]
+                 [--signing-key FILE] [--truth-log FILE] [--duration-s S] [--seed N]
+
+A user's mistake (bad argument, connection string, scenario, key file, aircraft that does not
+trim) ends with one line on stderr and exit code 2. SIGINT and SIGTERM end the run at the next
+frame, truth log flushed and closed (exit code 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+from collections.abc import Sequence
+
+PROG = "plant-bridge"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        sys.stderr.write(f"{PROG}: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _finite(kind: str, lo: float | None = None, lo_open: bool = False):  # noqa: ANN202
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            rel = ">" if lo_open else ">="
+            raise argparse.ArgumentTypeError(f"{kind} must be {rel} {lo:g}, got {text}")
+        return v
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Fake ArduPlane-like vehicle: JSBSim behind MAVLink.")
+    p.add_argument("--aircraft", default="c172p", help="JSBSim model name or path (c172p)")
+    p.add_argument("--out", action="append", required=True, metavar="CONN",
+                   help="pymavlink connection string (udpout:, udpin:, tcp:, tcpin:); repeatable")
+    p.add_argument("--clock", default="realtime", help="realtime | lockstep | speedup=N")
+    p.add_argument("--lockstep-timeout-s", type=_finite("timeout", 0, True), default=0.25)
+    p.add_argument("--airspeed-mps", type=_finite("airspeed", 0, True), default=50.0)
+    p.add_argument("--altitude-m", type=_finite("altitude"), default=1000.0)
+    p.add_argument("--heading-deg", type=_finite("heading"), default=0.0)
+    p.add_argument("--rate-hz", type=_finite("rate", 0, True), default=50.0)
+    p.add_argument("--sim-rate-hz", type=_finite("sim rate", 0, True), default=120.0)
+    p.add_argument("--scenario", metavar="TOML", help="fault schedule ([[fault]] t_s/name/value)")
+    p.add_argument("--signing-key", metavar="FILE", help="MAVLink2 signing key file")
+    p.add_argument("--truth-log", metavar="CSV", help="truth log, one row per frame")
+    p.add_argument("--duration-s", type=_finite("duration", 0, True), default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mode", choices=("MANUAL", "FBWA"), default="MANUAL",
+                   help="mode at start (ArduPlane boots in MANUAL)")
+    p.add_argument("--armed", action="store_true", help="start armed (ArduPlane boots disarmed)")
+    return p
+
+
+def _fail(message: str) -> int:
+    sys.stderr.write(f"{PROG}: error: {message}\n")
+    return 2
+
+
+class _Stop:
+    """SIGINT/SIGTERM: stop the bridge at the next frame (or before it starts)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.bridge = None
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.requested = True
+        if self.bridge is not None:
+            self.bridge.request_stop()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    stop = _Stop()
+    old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args, stop)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _run(args: argparse.Namespace, stop: _Stop) -> int:
+    if args.rate_hz > args.sim_rate_hz:
+        return _fail(f"--rate-hz {args.rate_hz:g} exceeds --sim-rate-hz {args.sim_rate_hz:g}")
+    if args.sim_rate_hz < 10:
+        return _fail(f"--sim-rate-hz must be >= 10, got {args.sim_rate_hz:g}")
+
+    # imports here so that --help and argument errors stay fast
+    from plant_bridge.autopilot_face import (
+        MODE_FBWA,
+        MODE_MANUAL,
+        AutopilotFace,
+        check_endpoint,
+        load_signing_key,
+    )
+    from plant_bridge.bridge import Bridge, TruthLog
+    from plant_bridge.clock import parse_clock
+    from plant_bridge.fault_schedule import FaultSchedule
+    from plant_bridge.jsbsim_aircraft import JsbsimAircraft
+
+    try:
+        for spec in args.out:
+            check_endpoint(spec)
+        clock = parse_clock(args.clock, args.rate_hz, lockstep_timeout_s=args.lockstep_timeout_s)
+        key = load_signing_key(args.signing_key) if args.signing_key else None
+    except ValueError as e:
+        return _fail(str(e))
+    try:
+        plant = JsbsimAircraft(args.aircraft, airspeed_mps=args.airspeed_mps,
+                               altitude_m=args.altitude_m, heading_deg=args.heading_deg,
+                               dt_s=1.0 / args.sim_rate_hz, seed=args.seed)
+    except ValueError as e:
+        return _fail(f"aircraft: {e}".replace("\n", " "))
+    try:
+        schedule = FaultSchedule.from_toml(args.scenario, plant.faults()) if args.scenario \
+            else None
+    except ValueError as e:
+        return _fail(str(e).replace("\n", " "))
+
+    face = None
+    log = None
+    try:
+        face = AutopilotFace(plant, args.out, rate_hz=args.rate_hz, signing_key=key,
+                             start_armed=args.armed,
+                             start_mode=MODE_FBWA if args.mode == "FBWA" else MODE_MANUAL)
+        log = TruthLog(args.truth_log) if args.truth_log else None
+        bridge = Bridge(plant, face, clock, schedule=schedule, truth_log=log,
+                        duration_s=args.duration_s)
+    except ValueError as e:
+        if face is not None:
+            face.close()
+        if log is not None:
+            log.close()
+        return _fail(str(e))
+
+    stop.bridge = bridge
+    if stop.requested:
+        bridge.request_stop()
+    try:
+        summary = bridge.run()
+    finally:
+        face.close()
+    sys.stderr.write(
+        f"{PROG}: {summary.frames} frames, {summary.sim_time_s:.2f} s sim in "
+        f"{summary.wall_time_s:.2f} s wall (x{summary.real_time_factor:.2f}), "
+        f"{summary.overruns} overruns, {summary.lockstep_timeouts} lockstep timeouts\n")
+    sys.stderr.write(f"{PROG}: counters {json.dumps(summary.counters, sort_keys=True)}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
