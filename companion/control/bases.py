@@ -68,13 +68,16 @@ class BiasBasis(Basis):
 
 
 class RBFBasis(Basis):
-    """Gaussian kernels exp(-||S x - c_i||^2 / (2 mu_i^2)) (3.5.2).
+    """Gaussian kernels exp(-||z - c_i||^2 / (2 mu_i^2)), z = x[select] / scale (3.5.2).
 
-    ``select`` picks which state entries the kernels see (all by default).
+    ``select`` picks which state entries the kernels see (all by default); ``scale`` divides
+    them first, so that one width fits states of different units (a sideslip of 0.1 rad and
+    a roll rate of 1 rad/s); the thesis's F-4 grid uses the states as they are.
     """
 
     def __init__(self, centers: np.ndarray, widths: float | np.ndarray,
-                 select: Sequence[int] | None = None) -> None:
+                 select: Sequence[int] | None = None,
+                 scale: Sequence[float] | None = None) -> None:
         self.centers = np.atleast_2d(np.asarray(centers, dtype=float))
         require_finite("RBF centers", self.centers)
         widths = np.broadcast_to(np.asarray(widths, dtype=float), (self.centers.shape[0],))
@@ -82,6 +85,13 @@ class RBFBasis(Basis):
             require_positive("RBF width", w)
         self._inv_two_mu2 = 1.0 / (2.0 * widths**2)
         self.select = None if select is None else np.asarray(select, dtype=int)
+        self.inv_scale = None
+        if scale is not None:
+            scale = require_finite("RBF scale", scale)
+            if scale.shape != (self.centers.shape[1],) or np.any(scale <= 0):
+                raise ValueError(f"RBF scale must be {self.centers.shape[1]} positive numbers, "
+                                 f"got {scale}")
+            self.inv_scale = 1.0 / scale
         self.size = self.centers.shape[0]
         self.names = [f"rbf{i}" for i in range(self.size)]
 
@@ -89,6 +99,8 @@ class RBFBasis(Basis):
         z = np.asarray(x, dtype=float)
         if self.select is not None:
             z = z[self.select]
+        if self.inv_scale is not None and z.shape == self.inv_scale.shape:
+            z = z * self.inv_scale
         if z.shape != (self.centers.shape[1],):
             raise ValueError(f"RBF basis expects {self.centers.shape[1]} inputs, got {z.shape}")
         d2 = np.sum((self.centers - z) ** 2, axis=1)
@@ -124,6 +136,7 @@ class ConcatBasis(Basis):
 
 
 def states_rbf_bias(n: int, centers: np.ndarray, width: float,
-                    select: Sequence[int] | None = None) -> ConcatBasis:
+                    select: Sequence[int] | None = None,
+                    scale: Sequence[float] | None = None) -> ConcatBasis:
     """The basis of 3.5.2: [x_1..x_n, 1, RBF kernels]."""
-    return ConcatBasis(StateBasis(n), BiasBasis(), RBFBasis(centers, width, select))
+    return ConcatBasis(StateBasis(n), BiasBasis(), RBFBasis(centers, width, select, scale))

@@ -249,3 +249,10 @@ def test_nominal_law_rejects_non_finite_and_wrong_shapes():
         law.step(np.zeros(3), np.zeros(1), np.zeros(1))
     u = law.step(np.array([0.1, 0.0]), np.array([1.0]), np.zeros(1))
     assert u[0] == pytest.approx(-2.46 * 0.1 + 2.46)
+
+
+def test_rbf_scale_normalizes_states_of_different_units():
+    basis = RBFBasis(np.array([[1.0, 1.0]]), 0.5, scale=[0.1, 2.0])
+    assert basis(np.array([0.1, 2.0]))[0] == pytest.approx(1.0)  # on the centre once scaled
+    with pytest.raises(ValueError, match="scale"):
+        RBFBasis(np.zeros((1, 2)), 1.0, scale=[1.0, 0.0])
