@@ -130,15 +130,15 @@ class ChannelMap:
 
 @dataclass(frozen=True)
 class SurfaceLimit:
-    """Absolute normalized limits and a rate limit (normalized units per second; inf: none)."""
+    """Absolute normalized limits and a rate limit (normalized units per second; 0: none)."""
 
     minimum: float
     maximum: float
-    rate_per_s: float = math.inf
+    rate_per_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (self.minimum < self.maximum) or not self.rate_per_s > 0:
-            raise ValueError(f"surface limit needs min < max and rate > 0, got {self}")
+        if not (self.minimum < self.maximum) or not self.rate_per_s >= 0:
+            raise ValueError(f"surface limit needs min < max and rate >= 0, got {self}")
 
 
 class SurfaceLimiter:
@@ -157,7 +157,7 @@ class SurfaceLimiter:
         for surface, value in command.items():
             lim = self.limits[surface]
             v = float(np.clip(value, lim.minimum, lim.maximum))
-            if surface in self.last and math.isfinite(lim.rate_per_s):
+            if surface in self.last and lim.rate_per_s > 0:
                 step = lim.rate_per_s * dt
                 v = float(np.clip(v, self.last[surface] - step, self.last[surface] + step))
             limited |= abs(v - value) > 1e-12

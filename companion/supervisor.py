@@ -5,8 +5,9 @@ is fresh, the aircraft is inside the envelope and (if configured) the pilot's sw
 high. Disengage (the loop then releases every channel) on stale telemetry, an envelope
 exceedance, a non-finite number anywhere in the loop, the pilot's switch, a mode change,
 disarming, or a stop request (SIGINT/SIGTERM). After a disengagement the companion re-engages
-by itself only once every condition has held for ``reengage_after_s`` (default: never, the pilot
-re-engages by toggling the switch or the mode), and never after a stop.
+by itself only if ``auto_reengage`` is set, once every condition has held for
+``reengage_after_s``; by default the pilot re-engages by toggling the switch or the mode. Never
+after a stop.
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ class SafetyLimits:
     min_alt_rel_m: float = 50.0
     switch_channel: int = 0  # 0: no pilot switch; else engage needs PWM >= switch_pwm
     switch_pwm: int = 1700
-    reengage_after_s: float = math.inf
+    auto_reengage: bool = False
+    reengage_after_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in ("stale_s", "max_bank_rad", "min_airspeed_mps", "max_airspeed_mps"):
@@ -101,7 +103,8 @@ class Supervisor:
             return None
         if self._ok_since is None:
             self._ok_since = now
-        if self._needs_rearm and now - self._ok_since < self.limits.reengage_after_s:
+        if self._needs_rearm and (not self.limits.auto_reengage
+                                  or now - self._ok_since < self.limits.reengage_after_s):
             return None
         self.engaged = True
         self._needs_rearm = False

@@ -44,3 +44,5 @@ def test_limiter_saturates_and_rate_limits():
     assert out["aileron"] == pytest.approx(0.46) and limited  # 2/s * 0.02 s
     with pytest.raises(ValueError):
         SurfaceLimit(1.0, -1.0)
+    with pytest.raises(ValueError):
+        SurfaceLimit(-1.0, 1.0, rate_per_s=-1.0)

@@ -1,0 +1,110 @@
+"""The controller file: everything the companion flies with, in one TOML file checked on load.
+
+``mission design`` writes it from the airframe (trim, linear models, gains, reference models,
+basis, limits); a person may edit it. Layout (tables and their keys are the dataclass fields
+below, nested dataclasses as sub-tables)::
+
+    aircraft = "c172p"
+    rate_hz = 50.0
+    [trim]            absolute normalized commands holding trim (ArduPilot signs)
+    [surfaces.*]      per surface: minimum, maximum (absolute), rate_per_s (0: none)
+    [safety]          engage mode, staleness, envelope, pilot switch (companion.supervisor)
+    [commands]        what the companion accepts from the ground
+    [lateral]         companion.lateral.LateralDesign
+    [longitudinal]    model (energy.params.AirframeModel) and params (ControllerParams)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from .actuators import SurfaceLimit
+from .config import ConfigError, Table, load_toml
+from .control.energy.params import AirframeModel, ControllerParams
+from .dataclass_toml import dumps, from_table, to_table
+from .lateral import LateralDesign
+from .supervisor import SafetyLimits
+
+
+@dataclass(frozen=True)
+class Trim:
+    aileron: float = 0.0
+    elevator: float = 0.0
+    rudder: float = 0.0
+    throttle: float = 0.5
+
+
+@dataclass(frozen=True)
+class Surfaces:
+    aileron: SurfaceLimit = SurfaceLimit(-1.0, 1.0)
+    elevator: SurfaceLimit = SurfaceLimit(-1.0, 1.0)
+    rudder: SurfaceLimit = SurfaceLimit(-1.0, 1.0)
+    throttle: SurfaceLimit = SurfaceLimit(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """Bounds on commands from the ground (SET_ATTITUDE_TARGET, DO_CHANGE_SPEED/ALTITUDE)."""
+
+    max_bank_deg: float = 45.0
+    max_sideslip_deg: float = 5.0
+    min_airspeed_mps: float = 25.0
+    max_airspeed_mps: float = 70.0
+    min_altitude_m: float = 100.0
+    max_altitude_m: float = 4000.0
+
+    def __post_init__(self) -> None:
+        for name in ("max_bank_deg", "max_sideslip_deg"):
+            if not 0 < getattr(self, name) < 90:
+                raise ValueError(f"{name} must be in (0, 90)")
+        if not 0 < self.min_airspeed_mps < self.max_airspeed_mps:
+            raise ValueError("need 0 < min_airspeed_mps < max_airspeed_mps")
+        if not self.min_altitude_m < self.max_altitude_m:
+            raise ValueError("need min_altitude_m < max_altitude_m")
+
+
+@dataclass(frozen=True)
+class LongitudinalDesign:
+    model: AirframeModel
+    params: ControllerParams = field(default_factory=ControllerParams)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    aircraft: str
+    lateral: LateralDesign
+    longitudinal: LongitudinalDesign
+    rate_hz: float = 50.0
+    trim: Trim = Trim()
+    surfaces: Surfaces = Surfaces()
+    safety: SafetyLimits = SafetyLimits()
+    commands: CommandLimits = CommandLimits()
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 400.0):
+            raise ValueError(f"rate_hz must be in 1..400, got {self.rate_hz}")
+        if not math.isclose(self.lateral.dt, 1.0 / self.rate_hz, rel_tol=1e-6):
+            raise ValueError(f"lateral.dt ({self.lateral.dt}) must be 1/rate_hz")
+        if not math.isclose(self.longitudinal.params.dt, 1.0 / self.rate_hz, rel_tol=1e-6):
+            raise ValueError("longitudinal.params.dt must be 1/rate_hz")
+
+    def with_law(self, law: str) -> ControllerConfig:
+        """The same design flown with another lateral law."""
+        return replace(self, lateral=replace(self.lateral, law=law))
+
+
+def load_controller(path: str | Path) -> ControllerConfig:
+    """Read and check a controller file; ConfigError (one line) on anything wrong."""
+    return from_table(ControllerConfig, Table(load_toml(path), path))
+
+
+def save_controller(config: ControllerConfig, path: str | Path, header: str = "") -> None:
+    text = dumps(to_table(config))
+    comment = "".join(f"# {line}\n" for line in header.splitlines())
+    Path(path).write_text(comment + text)
+
+
+__all__ = ["ConfigError", "ControllerConfig", "LongitudinalDesign", "Trim", "Surfaces",
+           "CommandLimits", "load_controller", "save_controller"]

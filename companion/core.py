@@ -1,0 +1,103 @@
+"""The companion's control step without any I/O: measurements and commands in, surface commands
+and the laws' internals out. The MAVLink loop (``companion.loop``) and in-process harnesses
+(design checks, campaigns) call the same ``FlightController.step``.
+
+Lateral: ``companion.lateral.LateralLoop`` (beta, p, r, phi + integrators; aileron, rudder).
+Longitudinal: the chapter 6 controller (``AdaptiveEnergyController``; throttle, elevator).
+Both see the input the autopilot reports it applied (SERVO_OUTPUT_RAW), as offsets from trim
+for the lateral laws and absolute for the energy controller, and both outputs go through the
+configured saturation and rate limits; the lateral integrators hold while a lateral surface
+is limited (anti-windup).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actuators import SurfaceLimiter
+from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
+from .control.validation import NonFiniteError
+from .controller_config import ControllerConfig
+from .lateral import LateralLoop
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One telemetry sample (SI, radians) and the input applied over the last frame."""
+
+    roll: float
+    pitch: float
+    p: float
+    q: float
+    r: float
+    airspeed: float
+    altitude: float
+    climb: float
+    alpha: float
+    beta: float
+    applied: dict[str, float]  # absolute normalized: aileron, elevator, rudder, throttle
+
+
+@dataclass(frozen=True)
+class Commands:
+    bank_rad: float = 0.0
+    sideslip_rad: float = 0.0
+    airspeed_mps: float = 50.0
+    altitude_m: float = 1000.0
+
+
+class FlightController:
+    """Lateral + longitudinal control step; build anew at each engagement."""
+
+    def __init__(self, config: ControllerConfig, longitudinal: bool = True) -> None:
+        self.config = config
+        self.dt = 1.0 / config.rate_hz
+        self.lateral = LateralLoop(config.lateral)
+        self.longitudinal = (AdaptiveEnergyController(config.longitudinal.model,
+                                                      config.longitudinal.params)
+                             if longitudinal else None)
+        s = config.surfaces
+        self.limiter = SurfaceLimiter({"aileron": s.aileron, "elevator": s.elevator,
+                                       "rudder": s.rudder, "throttle": s.throttle})
+        self._lateral_limited = False
+        self.last: dict[str, float] = {}
+
+    def step(self, m: Measurement, c: Commands) -> dict[str, float]:
+        """Absolute normalized surface commands for this frame."""
+        values = [m.roll, m.pitch, m.p, m.q, m.r, m.airspeed, m.altitude, m.climb, m.alpha,
+                  m.beta, *m.applied.values(), c.bank_rad, c.sideslip_rad, c.airspeed_mps,
+                  c.altitude_m]
+        if not all(math.isfinite(v) for v in values):
+            raise NonFiniteError("non-finite measurement, applied input or command")
+        trim = self.config.trim
+        x_p = np.array([m.beta, m.p, m.r, m.roll])
+        applied_lat = np.array([m.applied["aileron"] - trim.aileron,
+                                m.applied["rudder"] - trim.rudder])
+        u_lat = self.lateral.step(x_p, np.array([c.sideslip_rad, c.bank_rad]), applied_lat,
+                                  hold_integrators=self._lateral_limited)
+        command = {"aileron": trim.aileron + float(u_lat[0]),
+                   "rudder": trim.rudder + float(u_lat[1])}
+        if self.longitudinal is not None:
+            out = self.longitudinal.step(LongitudinalInputs(
+                airspeed_mps=m.airspeed, altitude_m=m.altitude, climb_mps=m.climb,
+                pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
+                throttle_applied=m.applied["throttle"], elevator_applied=m.applied["elevator"],
+                airspeed_cmd_mps=c.airspeed_mps, altitude_cmd_m=c.altitude_m))
+            command["throttle"], command["elevator"] = out.throttle, out.elevator
+        limited, _ = self.limiter.apply(command, self.dt)
+        self._lateral_limited = any(abs(limited[s] - command[s]) > 1e-12
+                                    for s in ("aileron", "rudder"))
+        if not all(math.isfinite(v) for v in limited.values()):
+            raise NonFiniteError(f"non-finite surface command {limited}")
+        self.last = limited
+        return limited
+
+    def internals(self) -> dict[str, float | np.ndarray]:
+        """Lateral internals prefixed ``lat.``, longitudinal ``lon.``."""
+        out = {f"lat.{k}": v for k, v in self.lateral.internals().items()}
+        if self.longitudinal is not None:
+            out.update({f"lon.{k}": v for k, v in self.longitudinal.internals().items()})
+        return out
