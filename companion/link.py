@@ -187,18 +187,23 @@ class Link:
 
     # --- requests -----------------------------------------------------------------------
 
-    def read_params(self, names: list[str], timeout_s: float = 3.0,
-                    retry_s: float = 0.5) -> dict[str, float]:
-        """Read parameters by name; names the vehicle never answered are missing from the
-        result. Other messages received meanwhile are kept for the next ``poll``."""
+    def read_params(self, names: list[str], timeout_s: float = 3.0, retry_s: float = 0.5,
+                    retries: int = 3) -> dict[str, float]:
+        """Read parameters by name; names the vehicle never answered (after ``retries``
+        requests each, or by ``timeout_s``) are missing from the result. Other messages
+        received meanwhile are kept for the next ``poll``."""
         wanted = set(names)
         values: dict[str, float] = {}
         deadline = time.monotonic() + timeout_s
+        asked = 0
         last_ask = -1e9
         while wanted - values.keys() and time.monotonic() < deadline:
             if time.monotonic() - last_ask > retry_s:
+                if asked == retries:
+                    break
+                asked += 1
                 last_ask = time.monotonic()
-                for name in wanted - values.keys():
+                for name in sorted(wanted - values.keys()):
                     self.send(self.conn.mav.param_request_read_encode(
                         self.target_system, self.target_component, name.encode(), -1))
             for msg in self.poll(0.05):

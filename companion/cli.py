@@ -1,0 +1,91 @@
+"""The ``companion`` command: fly the adaptive loops on a MAVLink autopilot.
+
+    companion --connect udpin:0.0.0.0:14550 --controller c172p.toml [--law ir_mrac]
+
+A user's mistake (a bad connection string, a bad controller or schedule file, no vehicle) is
+one line on stderr and exit code 2. SIGINT and SIGTERM disengage, release every channel and
+close the tlog.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from importlib import resources
+from pathlib import Path
+
+from .config import ConfigError
+from .controller_config import load_controller
+from .lateral import LAWS
+from .link import Link, LinkError, load_signing_key
+from .loop import Companion
+from .schedule import CommandSchedule
+
+DESIGNS = Path(str(resources.files("companion") / "designs"))
+
+
+def controller_path(name: str) -> Path:
+    """A controller file by path, or by name among the shipped designs (``c172p``)."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = DESIGNS / (name if name.endswith(".toml") else f"{name}.toml")
+    if shipped.is_file():
+        return shipped
+    raise ConfigError(name, "(file)", f"a controller file or one of the shipped designs in "
+                      f"{DESIGNS}: {', '.join(sorted(p.stem for p in DESIGNS.glob('*.toml')))}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="companion", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--connect", default="udpin:0.0.0.0:14550",
+                   help="pymavlink connection string (udpin:, udpout:, tcp:, serial device)")
+    p.add_argument("--controller", default="c172p", help="controller TOML (or a shipped name)")
+    p.add_argument("--law", choices=LAWS, help="lateral law (default: the controller file's)")
+    p.add_argument("--schedule", help="scenario TOML whose [[command]] table to fly")
+    p.add_argument("--no-longitudinal", action="store_true",
+                   help="fly only the lateral loop (throttle and elevator left alone)")
+    p.add_argument("--tlog", help="telemetry log of every message in and out")
+    p.add_argument("--sysid", type=int, default=255, help="our MAVLink sysid (= SYSID_MYGCS)")
+    p.add_argument("--compid", type=int, default=191, help="our component id")
+    p.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or passphrase)")
+    p.add_argument("--duration-s", type=float, help="stop after this vehicle time")
+    p.add_argument("--connect-timeout-s", type=float, default=30.0)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    companion = None
+    try:
+        config = load_controller(controller_path(args.controller))
+        if args.law:
+            config = config.with_law(args.law)
+        schedule = CommandSchedule.from_file(args.schedule) if args.schedule else None
+        key = load_signing_key(args.signing_key) if args.signing_key else None
+        link = Link(args.connect, sysid=args.sysid, compid=args.compid, signing_key=key,
+                    tlog_path=args.tlog)
+        companion = Companion(link, config, schedule=schedule,
+                              longitudinal=not args.no_longitudinal)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: companion.request_stop())
+        companion.connect(args.connect_timeout_s)
+        companion.run(args.duration_s)
+        return 0
+    except (ConfigError, LinkError, OSError, ValueError) as exc:
+        print(f"companion: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        if companion is not None:
+            companion.link.close()
+            if companion.latency_us:
+                lat = sorted(companion.latency_us)
+                print(f"companion: {companion.frames} frames, loop latency median "
+                      f"{lat[len(lat) // 2]:.0f} us, p99 {lat[int(len(lat) * 0.99)]:.0f} us",
+                      file=sys.stderr)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,264 @@
+"""The companion's loop: telemetry in, one control frame per ATTITUDE, overrides out.
+
+At connect: wait for the autopilot's heartbeat, read SYSID_MYGCS, RC_OVERRIDE_TIME, RCMAP_*,
+RCn_* and SERVOn_* (a SYSID_MYGCS different from our sysid is said loudly: ArduPilot would
+ignore every override), and request the streams the loops need with SET_MESSAGE_INTERVAL.
+
+Each ATTITUDE from the vehicle is one frame: the supervisor decides whether we fly; engaged, the
+``FlightController`` (built afresh at every engagement) computes the surfaces from the latest
+telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
+RC_CHANNELS_OVERRIDE goes out at once. Disengaged (stale telemetry, envelope, non-finite
+number, pilot switch, mode, disarm, signal), every channel is released (0) for a few frames.
+Engage and disengage are announced in STATUSTEXT (and so in the tlog) with the reason.
+
+Commands come from the scenario's schedule (tests) or from the ground, addressed to our
+sysid/compid: SET_ATTITUDE_TARGET (bank = the quaternion's roll; sideslip = its yaw angle, a
+convention of this companion, since the message has no sideslip field), MAV_CMD_DO_CHANGE_SPEED
+(airspeed, param2 m/s) and MAV_CMD_DO_CHANGE_ALTITUDE (param1 m), each checked against the
+controller file's [commands] limits and acknowledged (ACCEPTED or DENIED).
+
+Published every frame (NAMED_VALUE_FLOAT, names of at most 10 characters; see ``PUBLISHED``)
+and weight vectors as DEBUG_FLOAT_ARRAY, so that one tlog holds the flight and the controller.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from . import link as mavlink_link
+from .actuators import ChannelMap, needed_params
+from .control.validation import NonFiniteError
+from .controller_config import ControllerConfig
+from .core import Commands, FlightController, Measurement
+from .schedule import CommandSchedule
+from .supervisor import Supervisor
+from .telemetry import VehicleState
+
+mavlink = mavlink_link.mavlink
+
+# NAMED_VALUE_FLOAT name -> the internal it carries (documented in the README)
+PUBLISHED = {
+    "lat_phi_r": ("lat.x_r", 3), "lat_bet_r": ("lat.x_r", 0),
+    "lat_e_phi": ("lat.e", 3), "lat_e_bet": ("lat.e", 0),
+    "lat_ua_ad": ("lat.Delta_hat", 0), "lat_ur_ad": ("lat.Delta_hat", 1),
+    "lat_df_a": ("lat.Delta_f", 0), "lat_df_r": ("lat.Delta_f", 1),
+    "lon_Hs": ("lon.H_s", None), "lon_Ls": ("lon.L_s", None),
+    "lon_Hs_r": ("lon.H_s_ref", None), "lon_Ls_r": ("lon.L_s_ref", None),
+    "lon_gam_c": ("lon.gamma_cmd", None), "lon_th_c": ("lon.theta_cmd", None),
+    "lon_dth_n": ("lon.delta_th_nominal", None), "lon_dth_a": ("lon.delta_th_adaptive", None),
+    "lon_de_n": ("lon.delta_e_nominal", None), "lon_de_a": ("lon.delta_e_adaptive", None),
+}
+STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
+RELEASE_FRAMES = 3
+
+
+class Companion:
+    """Connects, then flies frame by frame until stopped."""
+
+    def __init__(self, link: mavlink_link.Link, config: ControllerConfig, *,
+                 schedule: CommandSchedule | None = None, longitudinal: bool = True,
+                 say: Callable[[str], None] = print) -> None:
+        self.link = link
+        self.config = config
+        self.schedule = schedule
+        self.longitudinal = longitudinal
+        self.say = say
+        self.state = VehicleState()
+        self.supervisor = Supervisor(config.safety)
+        self.controller: FlightController | None = None
+        self.channels = ChannelMap.from_params({})
+        self.ground = Commands(airspeed_mps=config.longitudinal.model.airspeed_mps,
+                               altitude_m=config.longitudinal.model.altitude_m)
+        self.events: list[tuple[float, str]] = []
+        self.frames = 0
+        self.latency_us: list[float] = []
+        self._release_left = 0
+        self._stop = False
+
+    # --- connection ---------------------------------------------------------------------
+
+    def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
+        link = self.link
+        link.wait_vehicle(timeout_s)
+        params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
+                                  timeout_s=min(10.0, timeout_s))
+        mygcs = params.get("SYSID_MYGCS")
+        if mygcs is None:
+            self._announce("vehicle did not report SYSID_MYGCS: overrides may be ignored",
+                           mavlink.MAV_SEVERITY_WARNING)
+        elif int(mygcs) != link.sysid:
+            self._announce(f"SYSID_MYGCS={int(mygcs)} but companion sysid={link.sysid}: "
+                           "ArduPilot will ignore our overrides", mavlink.MAV_SEVERITY_CRITICAL)
+        self.channels = ChannelMap.from_params(params)
+        for name in STREAMS:
+            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
+                                      self.config.rate_hz)
+        link.set_message_interval(mavlink.MAVLINK_MSG_ID_RC_CHANNELS, 10.0)
+        return params
+
+    # --- running ------------------------------------------------------------------------
+
+    def request_stop(self) -> None:
+        """Safe from a signal handler: the loop ends at its next iteration."""
+        self._stop = True
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Fly until stopped or until ``duration_s`` of vehicle time has passed."""
+        link = self.link
+        try:
+            while not self._stop:
+                link.heartbeat_if_due()
+                messages = link.poll(0.02)
+                now = time.monotonic()
+                attitude = False
+                for msg in messages:
+                    attitude |= self._receive(msg, now) == "ATTITUDE"
+                if attitude:
+                    self._frame(now)
+                elif self.supervisor.engaged:
+                    self._check_only(now)
+                if duration_s is not None and self.vehicle_time() >= duration_s:
+                    break
+        finally:
+            event = self.supervisor.stop()
+            if event:
+                self._announce(event)
+            self._release(RELEASE_FRAMES)
+
+    def vehicle_time(self) -> float:
+        """Vehicle time in seconds (ATTITUDE.time_boot_ms): the clock of the scenario's
+        command schedule, the same as the plant's fault schedule."""
+        return self.state.vehicle_time_ms / 1000.0
+
+    def _receive(self, msg, now: float) -> str | None:
+        if msg.get_type() in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
+            self._ground_command(msg)
+            return None
+        if (msg.get_srcSystem(), msg.get_srcComponent()) != (self.link.target_system,
+                                                             self.link.target_component):
+            return None
+        return self.state.update(msg, now)
+
+    def _check_only(self, now: float) -> None:
+        """Between frames: notice stale telemetry even when no ATTITUDE arrives."""
+        event = self.supervisor.update(self.state, now)
+        if event:
+            self._on_event(event)
+
+    def _frame(self, t_rx: float) -> None:
+        self.frames += 1
+        event = self.supervisor.update(self.state, t_rx)
+        if event:
+            self._on_event(event)
+        if not self.supervisor.engaged:
+            self._release()
+            return
+        try:
+            surfaces = self.controller.step(self._measurement(), self._commands())
+        except NonFiniteError as exc:
+            self._on_event(self.supervisor.update(self.state, t_rx, finite=False) or "")
+            self.say(f"companion: {exc}")
+            self._release()
+            return
+        self.link.rc_override(self.channels.override_channels(surfaces))
+        latency = (time.monotonic() - t_rx) * 1e6
+        self.latency_us.append(latency)
+        self._publish(latency)
+
+    def _on_event(self, event: str) -> None:
+        if not event:
+            return
+        if event == "ENGAGED":
+            self.controller = FlightController(self.config, longitudinal=self.longitudinal)
+            self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
+                                  airspeed_mps=self.state.airspeed,
+                                  altitude_m=self.state.alt_msl)
+        else:
+            self._release_left = RELEASE_FRAMES
+        self._announce(event)
+
+    def _release(self, frames: int | None = None) -> None:
+        n = self._release_left if frames is None else frames
+        for _ in range(n):
+            self.link.rc_override(self.channels.override_channels(None))
+        self._release_left = 0
+
+    def _announce(self, text: str, severity: int = mavlink.MAV_SEVERITY_NOTICE) -> None:
+        self.events.append((self.vehicle_time(), text))
+        self.link.statustext(f"companion: {text}", severity)
+        self.say(f"[{self.vehicle_time():8.2f} s] companion: {text}")
+
+    # --- inputs -------------------------------------------------------------------------
+
+    def _measurement(self) -> Measurement:
+        s = self.state
+        return Measurement(roll=s.roll, pitch=s.pitch, p=s.p, q=s.q, r=s.r,
+                           airspeed=s.airspeed, altitude=s.alt_msl, climb=s.climb,
+                           alpha=s.alpha, beta=s.beta,
+                           applied=self.channels.applied(s.servo_pwm))
+
+    def _commands(self) -> Commands:
+        if self.schedule is not None:
+            return self.schedule.at(self.vehicle_time(), replace(
+                self.ground, airspeed_mps=self.config.longitudinal.model.airspeed_mps,
+                altitude_m=self.config.longitudinal.model.altitude_m))
+        return self.ground
+
+    def _ground_command(self, msg) -> None:
+        if msg.target_system != self.link.sysid or msg.target_component not in (
+                self.link.compid, 0):
+            return
+        lim = self.config.commands
+        if msg.get_type() == "SET_ATTITUDE_TARGET":
+            w, x, y, z = msg.q
+            bank = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+            slip = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+            if not (abs(bank) <= math.radians(lim.max_bank_deg)
+                    and abs(slip) <= math.radians(lim.max_sideslip_deg)):
+                self._announce(f"refused bank {math.degrees(bank):.0f} / sideslip "
+                               f"{math.degrees(slip):.0f} deg", mavlink.MAV_SEVERITY_WARNING)
+                return
+            self.ground = replace(self.ground, bank_rad=bank, sideslip_rad=slip)
+            return
+        cmd, result = msg.command, mavlink.MAV_RESULT_DENIED
+        if cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            speed = msg.param2
+            if msg.param1 in (0, 1) and lim.min_airspeed_mps <= speed <= lim.max_airspeed_mps:
+                self.ground = replace(self.ground, airspeed_mps=float(speed))
+                result = mavlink.MAV_RESULT_ACCEPTED
+        elif cmd == mavlink.MAV_CMD_DO_CHANGE_ALTITUDE:
+            if lim.min_altitude_m <= msg.param1 <= lim.max_altitude_m:
+                self.ground = replace(self.ground, altitude_m=float(msg.param1))
+                result = mavlink.MAV_RESULT_ACCEPTED
+        else:
+            result = mavlink.MAV_RESULT_UNSUPPORTED
+        self.link.command_ack(cmd, result, msg.get_srcSystem(), msg.get_srcComponent())
+
+    # --- publishing ---------------------------------------------------------------------
+
+    def _publish(self, latency_us: float) -> None:
+        t_ms = self.state.vehicle_time_ms
+        internals = self.controller.internals()
+        link = self.link
+        for name, (key, index) in PUBLISHED.items():
+            value = internals.get(key)
+            if value is None:
+                continue
+            v = float(value if index is None else np.asarray(value).ravel()[index])
+            if math.isfinite(v):
+                link.named_value_float(t_ms, name, v)
+        c = self._commands()
+        for name, v in (("lat_phi_c", c.bank_rad), ("lat_bet_c", c.sideslip_rad),
+                        ("lon_V_c", c.airspeed_mps), ("lon_h_c", c.altitude_m),
+                        ("loop_us", latency_us), ("engaged", 1.0)):
+            link.named_value_float(t_ms, name, float(v))
+        W = internals.get("lat.W_hat")
+        if W is not None:
+            W = np.asarray(W)
+            for j in range(W.shape[1]):
+                link.debug_float_array(t_ms * 1000, "lat_W", j, W[:, j].tolist())
