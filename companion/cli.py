@@ -18,7 +18,7 @@ from pathlib import Path
 from .config import ConfigError
 from .controller_config import load_controller
 from .lateral import LAWS
-from .link import Link, LinkError, load_signing_key
+from .link import Link, LinkError, load_signing_key, parse_connection
 from .loop import Companion
 from .schedule import CommandSchedule
 
@@ -60,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     companion = None
     try:
+        parse_connection(args.connect)
         config = load_controller(controller_path(args.controller))
         if args.law:
             config = config.with_law(args.law)

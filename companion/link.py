@@ -167,6 +167,7 @@ class Link:
             self.bad_frames += 1
             return
         self.received += 1
+        msg.t_rx = time.monotonic()  # receipt time: freshness is judged from it
         if self.tlog is not None:
             self.tlog.write(msg.get_msgbuf())
         if (msg.get_type() == "HEARTBEAT" and self.target_system == 0

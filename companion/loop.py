@@ -142,7 +142,7 @@ class Companion:
         if (msg.get_srcSystem(), msg.get_srcComponent()) != (self.link.target_system,
                                                              self.link.target_component):
             return None
-        return self.state.update(msg, now)
+        return self.state.update(msg, getattr(msg, "t_rx", now))
 
     def _check_only(self, now: float) -> None:
         """Between frames: notice stale telemetry even when no ATTITUDE arrives."""

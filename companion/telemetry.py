@@ -62,6 +62,8 @@ class VehicleState:
         kind = msg.get_type()
         if kind not in SOURCES:
             return None
+        if kind == "ATTITUDE":
+            self.vehicle_time_ms = msg.time_boot_ms  # the clock stays valid with a bad field
         for name in _FIELDS.get(kind, ()):
             value = getattr(msg, name)
             if not math.isfinite(value):
@@ -79,7 +81,6 @@ class VehicleState:
     def _attitude(self, m) -> None:
         self.roll, self.pitch, self.yaw = m.roll, m.pitch, m.yaw
         self.p, self.q, self.r = m.rollspeed, m.pitchspeed, m.yawspeed
-        self.vehicle_time_ms = m.time_boot_ms
 
     def _vfr_hud(self, m) -> None:
         self.airspeed, self.groundspeed = m.airspeed, m.groundspeed

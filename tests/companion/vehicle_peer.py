@@ -1,0 +1,67 @@
+"""A scripted MAVLink vehicle for the companion's tests (run as a separate process).
+
+It speaks like ArduPlane where the companion looks (heartbeat armed in MANUAL, the five
+telemetry streams at 50 Hz, PARAM_VALUE answers) and records what the companion sends:
+    python vehicle_peer.py PORT SYSID_MYGCS SECONDS NAN_FROM_S OUT.json
+From NAN_FROM_S on, ATTITUDE carries a NaN roll. It also plays a ground station (sysid 255,
+compid 190) sending DO_CHANGE_SPEED 30 m/s (allowed) and 500 m/s (refused) to the companion.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+
+port, mygcs, seconds, nan_from, out = (int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]),
+                                       float(sys.argv[4]), sys.argv[5])
+veh = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1,
+                                 source_component=1, dialect="ardupilotmega")
+gcs = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255,
+                                 source_component=190, dialect="ardupilotmega")
+M = mavutil.mavlink
+params = {"SYSID_MYGCS": float(mygcs), "RC_OVERRIDE_TIME": 3.0}
+record = {"overrides": [], "acks": [], "statustext": []}
+t0 = time.monotonic()
+k = 0
+sent_speed = False
+while time.monotonic() - t0 < seconds:
+    t = k * 0.02
+    ms = int(t * 1000)
+    veh.mav.heartbeat_send(M.MAV_TYPE_FIXED_WING, M.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                           M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_SAFETY_ARMED,
+                           0, M.MAV_STATE_ACTIVE)
+    roll = math.nan if t >= nan_from else 0.05
+    veh.mav.attitude_send(ms, roll, 0.05, 0.0, 0.0, 0.0, 0.0)
+    veh.mav.vfr_hud_send(50.0, 50.0, 0, 60, 1000.0, 0.0)
+    veh.mav.aoa_ssa_send(ms * 1000, 3.0, 0.0)
+    veh.mav.global_position_int_send(ms, 0, 0, 1000000, 900000, 0, 0, 0, 0)
+    veh.mav.servo_output_raw_send(ms * 1000, 0, 1500, 1450, 1600, 1500, 0, 0, 0, 0)
+    if t > 0.5 and not sent_speed:
+        sent_speed = True
+        for speed in (30.0, 500.0):
+            gcs.mav.command_long_send(255, 191, M.MAV_CMD_DO_CHANGE_SPEED, 0, 0, speed, -1,
+                                      0, 0, 0, 0)
+    deadline = t0 + (k + 1) * 0.02
+    while time.monotonic() < deadline:
+        for conn in (veh, gcs):
+            msg = conn.recv_match(blocking=False)
+            if msg is None:
+                continue
+            kind = msg.get_type()
+            if kind == "PARAM_REQUEST_READ" and msg.param_id in params:
+                veh.mav.param_value_send(msg.param_id.encode(), params[msg.param_id], 9, 2, 0)
+            elif kind == "RC_CHANNELS_OVERRIDE" and conn is veh:
+                record["overrides"].append([time.monotonic() - t0, t] + [
+                    getattr(msg, f"chan{i}_raw") for i in range(1, 9)])
+            elif kind == "COMMAND_ACK" and conn is gcs:
+                record["acks"].append([msg.command, msg.result])
+            elif kind == "STATUSTEXT":
+                record["statustext"].append([t, msg.text])
+        time.sleep(0.001)
+    k += 1
+with open(out, "w") as f:
+    json.dump(record, f)
