@@ -13,4 +13,6 @@ EXAMPLES: dict[str, str] = {
     "cg-second-order": "mission.examples.cg_second_order",
     "cg-third-order": "mission.examples.cg_third_order",
     "tecs": "mission.examples.tecs",
+    "f4-lateral": "mission.examples.f4_lateral",
+    "lateral-lpv": "mission.examples.lateral_lpv",
 }
