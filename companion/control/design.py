@@ -6,6 +6,7 @@ left pseudo-inverses, a D with B^T D = 0 (5.1), the CCF transform (7.3.1), and t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -171,8 +172,9 @@ class Design:
     def q(self) -> int:
         return self.K_r.shape[1]
 
-    @property
+    @cached_property
     def B_pinv(self) -> np.ndarray:
+        """B^+ (Eq 2.13), computed once."""
         return left_pinv(self.B)
 
     def nominal(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
