@@ -21,6 +21,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--only", nargs="+", metavar="NAME", help="examples to run (default all)")
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.set_defaults(func=_reproduce)
+    from .design import add_design_parser
+
+    add_design_parser(sub)
     return parser
 
 
