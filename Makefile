@@ -8,6 +8,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
+	@# MAVProxy for the review test of a MAVProxy tlog; without its GUI dependencies (vtk,
+	@# opencv: ~850 MB), which its daemon mode does not use
+	$(BIN)/pip install --quiet --no-deps MAVProxy==1.8.75
+	$(BIN)/pip install --quiet pynmeagps defusedxml pyserial
 	touch $(STAMP)
 
 .PHONY: install run test lint bench
@@ -17,6 +21,8 @@ run: $(STAMP)
 	$(BIN)/mission reproduce --out runs/reproduce
 
 test: $(STAMP)
+	@# the review's browser test renders a report in Debian's Chromium (CI: root installs it)
+	bash scripts/install-chromium.sh || echo "chromium not installed: the browser test skips"
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q
 

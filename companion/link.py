@@ -198,10 +198,14 @@ class Link:
         deadline = time.monotonic() + timeout_s
         asked = 0
         last_ask = -1e9
+        answered_before = -1
         while wanted - values.keys() and time.monotonic() < deadline:
             if time.monotonic() - last_ask > retry_s:
-                if asked == retries:
+                # stop after ``retries`` rounds, or once a round brought nothing new: the
+                # vehicle does not have the rest (ArduPilot answers unknown names with silence)
+                if asked == retries or (asked and len(values) == answered_before):
                     break
+                answered_before = len(values)
                 asked += 1
                 last_ask = time.monotonic()
                 for name in sorted(wanted - values.keys()):

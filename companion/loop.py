@@ -79,6 +79,7 @@ class Companion:
         self.latency_us: list[float] = []
         self._release_left = 0
         self._stop = False
+        self._last_frame_ms: int | None = None
 
     # --- connection ---------------------------------------------------------------------
 
@@ -115,12 +116,14 @@ class Companion:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
-                attitude = False
+                framed = False
                 for msg in messages:
-                    attitude |= self._receive(msg, now) == "ATTITUDE"
-                if attitude:
-                    self._frame(now)
-                elif self.supervisor.engaged:
+                    # a frame at each new ATTITUDE, with what was folded in before it: the same
+                    # data whatever the batching of the reads (lockstep runs repeat exactly)
+                    if self._receive(msg, now) == "ATTITUDE" and self._new_frame():
+                        self._frame(getattr(msg, "t_rx", now))
+                        framed = True
+                if not framed and self.supervisor.engaged:
                     self._check_only(now)
                 if duration_s is not None and self.vehicle_time() >= duration_s:
                     break
@@ -144,11 +147,22 @@ class Companion:
             return None
         return self.state.update(msg, getattr(msg, "t_rx", now))
 
+    def _new_frame(self) -> bool:
+        """False for an ATTITUDE whose time stamp is not newer than the last frame flown (a
+        vehicle repeating its frame-0 telemetry while it waits for us)."""
+        t_ms = self.state.vehicle_time_ms
+        if self._last_frame_ms is not None and t_ms <= self._last_frame_ms:
+            return False
+        self._last_frame_ms = t_ms
+        return True
+
     def _check_only(self, now: float) -> None:
-        """Between frames: notice stale telemetry even when no ATTITUDE arrives."""
+        """Between frames: notice stale telemetry even when no ATTITUDE arrives, and release
+        at once (not at the next frame, which may never come)."""
         event = self.supervisor.update(self.state, now)
         if event:
             self._on_event(event)
+            self._release()
 
     def _frame(self, t_rx: float) -> None:
         self.frames += 1
@@ -157,6 +171,7 @@ class Companion:
             self._on_event(event)
         if not self.supervisor.engaged:
             self._release()
+            self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
             return
         try:
             surfaces = self.controller.step(self._measurement(), self._commands())

@@ -22,8 +22,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.set_defaults(func=_reproduce)
     from .design import add_design_parser
+    from .fly import add_fly_parser
+    from .review.cli import add_review_parser
 
     add_design_parser(sub)
+    add_fly_parser(sub)
+    add_review_parser(sub)
     return parser
 
 

@@ -14,6 +14,20 @@ Telemetry time stamps are the frame time ``k / rate_hz`` (not wall time) in ever
 that the same inputs give the same flight and the same log in real time, speed-up and lockstep.
 ``request_stop`` (from a signal handler) ends the loop at the next frame boundary; the truth log is
 flushed every second of sim time and closed on exit, so nothing already written is lost.
+
+``wait_for_companion_s`` (deterministic starts): before frame 1 the bridge holds at frame 0,
+servicing the link and re-sending the heartbeat and every stream due at frame 0, until the
+first accepted RC_CHANNELS_OVERRIDE arrives or the wait runs out (then it goes on as without it).
+The number of frames flown before the companion answers is then zero, whatever the wall time.
+Re-sends: every ``HOLD_RESEND_S`` (0.2 s wall) until a peer has sent anything (a udpin peer that
+binds late hears frame 0; it cannot speak first); then at once (but 0.2 s apart) when the
+stream intervals changed (the companion asked for its streams: they are due at frame 0), and
+otherwise only every ``HOLD_IDLE_RESEND_S`` (1 s), so that a companion building its controller
+on the frame that engaged it (170 ms measured under load) is not sent frame 0 again before it
+answered (it would fly frame 0 twice, and its answer to the repeat would pace frame 2). In a
+re-send ATTITUDE, the message a companion frames on, goes last, after the rest of frame 0: a
+companion that frames on ATTITUDE finds the frame complete and fresh, however far apart the
+re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
 """
 
 from __future__ import annotations
@@ -25,7 +39,7 @@ from pathlib import Path
 from typing import IO
 
 from plant_bridge.aircraft import AircraftPlant, AircraftState
-from plant_bridge.autopilot_face import AutopilotFace
+from plant_bridge.autopilot_face import AutopilotFace, mavlink
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
 
@@ -42,6 +56,9 @@ class RunSummary:
     counters: dict[str, int] = field(default_factory=dict)
     overruns: int = 0
     lockstep_timeouts: int = 0
+    companion_wait_s: float = 0.0
+    """Wall time held at frame 0 waiting for the companion (``wait_for_companion_s``)."""
+    companion_arrived: bool = False
 
     @property
     def real_time_factor(self) -> float:
@@ -81,6 +98,15 @@ class TruthLog:
             self._fh = None
 
 
+HOLD_RESEND_S = 0.2
+"""Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
+HOLD_IDLE_RESEND_S = 1.0
+"""Wall seconds between re-sends of frame 0 once a peer has spoken (streams unchanged)."""
+FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
+"""The message a companion runs its frame on: re-sent last during the hold."""
+_NOT_DUE_US = 1 << 62
+
+
 class Bridge:
     """Runs the fake vehicle until ``duration_s`` of sim time or ``request_stop``."""
 
@@ -93,6 +119,7 @@ class Bridge:
         schedule: FaultSchedule | None = None,
         truth_log: TruthLog | None = None,
         duration_s: float | None = None,
+        wait_for_companion_s: float = 0.0,
     ) -> None:
         rate = clock.rate_hz
         sim_rate = 1.0 / plant.dt_s
@@ -104,6 +131,9 @@ class Bridge:
         self.schedule = schedule
         self.truth_log = truth_log
         self.duration_s = duration_s
+        if not wait_for_companion_s >= 0.0:
+            raise ValueError(f"wait_for_companion_s must be >= 0, got {wait_for_companion_s}")
+        self.wait_for_companion_s = float(wait_for_companion_s)
         self.rate_hz = rate
         self.steps_per_frame = sim_rate / rate
         self._stop = False
@@ -126,6 +156,8 @@ class Bridge:
         wall0 = time.monotonic()
         state: AircraftState = plant.state()
         face.publish(state, self.frame_time(self.frame))
+        if self.wait_for_companion_s > 0.0:
+            self._hold_for_companion(state)
         clock.start()
         flush_every = max(1, int(self.rate_hz))
         try:
@@ -165,6 +197,48 @@ class Bridge:
             s.overruns = getattr(clock, "overruns", 0)
             s.lockstep_timeouts = getattr(clock, "timeouts", 0)
         return self.summary
+
+    def _hold_for_companion(self, state: AircraftState) -> None:
+        """Hold at frame 0 until an accepted override, the wait's end or a stop request."""
+        face = self.face
+        t0 = time.monotonic()
+        end = t0 + self.wait_for_companion_s
+        accepted0 = face.counters.overrides_accepted
+        heard0 = face.counters.messages
+
+        def streams() -> list[dict[int, int]]:
+            return [dict(link.intervals_us) for link in face.links]
+
+        sent_streams = streams()
+        last_resend = t0
+        while not self._stop:
+            now = time.monotonic()
+            if face.counters.overrides_accepted > accepted0:
+                self.summary.companion_arrived = True
+                break  # answers_since_publish > 0: frame 1 starts at once
+            if now >= end:
+                break
+            since = now - last_resend
+            heard = face.counters.messages > heard0
+            if since >= HOLD_IDLE_RESEND_S or (since >= HOLD_RESEND_S and (
+                    not heard or streams() != sent_streams)):
+                last_resend = now
+                sent_streams = streams()
+                self._resend_frame_zero(state)
+            face.poll(max(0.0, min(0.05, end - now)))
+        self.summary.companion_wait_s = time.monotonic() - t0
+
+    def _resend_frame_zero(self, state: AircraftState) -> None:
+        """Everything scheduled is due again at frame 0: first all but ATTITUDE, then it."""
+        face = self.face
+        for link in face.links:
+            for msgid in link.intervals_us:
+                link.next_due_us[msgid] = _NOT_DUE_US if msgid == FRAME_MESSAGE else 0
+        face.publish(state, self.frame_time(0))
+        for link in face.links:
+            if FRAME_MESSAGE in link.intervals_us:
+                link.next_due_us[FRAME_MESSAGE] = 0
+        face.publish(state, self.frame_time(0))
 
     def _row(self, t_s: float, controls: object) -> dict[str, float | int | str]:
         face = self.face

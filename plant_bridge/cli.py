@@ -4,6 +4,12 @@
                  [--clock realtime|lockstep|speedup=N] [--airspeed-mps 50 --altitude-m 1000
                  --heading-deg 0] [--rate-hz 50] [--sim-rate-hz 120] [--scenario faults.toml]
                  [--signing-key FILE] [--truth-log FILE] [--duration-s S] [--seed N]
+                 [--wait-for-companion-s S]
+
+``--wait-for-companion-s S`` holds the sim at frame 0 (re-sending heartbeat and frame-0
+telemetry: every 0.2 s until a peer speaks, then on its stream requests or every 1 s) until the
+first accepted RC_CHANNELS_OVERRIDE or S seconds, so that a lockstep run starts when the
+companion does (deterministic).
 
 A user's mistake (bad argument, connection string, scenario, key file, aircraft that does not
 trim) ends with one line on stderr and exit code 2. SIGINT and SIGTERM end the run at the next
@@ -63,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("MANUAL", "FBWA"), default="MANUAL",
                    help="mode at start (ArduPlane boots in MANUAL)")
     p.add_argument("--armed", action="store_true", help="start armed (ArduPlane boots disarmed)")
+    p.add_argument("--wait-for-companion-s", type=_finite("wait", 0), default=0.0, metavar="S",
+                   help="hold at frame 0 until the first accepted RC override or S seconds "
+                        "(0: no hold)")
     return p
 
 
@@ -141,7 +150,8 @@ def _run(args: argparse.Namespace, stop: _Stop) -> int:
                              start_mode=MODE_FBWA if args.mode == "FBWA" else MODE_MANUAL)
         log = TruthLog(args.truth_log) if args.truth_log else None
         bridge = Bridge(plant, face, clock, schedule=schedule, truth_log=log,
-                        duration_s=args.duration_s)
+                        duration_s=args.duration_s,
+                        wait_for_companion_s=args.wait_for_companion_s)
     except ValueError as e:
         if face is not None:
             face.close()
@@ -159,7 +169,10 @@ def _run(args: argparse.Namespace, stop: _Stop) -> int:
     sys.stderr.write(
         f"{PROG}: {summary.frames} frames, {summary.sim_time_s:.2f} s sim in "
         f"{summary.wall_time_s:.2f} s wall (x{summary.real_time_factor:.2f}), "
-        f"{summary.overruns} overruns, {summary.lockstep_timeouts} lockstep timeouts\n")
+        f"{summary.overruns} overruns, {summary.lockstep_timeouts} lockstep timeouts"
+        + (f", held {summary.companion_wait_s:.2f} s at frame 0 "
+           f"({'companion answered' if summary.companion_arrived else 'no companion'})"
+           if args.wait_for_companion_s > 0 else "") + "\n")
     sys.stderr.write(f"{PROG}: counters {json.dumps(summary.counters, sort_keys=True)}\n")
     return 0
 
