@@ -33,9 +33,9 @@ Discretization and decisions:
   phi this leaves Delta_f(t0) = 0 while W^T phi_f(t0) = W_bias (x_f' = 0 at t0 but x' != 0);
   the inconsistency decays as exp(-omega_f t) and its trace in M fades as Phi grows.
 
-Chapter 7 (B = B0 Lambda, Eq 7.21) replaces the two update laws: ``_update_matched`` and
-``_update_unmatched`` are the override points; the reference models, filters and governor
-interface (``command_governor.BlockGovernor`` for Eq 7.30) are reused as they are.
+Chapter 7 (B = B0 Lambda, Eq 7.21, ``cg_mrac_lateral.LateralCGMRAC``) has its own filters
+and update laws and shares the rest through ``GovernedReferenceLaw``: the ideal and auxiliary
+reference models and the governor interface (``command_governor.BlockGovernor`` for Eq 7.30).
 """
 
 from __future__ import annotations
@@ -50,15 +50,9 @@ from .command_governor import CommandGovernor
 from .design import Design, left_pinv, null_complement
 from .filters import FilterBank
 from .law import Internals, Law, ReferenceModel
+from .learning_rate import gain_matrix, information_step, rank_one_solve
 from .projection import ProjectionBound, projected_step
-from .validation import require_finite, require_positive, require_spd
-
-
-def _learning_rate(name: str, value, size: int) -> np.ndarray:
-    M = np.eye(size) * float(value) if np.isscalar(value) else np.asarray(value, float)
-    if M.shape != (size, size):
-        raise ValueError(f"{name} must be a scalar or {size}x{size}, got shape {M.shape}")
-    return require_spd(name, M)
+from .validation import require_finite, require_positive
 
 
 @dataclass(frozen=True)
@@ -124,7 +118,52 @@ class AuxiliaryReferenceModel:
         return self.x_m
 
 
-class CGMRAC(Law):
+class GovernedReferenceLaw(Law):
+    """What chapters 5 and 7 share: the ideal reference model (Eq 5.3 / 7.7), the auxiliary
+    one (Eq 5.4 / 7.13) and the governor's z, with e = x_m - x and e_m = x_r - x_m.
+
+    A subclass keeps ``_delta_u_hat`` (D Delta_u's estimate at the latest sample) current and
+    calls ``_reset_references`` at t0 and ``_advance_references`` once the interval's
+    estimates and filters are done: the auxiliary model sees r + z held and
+    [Delta_u_hat; x] linear over the interval (its start stored by the previous call)."""
+
+    def _init_references(self, design: Design, D: np.ndarray, governor: CommandGovernor,
+                         k_lambda: float, dt: float) -> None:
+        self.governor = governor
+        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
+        self.auxiliary = AuxiliaryReferenceModel(design.A_r, design.B_r, D, k_lambda, dt)
+        self.z = np.zeros(design.q)
+        self._r_prev = np.zeros(design.q)
+        self._v_prev = np.zeros(D.shape[1] + design.n)  # [Delta_u_hat; x] at the last sample
+        self._e = np.zeros(design.n)
+        self._e_m = np.zeros(design.n)
+
+    def _reset_references(self, x: np.ndarray, r: np.ndarray) -> None:
+        self.reference.reset(x)
+        self.auxiliary.reset(x)
+        self.governor.reset(self._delta_u_hat)
+        self._r_prev = r
+        self._v_prev = np.concatenate([self._delta_u_hat, x])
+        self._e = np.zeros(self.n)
+        self._e_m = np.zeros(self.n)
+
+    def _advance_references(self, x: np.ndarray, r: np.ndarray) -> None:
+        v1 = np.concatenate([self._delta_u_hat, x])
+        self.auxiliary.advance(self._r_prev + self.z, self._v_prev, v1)
+        self.reference.advance(self._r_prev)
+        self.governor.update(self._delta_u_hat)
+        self._r_prev = r
+        self._v_prev = v1
+        self._e = self.auxiliary.x_m - x
+        self._e_m = self.reference.x_r - self.auxiliary.x_m
+
+    def _governor_command(self) -> np.ndarray:
+        """z from the governor (5.5) with the current e_m, e and Delta_u_hat."""
+        self.z = self.governor.command(self._e_m, self._e, self._delta_u_hat)
+        return self.z
+
+
+class CGMRAC(GovernedReferenceLaw):
     """CG-MRAC of chapter 5 (Theorem 5.1 with the governor of 5.5).
 
     ``basis`` is phi (known structure of the matched uncertainty), ``unmatched_basis`` psi
@@ -167,28 +206,21 @@ class CGMRAC(Law):
                              f"{gains.k_lambda}")
         if abs(governor.dt - dt) > 1e-12:
             raise ValueError(f"governor dt {governor.dt} != law dt {dt}")
-        self.governor = governor
+        self._init_references(design, D, governor, gains.k_lambda, dt)
         s, su = basis.size, unmatched_basis.size
-        self.Gamma_inv = np.linalg.inv(_learning_rate("Gamma", gains.Gamma, s))
-        self.Gamma_u = _learning_rate("Gamma_u", gains.Gamma_u, su)
+        self.Gamma_inv = np.linalg.inv(gain_matrix("Gamma", gains.Gamma, s))
+        self.Gamma_u = gain_matrix("Gamma_u", gains.Gamma_u, su)
         self.PB = design.P @ design.B
         self.PD = design.P @ D
-        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
-        self.auxiliary = AuxiliaryReferenceModel(design.A_r, design.B_r, D, gains.k_lambda, dt)
         self.filters = FilterBank(gains.omega_f, dt, with_psi=True)
         self.W_hat = np.zeros((s, m)) if W0 is None else self._weights("W0", W0, (s, m))
         self.W_u_hat = (np.zeros((su, self.mu)) if W_u0 is None
                         else self._weights("W_u0", W_u0, (su, self.mu)))
         self.Phi = np.zeros((s, s))
         self.M = np.zeros((s, m))
-        self.z = np.zeros(design.q)
-        self._r_prev = np.zeros(design.q)
-        self._x_prev = np.zeros(n)
         self._phi = np.zeros(s)
         self._psi = np.zeros(su)
         self._delta_u_hat = np.zeros(self.mu)
-        self._e = np.zeros(n)
-        self._e_m = np.zeros(n)
         self._delta_f = np.zeros(m)
         self._delta_uf = np.zeros(self.mu)
 
@@ -216,64 +248,48 @@ class CGMRAC(Law):
     # --- Law interface -----------------------------------------------------------------------
 
     def _initialize(self, x, r, u0) -> None:
-        self.reference.reset(x)
-        self.auxiliary.reset(x)
         self._sample(x)
         self.filters.reset(x, u0, r, self._phi, self._psi)
         self._filtered_uncertainties()
-        self.governor.reset(self._delta_u_hat)
-        self._r_prev = r
-        self._x_prev = x
-        self._e = np.zeros(self.n)
-        self._e_m = np.zeros(self.n)
+        self._reset_references(x, r)
 
     def _advance(self, x, r, u_applied) -> None:
-        v0 = np.concatenate([self._delta_u_hat, self._x_prev])
         self._update_matched()
         self._update_unmatched()
         self._sample(x)
         self.filters.update(x, u_applied, r, self._phi, self._psi)
         self._filtered_uncertainties()
-        v1 = np.concatenate([self._delta_u_hat, x])
-        self.auxiliary.advance(self._r_prev + self.z, v0, v1)
-        self.reference.advance(self._r_prev)
-        self.governor.update(self._delta_u_hat)
-        self._r_prev = r
-        self._x_prev = x
-        self._e = self.auxiliary.x_m - x
-        self._e_m = self.reference.x_r - self.auxiliary.x_m
+        self._advance_references(x, r)
 
     def _update_matched(self) -> None:
-        """Eq 5.13 over one sample (gamma_1, gamma_2 terms implicit), then Phi and M."""
+        """Eq 5.13 over one sample (gamma_1, gamma_2 terms implicit), then Phi and M.
+
+        Eq 5.13 is Eq 3.4 with e = x_m - x: the same step as IR-MRAC
+        (``learning_rate.information_step``)."""
         g = self.gains
         phi_f, dphi_f = self.filters.phi.value, self.filters.phi.rate
-        d_tilde = self._delta_f - self.W_hat.T @ phi_f
-        R = ((g.gamma_m * dphi_f + g.gamma_1 * phi_f)[:, None] * d_tilde[None, :]
-             + g.gamma_2 * (self.M - self.Phi @ self.W_hat)
-             - self._phi[:, None] * (self._e @ self.PB)[None, :])
         ff = phi_f[:, None] * phi_f[None, :]
-        lhs = (self.Gamma_inv + (g.gamma_m + self.dt * g.gamma_1) * ff
-               + (self.dt * g.gamma_2) * self.Phi)
-        self.W_hat = self.W_hat + self.dt * np.linalg.solve(lhs, R)
+        forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
+        self.W_hat = information_step(self.W_hat, self.Gamma_inv, phi_f, dphi_f, self._delta_f,
+                                      self.Phi, self.M, g.gamma_m, g.gamma_1, g.gamma_2,
+                                      self.dt, forcing=forcing, ff=ff)
         self.Phi += self.dt * ff
         self.M += self.dt * phi_f[:, None] * self._delta_f[None, :]
 
     def _update_unmatched(self) -> None:
-        """Eq 5.14 over one sample (mu_1 term implicit, Lemma 3.3 inverse), projected."""
+        """Eq 5.14 over one sample (mu_1 term implicit, Lemma 3.3 inverse), projected:
+        (Gamma_u^-1 + (mu_m + dt mu_1) psi_f psi_f^T) dW_u = dt R(W_u)."""
         g = self.gains
         psi_f, dpsi_f = self.filters.psi.value, self.filters.psi.rate
         du_tilde = self._delta_uf - self.W_u_hat.T @ psi_f
         R = ((g.mu_m * dpsi_f + g.mu_1 * psi_f)[:, None] * du_tilde[None, :]
              - self._psi[:, None] * (self._e @ self.PD)[None, :])
-        c = g.mu_m + self.dt * g.mu_1
-        Gp = self.Gamma_u @ psi_f
-        rate = self.Gamma_u @ R - Gp[:, None] * ((c / (1.0 + c * (psi_f @ Gp))) * (Gp @ R))
+        rate = rank_one_solve(self.Gamma_u, psi_f, g.mu_m + self.dt * g.mu_1, self.Gamma_u @ R)
         self.W_u_hat = projected_step(self.W_u_hat, rate, self.dt, g.W_u_bound)
 
     def _control(self, x, r) -> np.ndarray:
-        self.z = self.governor.command(self._e_m, self._e, self._delta_u_hat)
-        return (self.design.nominal(x, r) - self.W_hat.T @ self._phi
-                + self.design.K_r @ self.z)
+        z = self._governor_command()
+        return self.design.nominal(x, r) - self.W_hat.T @ self._phi + self.design.K_r @ z
 
     def internals(self) -> Internals:
         gov = self.governor.internals()

@@ -71,11 +71,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bases import Basis
-from .cg_mrac import AuxiliaryReferenceModel
-from .command_governor import SecondOrderGovernor
+from .cg_mrac import GovernedReferenceLaw
+from .command_governor import BlockGovernor, GovernorBlock
 from .design import Design, ccf_transform, left_pinv
 from .filters import FirstOrderLowPass
-from .law import Internals, Law, ReferenceModel
+from .law import Internals
+from .learning_rate import rank_one_solve
 from .projection import ProjectionBound, projected_step
 from .validation import require_finite, require_positive
 
@@ -148,21 +149,12 @@ class MappedBasis(Basis):
         return self.inner(self.M @ np.asarray(x, dtype=float))
 
 
-@dataclass(frozen=True)
-class ChainGovernor:
-    """One decoupled subsystem of Eq 7.30: its states, its z entry, its unmatched channel."""
-
-    states: tuple[int, ...]
-    z_index: int
-    channel: int
-    governor: SecondOrderGovernor
-
-
 def decoupled_governors(A_r: np.ndarray, B_r: np.ndarray, D: np.ndarray,
                         gammas: tuple[float, float], Gamma_f: float, k_lambda: float,
-                        dt: float) -> list[ChainGovernor]:
+                        dt: float) -> BlockGovernor:
     """Split (A_r, B_r, D) of Eq 7.29 into decoupled 2-state chains (Eq 7.30), one
-    ``SecondOrderGovernor`` each.
+    ``SecondOrderGovernor`` each with the same gains, composed as a ``BlockGovernor``
+    (its ``blocks`` say which states, z entry and unmatched channel each chain has).
 
     Requires A_r block diagonal with 2x2 blocks, B_r (n x m, n = 2 m) with command j entering
     only block j, and every D column nonzero only in the first state of one block (one column
@@ -179,7 +171,7 @@ def decoupled_governors(A_r: np.ndarray, B_r: np.ndarray, D: np.ndarray,
     if D.shape != (n, m):
         raise ValueError(f"D must be {n} x {m} (one unmatched channel per chain), got {D.shape}")
     scale = max(1.0, float(np.abs(A_r).max()))
-    chains = []
+    blocks = []
     for j in range(m):
         rows = slice(2 * j, 2 * j + 2)
         off = A_r[rows].copy()
@@ -192,12 +184,10 @@ def decoupled_governors(A_r: np.ndarray, B_r: np.ndarray, D: np.ndarray,
         cols = [c for c in range(m) if np.abs(D[rows, c]).max() > _TOL]
         if len(cols) != 1:
             raise ValueError(f"block {j} must be driven by exactly one D column, got {cols}")
-        gov = SecondOrderGovernor.from_reference(A_r[rows, rows], B_r[rows, j], D[rows, cols[0]],
-                                                 gammas, Gamma_f, k_lambda, dt)
-        chains.append(ChainGovernor((2 * j, 2 * j + 1), j, cols[0], gov))
-    if sorted(c.channel for c in chains) != list(range(m)):
+        blocks.append(GovernorBlock((2 * j, 2 * j + 1), j, cols[0]))
+    if sorted(b.channel for b in blocks) != list(range(m)):
         raise ValueError("every unmatched channel must drive exactly one chain")
-    return chains
+    return BlockGovernor(A_r, B_r, D, blocks, [gammas] * m, Gamma_f, k_lambda, dt)
 
 
 @dataclass(frozen=True)
@@ -238,15 +228,7 @@ class GainsCh7:
         return self.gamma_1 if self.gamma_lambda is None else self.gamma_lambda
 
 
-def _implicit_rank_one(W: np.ndarray, rhs: np.ndarray, f: np.ndarray, c: np.ndarray,
-                       G: float) -> np.ndarray:
-    """Solve (I + c_j G f f^T) w_j = rhs_j column by column (Sherman-Morrison)."""
-    ff = float(f @ f)
-    coef = (c * G) / (1.0 + c * G * ff)
-    return rhs - np.outer(f, coef * (f @ rhs))
-
-
-class LateralCGMRAC(Law):
+class LateralCGMRAC(GovernedReferenceLaw):
     """Chapter 7's CG-MRAC (Theorem 7.1 with the governors of 7.3.1), on CCF states.
 
     ``design``: Design(A_0, B_0, K_x, K_r, Q) in CCF coordinates (E_r = 0).
@@ -276,10 +258,9 @@ class LateralCGMRAC(Law):
         self.D_pinv = left_pinv(D)
         self.PB = design.P @ design.B
         self.PD = design.P @ D
-        self.chains = decoupled_governors(design.A_r, design.B_r, D, governor_gammas, Gamma_f,
-                                          gains.k_lambda, dt)
-        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
-        self.auxiliary = AuxiliaryReferenceModel(design.A_r, design.B_r, D, gains.k_lambda, dt)
+        self._init_references(design, D, decoupled_governors(
+            design.A_r, design.B_r, D, governor_gammas, Gamma_f, gains.k_lambda, dt),
+            gains.k_lambda, dt)
         self.s_delta, self.s_theta = delta_basis.size, theta_basis.size
         s_m = self.s_delta + m + self.s_theta
         s_u = unmatched_basis.size
@@ -292,16 +273,11 @@ class LateralCGMRAC(Law):
         self.W_m = np.zeros((s_m, m))
         self.W_u = np.zeros((s_u, n - m))
         self.Lambda_hat = np.ones(m)
-        self.z = np.zeros(design.q)
-        self._r_prev = np.zeros(design.q)
-        self._x_prev = np.zeros(n)
         self._phi_x = np.zeros(self.s_delta + self.s_theta)
         self._phi_u = np.zeros(s_u)
         self._u_n = np.zeros(m)
         self._u_ad = np.zeros(m)
         self._delta_u_hat = np.zeros(n - m)
-        self._e = np.zeros(n)
-        self._e_m = np.zeros(n)
         self._Y = np.zeros(m)
         self._e_Y = np.zeros(m)
         self._delta_uf = np.zeros(n - m)
@@ -331,24 +307,16 @@ class LateralCGMRAC(Law):
     # --- Law interface -----------------------------------------------------------------------
 
     def _initialize(self, x, r, u0) -> None:
-        self.reference.reset(x)
-        self.auxiliary.reset(x)
         self._sample(x)
         self.f_x.reset(x)
         self.f_phi_x.reset(self._phi_x)
         self.f_phi_u.reset(self._phi_u)
         self.f_u_n.reset(u0)
         self.f_u_ad.reset(np.zeros(self.m))
-        for c in self.chains:
-            c.governor.reset(self._delta_u_hat[c.channel])
         self._filtered_errors()
-        self._r_prev = r
-        self._x_prev = x
-        self._e = np.zeros(self.n)
-        self._e_m = np.zeros(self.n)
+        self._reset_references(x, r)
 
     def _advance(self, x, r, u_applied) -> None:
-        v0 = np.concatenate([self._delta_u_hat, self._x_prev])
         self._update_weights()
         self.f_x.update(x)
         self.f_u_ad.update(self._u_ad)
@@ -357,15 +325,7 @@ class LateralCGMRAC(Law):
         self.f_phi_x.update(self._phi_x)
         self.f_phi_u.update(self._phi_u)
         self._filtered_errors()
-        v1 = np.concatenate([self._delta_u_hat, x])
-        self.auxiliary.advance(self._r_prev + self.z, v0, v1)
-        self.reference.advance(self._r_prev)
-        for c in self.chains:
-            c.governor.update(self._delta_u_hat[c.channel])
-        self._r_prev = r
-        self._x_prev = x
-        self._e = self.auxiliary.x_m - x
-        self._e_m = self.reference.x_r - self.auxiliary.x_m
+        self._advance_references(x, r)
 
     def _update_weights(self) -> None:
         """Eq 7.21 over the last interval (decisions in the module docstring)."""
@@ -377,7 +337,7 @@ class LateralCGMRAC(Law):
         # W_m: e_Y = Y - lam (u_ad,f + W^T phi_m,f), linear part implicit
         rhs = self.W_m + dt * g.Gamma_m * (-np.outer(phi_m, self._e @ self.PB)
                                            + g.gamma_1 * np.outer(phi_mf, self._Y - lam * u_adf))
-        W_m_new = _implicit_rank_one(self.W_m, rhs, phi_mf, dt * g.gamma_1 * lam, g.Gamma_m)
+        W_m_new = rank_one_solve(g.Gamma_m, phi_mf, dt * g.gamma_1 * lam, rhs)
         # Lambda (diagonal), explicit, projected onto a ball around I
         reg = u_adf + self.W_m.T @ phi_mf
         lam_rate = g.gamma_L * g.Gamma_Lambda * self._e_Y * reg
@@ -387,18 +347,11 @@ class LateralCGMRAC(Law):
         phi_uf = self.f_phi_u.value
         rhs_u = self.W_u + dt * g.Gamma_u * (-np.outer(self._phi_u, self._e @ self.PD)
                                              + g.mu_1 * np.outer(phi_uf, self._delta_uf))
-        c_u = np.full(self.W_u.shape[1], dt * g.mu_1)
-        W_u_new = _implicit_rank_one(self.W_u, rhs_u, phi_uf, c_u, g.Gamma_u)
+        W_u_new = rank_one_solve(g.Gamma_u, phi_uf, dt * g.mu_1, rhs_u)
         self.W_u = projected_step(self.W_u, (W_u_new - self.W_u) / dt, dt, g.W_u_bound)
 
     def _control(self, x, r) -> np.ndarray:
-        z = np.zeros(self.q)
-        for c in self.chains:
-            idx = list(c.states)
-            z[c.z_index] = c.governor.command(self._e_m[idx], self._e[idx],
-                                              self._delta_u_hat[c.channel])[0]
-        self.z = z
-        u_n = self.design.nominal(x, r + z)
+        u_n = self.design.nominal(x, r + self._governor_command())
         self._u_n = u_n
         self._u_ad = -self.W_m.T @ self._phi_m(self._phi_x, u_n)
         return u_n + self._u_ad

@@ -15,21 +15,11 @@ from .bases import Basis
 from .design import Design
 from .filters import FilterBank
 from .law import Internals, Law, ReferenceModel
+from .learning_rate import gain_matrix, rank_one_solve
 from .projection import ProjectionBound, projected_step
-from .validation import require_positive, require_spd
+from .validation import require_positive
 
 Discretization = Literal["implicit", "explicit"]
-
-
-def learning_rate_matrix(Gamma, size: int) -> np.ndarray:
-    """Gamma as an s x s SPD matrix (a positive scalar means Gamma I)."""
-    if np.isscalar(Gamma):
-        return np.eye(size) * require_positive("Gamma", Gamma)
-    G = require_spd("Gamma", Gamma)
-    if G.shape != (size, size):
-        raise ValueError(f"Gamma must be {size} x {size} for a basis of size {size}, "
-                         f"got {G.shape}")
-    return G
 
 
 def filtered_uncertainty(design: Design, filters: FilterBank,
@@ -56,7 +46,82 @@ def check_discretization(discretization: str) -> Discretization:
     return discretization  # type: ignore[return-value]
 
 
-class CMRAC(Law):
+class FilteredMRAC(Law):
+    """What CMRAC (Eq 2.16) and IR-MRAC (Eq 3.4) share: u = u_n - W_hat^T phi(x) (Eq 2.7), the
+    reference model, the filters of Eq 2.12 fed the input actually applied, Delta_f of
+    Eq 2.13 at every sample, the optional projection, and the order within a sample:
+    the weights step with the data of the previous sample (``_update_weights``, so that every
+    law has StandardMRAC's one-sample latency), then the reference model and the filters
+    advance over the interval, then Delta_f is read (``_read_filters``).
+    """
+
+    def __init__(self, design: Design, basis: Basis, Gamma, omega_f: float, dt: float,
+                 W0: np.ndarray | None, projection: ProjectionBound | None,
+                 discretization: Discretization) -> None:
+        super().__init__(design.n, design.m, design.q, dt)
+        self.design = design
+        self.basis = basis
+        s = basis.size
+        self.Gamma = gain_matrix("Gamma", Gamma, s)
+        self.filters = FilterBank(omega_f, dt)
+        self.projection = projection
+        self.discretization = check_discretization(discretization)
+        self.PB = design.P @ design.B
+        self.B_pinv = design.B_pinv
+        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
+        self.W_hat = np.zeros((s, design.m)) if W0 is None else np.array(W0, dtype=float)
+        if self.W_hat.shape != (s, design.m):
+            raise ValueError(f"W0 must have shape {(s, design.m)}, got {self.W_hat.shape}")
+        self._r_prev = np.zeros(design.q)
+        self._phi = np.zeros(s)
+        self._e = np.zeros(design.n)
+        self._delta_f = np.zeros(design.m)
+
+    def _initialize(self, x, r, u0) -> None:
+        self.reference.reset(x)
+        self._r_prev = r
+        self._phi = self.basis(x)
+        self.filters.reset(x, u0, r, self._phi)
+        self._e = np.zeros(self.n)
+        self._read_filters()
+
+    def _read_filters(self) -> None:
+        self._delta_f = filtered_uncertainty(self.design, self.filters, self.B_pinv)
+
+    def _update_weights(self) -> None:
+        raise NotImplementedError
+
+    def _projected(self, W_new: np.ndarray) -> np.ndarray:
+        """The step's rate (W+ - W)/dt through Proj column by column (Eq 2.21), in Omega_1."""
+        if self.projection is None:
+            return W_new
+        return projected_step(self.W_hat, (W_new - self.W_hat) / self.dt, self.dt,
+                              self.projection)
+
+    def _advance(self, x, r, u_applied) -> None:
+        self._update_weights()
+        self.reference.advance(self._r_prev)
+        self._r_prev = r
+        self._phi = self.basis(x)
+        self.filters.update(x, u_applied, r, self._phi)
+        self._e = self.reference.x_r - x
+        self._read_filters()
+
+    def _control(self, x, r) -> np.ndarray:
+        return self.design.nominal(x, r) - self.W_hat.T @ self._phi
+
+    def internals(self) -> Internals:
+        phi_f = self.filters.phi.value
+        delta_f_hat = self.W_hat.T @ phi_f
+        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(),
+                "x_r": self.reference.x_r.copy(),
+                "Delta_f": self._delta_f.copy(), "Delta_f_hat": delta_f_hat,
+                "Delta_f_tilde": self._delta_f - delta_f_hat,
+                "Delta_hat": self.W_hat.T @ self._phi,
+                "phi_f": phi_f.copy()}
+
+
+class CMRAC(FilteredMRAC):
     """CMRAC, Eq 2.16, with the filters of Eq 2.12 fed the input actually applied.
 
     Discretization (``discretization="implicit"``, the default): the term linear in W_hat,
@@ -81,70 +146,20 @@ class CMRAC(Law):
                  dt: float, W0: np.ndarray | None = None,
                  projection: ProjectionBound | None = None,
                  discretization: Discretization = "implicit") -> None:
-        super().__init__(design.n, design.m, design.q, dt)
-        self.design = design
-        self.basis = basis
-        s = basis.size
-        self.Gamma = learning_rate_matrix(Gamma, s)
+        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
         self.gamma_c = require_positive("gamma_c", gamma_c)
-        self.filters = FilterBank(omega_f, dt)
-        self.projection = projection
-        self.discretization = check_discretization(discretization)
-        self.PB = design.P @ design.B
-        self.B_pinv = design.B_pinv
-        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
-        self.W_hat = np.zeros((s, design.m)) if W0 is None else np.array(W0, dtype=float)
-        if self.W_hat.shape != (s, design.m):
-            raise ValueError(f"W0 must have shape {(s, design.m)}, got {self.W_hat.shape}")
-        self._r_prev = np.zeros(design.q)
-        self._phi = np.zeros(s)
-        self._e = np.zeros(design.n)
-        self._delta_f = np.zeros(design.m)
-
-    def _initialize(self, x, r, u0) -> None:
-        self.reference.reset(x)
-        self._r_prev = r
-        self._phi = self.basis(x)
-        self.filters.reset(x, u0, r, self._phi)
-        self._e = np.zeros(self.n)
-        self._delta_f = filtered_uncertainty(self.design, self.filters, self.B_pinv)
 
     def _update_weights(self) -> None:
         phi, phi_f = self._phi, self.filters.phi.value
         dt, Gamma = self.dt, self.Gamma
-        rate_explicit = Gamma @ (-phi[:, None] * (self._e @ self.PB)[None, :]
-                                 + self.gamma_c * np.outer(phi_f, self._delta_f
-                                                           - self.W_hat.T @ phi_f))
         if self.discretization == "explicit":
-            W_new = self.W_hat + dt * rate_explicit
+            rate = Gamma @ (-phi[:, None] * (self._e @ self.PB)[None, :]
+                            + self.gamma_c * np.outer(phi_f, self._delta_f
+                                                      - self.W_hat.T @ phi_f))
+            W_new = self.W_hat + dt * rate
         else:
             # (I + c Gamma phi_f phi_f^T) W+ = W + dt Gamma (-phi e^T PB + gamma_c phi_f Delta_f^T)
             rhs = self.W_hat + dt * Gamma @ (-phi[:, None] * (self._e @ self.PB)[None, :]
                                              + self.gamma_c * np.outer(phi_f, self._delta_f))
-            c = dt * self.gamma_c
-            g_phi = Gamma @ phi_f
-            W_new = rhs - np.outer(g_phi, phi_f @ rhs) * (c / (1.0 + c * float(phi_f @ g_phi)))
-        if self.projection is not None:
-            W_new = projected_step(self.W_hat, (W_new - self.W_hat) / dt, dt, self.projection)
-        self.W_hat = W_new
-
-    def _advance(self, x, r, u_applied) -> None:
-        self._update_weights()
-        self.reference.advance(self._r_prev)
-        self._r_prev = r
-        self._phi = self.basis(x)
-        self.filters.update(x, u_applied, r, self._phi)
-        self._e = self.reference.x_r - x
-        self._delta_f = filtered_uncertainty(self.design, self.filters, self.B_pinv)
-
-    def _control(self, x, r) -> np.ndarray:
-        return self.design.nominal(x, r) - self.W_hat.T @ self._phi
-
-    def internals(self) -> Internals:
-        delta_f_hat = self.W_hat.T @ self.filters.phi.value
-        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(),
-                "x_r": self.reference.x_r.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_f_hat": delta_f_hat,
-                "Delta_f_tilde": self._delta_f - delta_f_hat,
-                "Delta_hat": self.W_hat.T @ self._phi,
-                "phi_f": self.filters.phi.value.copy()}
+            W_new = rank_one_solve(Gamma, phi_f, dt * self.gamma_c, rhs)
+        self.W_hat = self._projected(W_new)

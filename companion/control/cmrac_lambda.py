@@ -1,6 +1,6 @@
 """CMRAC with unknown control effectiveness (Eq 2.17-2.19, Lavretsky's bilinear predictor), and
 the pieces chapter 4 shares with it: the aggregated regressor of Eq 4.4, the measurable
-``Y`` of Eq 4.9, the positive box for Lambda_hat, the inverse-free rank-one inverse.
+``Y`` of Eq 4.9, the positive box for Lambda_hat, the implicit W_hat and Lambda_hat steps.
 
 Plant ``x' = A x + B Lambda [u + w^T phi_w(x)] (+ E_r r)`` with Lambda diagonal positive.
 
@@ -25,17 +25,8 @@ from .bases import Basis
 from .design import Design
 from .filters import FilterBank
 from .law import Internals, Law, ReferenceModel
-from .validation import NonFiniteError, require_finite, require_positive, require_spd
-
-
-def gain_matrix(name: str, G, size: int) -> np.ndarray:
-    """A learning rate as a size x size SPD matrix (a positive scalar means G I)."""
-    if np.isscalar(G):
-        return np.eye(size) * require_positive(name, G)
-    M = require_spd(name, G)
-    if M.shape != (size, size):
-        raise ValueError(f"{name} must be {size} x {size}, got {M.shape}")
-    return M
+from .learning_rate import gain_matrix, rank_one_solve
+from .validation import NonFiniteError, require_finite, require_positive
 
 
 def diagonal_gain(name: str, G, m: int) -> np.ndarray:
@@ -53,15 +44,6 @@ def diagonal_gain(name: str, G, m: int) -> np.ndarray:
     if arr.shape != (m,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ValueError(f"{name} must be positive (scalar, {m} entries or diagonal), got {G}")
     return arr
-
-
-def rank_one_inverse(G: np.ndarray, v: np.ndarray, c: float) -> np.ndarray:
-    """(G^-1 + c v v^T)^-1 = G - c G v v^T G / (1 + c v^T G v) for SPD G, c >= 0.
-
-    Lemma 3.3 / Lemma 4.1 (Sherman-Morrison); no inverse is taken. (ir_mrac has the same
-    rate for Eq 3.4; kept here so chapter 4 does not depend on chapter 3's module.)"""
-    Gv = G @ v
-    return G - (c / (1.0 + c * float(v @ Gv))) * np.outer(Gv, Gv)
 
 
 @dataclass(frozen=True)
@@ -187,14 +169,10 @@ def implicit_direct_W(W_hat: np.ndarray, Gamma_shifted: np.ndarray, Gamma_inv: n
     """One step of ``Gamma^-1 W' = forcing_j - c_j phi_f phi_f^T W_j - k W_j`` per column j,
     with the terms linear in W implicit: (Gamma^-1 + dt k I + dt c_j phi_f phi_f^T) W+_j =
     Gamma^-1 W_j + dt forcing_j. ``Gamma_shifted`` = (Gamma^-1 + dt k I)^-1 (precomputed);
-    the rank-one part is inverted without an inverse (Lemma 3.3)."""
+    the rank-one part is inverted without an inverse (Lemma 3.3, ``rank_one_solve``)."""
     rhs = Gamma_inv @ W_hat + dt * forcing
-    G_rhs = Gamma_shifted @ rhs
-    G_phi = Gamma_shifted @ phi_f
-    cj = dt * np.asarray(c, dtype=float)
-    # rank_one_inverse(G, phi_f, c_j) @ rhs_j without forming the matrix (G symmetric)
-    scale = cj * (phi_f @ G_rhs) / (1.0 + cj * float(phi_f @ G_phi))
-    return G_rhs - np.outer(G_phi, scale)
+    return rank_one_solve(Gamma_shifted, phi_f, dt * np.asarray(c, dtype=float),
+                          Gamma_shifted @ rhs)
 
 
 def implicit_lambda(lam: np.ndarray, g: np.ndarray, Y: np.ndarray, v: np.ndarray,

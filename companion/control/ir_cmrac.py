@@ -72,19 +72,12 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-import scipy.linalg as sla
 
 from .bases import Basis
-from .cmrac_lambda import (
-    LambdaAdaptiveLaw,
-    LambdaBox,
-    gain_matrix,
-    implicit_direct_W,
-    implicit_lambda,
-    rank_one_inverse,
-)
+from .cmrac_lambda import LambdaAdaptiveLaw, LambdaBox, implicit_direct_W, implicit_lambda
 from .design import Design
 from .law import Internals
+from .learning_rate import explicit_information_step, gain_matrix, information_step
 from .projection import ProjectionBound, projected_step
 from .validation import NonFiniteError, require_positive
 
@@ -124,21 +117,14 @@ class IndirectEstimator:
         self.M += dt * np.outer(Phi_f, Y)
         Theta = self.Theta_hat
         self.e_Theta = Y - Theta.T @ Phi_f
-        gy, g1, g2 = self.gamma_y, self.gamma_1, self.gamma_2
+        # Eq 4.14 is Eq 3.4's information law with phi_f -> Phi_f, Delta_f -> Y, gamma_m ->
+        # gamma_y and no e term: one shared step (learning_rate.information_step)
+        data = (Phi_f, Phi_f_rate, Y, self.Psi, self.M, self.gamma_y, self.gamma_1,
+                self.gamma_2, dt)
         if self.step == "implicit":
-            L = self.Gamma_Theta_inv + gy * PP
-            S = L + dt * (g1 * PP + g2 * self.Psi)
-            rhs = L @ Theta + dt * (gy * np.outer(Phi_f_rate, self.e_Theta)
-                                    + g1 * np.outer(Phi_f, Y) + g2 * self.M)
-            _, Theta_new, info = sla.lapack.dposv(S, rhs)  # SPD solve (Cholesky)
-            if info != 0:
-                raise NonFiniteError(f"Theta_hat step: SPD solve failed (LAPACK info {info})")
-        else:
-            L_inv = rank_one_inverse(self.Gamma_Theta, Phi_f, gy)  # Lemma 4.1
-            rate = L_inv @ (gy * np.outer(Phi_f_rate, self.e_Theta)
-                            + g1 * np.outer(Phi_f, self.e_Theta)
-                            + g2 * (self.M - self.Psi @ Theta))
-            Theta_new = Theta + dt * rate
+            Theta_new = information_step(Theta, self.Gamma_Theta_inv, *data, ff=PP)
+        else:  # Euler with L^-1 by Lemma 4.1
+            Theta_new = explicit_information_step(Theta, self.Gamma_Theta, *data)
         if self.bound is not None:  # Eq 4.16
             Theta_new = projected_step(Theta, (Theta_new - Theta) / dt, dt, self.bound)
         if not np.all(np.isfinite(Theta_new)):
@@ -256,6 +242,10 @@ class IRCMRAC(LambdaAdaptiveLaw):
     def internals(self) -> Internals:
         out = super().internals()
         out.update({"Theta_hat": self.indirect.Theta_hat.copy(), "N_W": self.N_W.copy(),
-                    "N_Lambda": self.N_Lambda, "e_Theta": self.indirect.e_Theta.copy(),
-                    "information_min_eig": float(np.linalg.eigvalsh(self.indirect.Psi)[0])})
+                    "N_Lambda": self.N_Lambda, "e_Theta": self.indirect.e_Theta.copy()})
         return out
+
+    def information_diagnostics(self) -> Internals:
+        """On request (an eigen-decomposition of the information matrix, too costly for every
+        control frame): lambda_min(Psi), Assumption 4.1's excitation (Remark 4.2's beta)."""
+        return {"information_min_eig": float(np.linalg.eigvalsh(self.indirect.Psi)[0])}

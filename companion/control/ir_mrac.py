@@ -12,38 +12,24 @@ Eq 3.15c drops terms, Eq 3.4 is the law; e = x_r - x and W~ = W - W_hat.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dposv
 
 from .bases import Basis
-from .cmrac import (
-    Discretization,
-    check_discretization,
-    filtered_uncertainty,
-    learning_rate_matrix,
-)
+from .cmrac import Discretization, FilteredMRAC
 from .design import Design
-from .filters import FilterBank
-from .law import Internals, Law, ReferenceModel
-from .projection import ProjectionBound, projected_step
-from .validation import require_finite, require_positive, require_spd
+from .law import Internals
+from .learning_rate import (
+    explicit_information_step,
+    information_step,
+    inverse_free_rate,
+    lemma_3_3,
+)
+from .projection import ProjectionBound
+from .validation import require_positive
+
+__all__ = ["IRMRAC", "inverse_free_rate"]
 
 
-def inverse_free_rate(Gamma: np.ndarray, phi_f: np.ndarray, gamma_m: float) -> np.ndarray:
-    """Lemma 3.3: (Gamma^-1 + gamma_m phi_f phi_f^T)^-1
-    = Gamma - gamma_m / (1 + gamma_m phi_f^T Gamma phi_f) Gamma phi_f phi_f^T Gamma."""
-    Gamma = require_spd("Gamma", Gamma)
-    phi_f = require_finite("phi_f", phi_f)
-    if phi_f.shape != (Gamma.shape[0],):
-        raise ValueError(f"phi_f must have shape ({Gamma.shape[0]},), got {phi_f.shape}")
-    return _lemma_3_3(Gamma, phi_f, require_positive("gamma_m", gamma_m))
-
-
-def _lemma_3_3(Gamma: np.ndarray, phi_f: np.ndarray, gamma_m: float) -> np.ndarray:
-    g_phi = Gamma @ phi_f
-    return Gamma - np.outer(g_phi, g_phi) * (gamma_m / (1.0 + gamma_m * float(phi_f @ g_phi)))
-
-
-class IRMRAC(Law):
+class IRMRAC(FilteredMRAC):
     """IR-MRAC, Eq 3.4, with the filters of Eq 2.12 fed the input actually applied.
 
     Discretization (``discretization="implicit"``, the default). Written with
@@ -79,6 +65,8 @@ class IRMRAC(Law):
     (tests/control/test_ir_mrac.py checks the identity with Phi ~ 1e8), and once Phi > 0
     (sufficient excitation, Assumption 3.1) and large, the step tends to the least-squares
     estimate W+ -> Phi^-1 M, the fixed point Eq 3.4's gamma_2 term drives to.
+    The step itself is ``learning_rate.information_step``, shared with CG-MRAC (Eq 5.13) and
+    the indirect law of IR-CMRAC (Eq 4.14).
     ``discretization="explicit"`` is the literal Euler step of Eq 3.4 with Lemma 3.3's
     inverse-free rate, kept as the reference the tests compare against (Lemma 3.3 is the
     cheaper route there: a rank-one update, no solve; the implicit step needs the s x s
@@ -87,6 +75,9 @@ class IRMRAC(Law):
 
     Optional ``projection``: the step's rate (W+ - W)/dt goes through Proj column by column
     (Eq 2.21), kept inside Omega_1 (``projected_step``).
+
+    ``internals()`` is cheap (it runs every control frame); the eigenvalues of Phi and of the
+    learning rate, an s x s eigen-decomposition each, are in ``information_diagnostics()``.
     """
 
     name = "ir_mrac"
@@ -95,107 +86,63 @@ class IRMRAC(Law):
                  gamma_m: float, omega_f: float, dt: float, W0: np.ndarray | None = None,
                  projection: ProjectionBound | None = None,
                  discretization: Discretization = "implicit") -> None:
-        super().__init__(design.n, design.m, design.q, dt)
-        self.design = design
-        self.basis = basis
+        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
         s = basis.size
-        self.Gamma = learning_rate_matrix(Gamma, s)
         self.Gamma_inv = np.linalg.inv(self.Gamma)
         self.Gamma_inv = 0.5 * (self.Gamma_inv + self.Gamma_inv.T)
         self.gamma_1 = require_positive("gamma_1", gamma_1)
         self.gamma_2 = require_positive("gamma_2", gamma_2)
         self.gamma_m = require_positive("gamma_m", gamma_m)
-        self.filters = FilterBank(omega_f, dt)
-        self.projection = projection
-        self.discretization = check_discretization(discretization)
-        self.PB = design.P @ design.B
-        self.B_pinv = design.B_pinv
-        self.reference = ReferenceModel(design.A_r, design.B_r, dt)
-        self.W_hat = np.zeros((s, design.m)) if W0 is None else np.array(W0, dtype=float)
-        if self.W_hat.shape != (s, design.m):
-            raise ValueError(f"W0 must have shape {(s, design.m)}, got {self.W_hat.shape}")
         self.Phi = np.zeros((s, s))
         self.M = np.zeros((s, design.m))
-        self._r_prev = np.zeros(design.q)
-        self._phi = np.zeros(s)
         self._phi_f = np.zeros(s)
         self._phi_f_rate = np.zeros(s)
         self._ff = np.zeros((s, s))  # phi_f phi_f^T at the latest sample
-        self._e = np.zeros(design.n)
-        self._delta_f = np.zeros(design.m)
 
     def _initialize(self, x, r, u0) -> None:
-        self.reference.reset(x)
-        self._r_prev = r
-        self._phi = self.basis(x)
-        self.filters.reset(x, u0, r, self._phi)
-        self._e = np.zeros(self.n)
-        self._read_filters()
+        super()._initialize(x, r, u0)
         self.Phi[:] = 0.0
         self.M[:] = 0.0
 
     def _read_filters(self) -> None:
+        super()._read_filters()
         self._phi_f = self.filters.phi.value.copy()
         self._phi_f_rate = self.filters.phi.rate.copy()
         self._ff = self._phi_f[:, None] * self._phi_f[None, :]
-        self._delta_f = filtered_uncertainty(self.design, self.filters, self.B_pinv)
 
     def _update_weights(self) -> None:
-        dt, W = self.dt, self.W_hat
-        phi_f, phi_f_rate = self._phi_f, self._phi_f_rate
-        delta_f_tilde = self._delta_f - W.T @ phi_f
-        common = (-self._phi[:, None] * (self._e @ self.PB)[None, :]
-                  + self.gamma_m * phi_f_rate[:, None] * delta_f_tilde[None, :])
+        forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
+        data = (self._phi_f, self._phi_f_rate, self._delta_f, self.Phi, self.M, self.gamma_m,
+                self.gamma_1, self.gamma_2, self.dt)
         if self.discretization == "explicit":
-            L = _lemma_3_3(self.Gamma, phi_f, self.gamma_m)
-            M_tilde = self.M - self.Phi @ W
-            W_new = W + dt * L @ (common + self.gamma_1 * phi_f[:, None] * delta_f_tilde[None, :]
-                                  + self.gamma_2 * M_tilde)
+            W_new = explicit_information_step(self.W_hat, self.Gamma, *data, forcing=forcing)
         else:
-            G = self.Gamma_inv + self.gamma_m * self._ff
-            lhs = G + (dt * self.gamma_1) * self._ff + (dt * self.gamma_2) * self.Phi
-            b = (common + self.gamma_1 * phi_f[:, None] * self._delta_f[None, :]
-                 + self.gamma_2 * self.M)
-            # SPD (Gamma^-1 > 0, the rest >= 0): one Cholesky solve (LAPACK dposv)
-            _, W_new, info = dposv(lhs, G @ W + dt * b)
-            if info != 0:
-                raise np.linalg.LinAlgError(f"IR-MRAC step matrix not positive definite "
-                                            f"(dposv info={info}): Phi or phi_f non-finite?")
-        if self.projection is not None:
-            W_new = projected_step(W, (W_new - W) / dt, dt, self.projection)
-        self.W_hat = W_new
+            W_new = information_step(self.W_hat, self.Gamma_inv, *data, forcing=forcing,
+                                     ff=self._ff)
+        self.W_hat = self._projected(W_new)
 
     def _advance(self, x, r, u_applied) -> None:
-        self._update_weights()
-        self.reference.advance(self._r_prev)
-        self._r_prev = r
-        self._phi = self.basis(x)
-        self.filters.update(x, u_applied, r, self._phi)
-        self._e = self.reference.x_r - x
         phi_f_prev, delta_f_prev, ff_prev = self._phi_f, self._delta_f, self._ff
-        self._read_filters()
+        super()._advance(x, r, u_applied)
         # Eq 3.2 integrals, trapezoidal rule over the interval just ended
         half = 0.5 * self.dt
         self.Phi += half * (ff_prev + self._ff)
         self.M += half * (phi_f_prev[:, None] * delta_f_prev[None, :]
                           + self._phi_f[:, None] * self._delta_f[None, :])
 
-    def _control(self, x, r) -> np.ndarray:
-        return self.design.nominal(x, r) - self.W_hat.T @ self._phi
-
     def learning_rate(self) -> np.ndarray:
         """The current L = (Gamma^-1 + gamma_m phi_f phi_f^T)^-1 (Lemma 3.3)."""
-        return _lemma_3_3(self.Gamma, self._phi_f, self.gamma_m)
+        return lemma_3_3(self.Gamma, self._phi_f, self.gamma_m)
 
     def internals(self) -> Internals:
-        delta_f_hat = self.W_hat.T @ self._phi_f
-        phi_eig = np.linalg.eigvalsh(self.Phi)
-        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(),
-                "x_r": self.reference.x_r.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_f_hat": delta_f_hat,
-                "Delta_f_tilde": self._delta_f - delta_f_hat,
-                "Delta_hat": self.W_hat.T @ self._phi,
-                "phi_f": self._phi_f.copy(),
-                "Phi_trace": float(np.trace(self.Phi)), "Phi_min_eig": float(phi_eig[0]),
-                "M_tilde_norm": float(np.linalg.norm(self.M - self.Phi @ self.W_hat)),
+        out = super().internals()
+        out["Phi_trace"] = float(np.trace(self.Phi))
+        out["M_tilde_norm"] = float(np.linalg.norm(self.M - self.Phi @ self.W_hat))
+        return out
+
+    def information_diagnostics(self) -> Internals:
+        """On request (two s x s eigen-decompositions, too costly for every control frame):
+        lambda_min(Phi) (Assumption 3.1's excitation, Remark 3.2's beta) and the eigenvalues
+        of the learning rate L of Lemma 3.3."""
+        return {"Phi_min_eig": float(np.linalg.eigvalsh(self.Phi)[0]),
                 "learning_rate_eig": np.linalg.eigvalsh(self.learning_rate())}

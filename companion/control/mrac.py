@@ -7,7 +7,7 @@ import numpy as np
 from .bases import Basis
 from .design import Design
 from .law import Internals, Law, ReferenceModel
-from .validation import require_spd
+from .learning_rate import gain_matrix
 
 
 class StandardMRAC(Law):
@@ -26,8 +26,7 @@ class StandardMRAC(Law):
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
-        self.Gamma = require_spd("Gamma", np.eye(basis.size) * Gamma if np.isscalar(Gamma)
-                                 else Gamma)
+        self.Gamma = gain_matrix("Gamma", Gamma, basis.size)
         self.PB = design.P @ design.B
         self.reference = ReferenceModel(design.A_r, design.B_r, dt)
         self.W_hat = np.zeros((basis.size, design.m)) if W0 is None else np.array(W0, float)

@@ -16,3 +16,13 @@ EXAMPLES: dict[str, str] = {
     "f4-lateral": "mission.examples.f4_lateral",
     "lateral-lpv": "mission.examples.lateral_lpv",
 }
+
+
+def save_figure(fig, path, dpi: int = 110):
+    """Lay out ``fig``, write it to ``path`` (a PNG for the report), close it; returns path."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path

@@ -42,6 +42,7 @@ from companion.control.mrac import StandardMRAC
 from companion.control.nominal import NominalLaw
 from companion.control.projection import ProjectionBound
 from companion.control.validation import NonFiniteError
+from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.unmatched import UnmatchedSystem, second_order_system
 
@@ -253,10 +254,7 @@ def _plots(example: CGExample, runs: dict[str, Run], out_dir: Path) -> list[Path
         ax.grid(True)
         ax.legend(loc="upper left")
     axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    paths.append(out_dir / f"{key}_nominal_mrac.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{key}_nominal_mrac.png"))
 
     run = runs["cg_mrac"]
     # Fig 5.5 / 5.6 (5.11 / 5.12): tracking, control, errors
@@ -274,10 +272,7 @@ def _plots(example: CGExample, runs: dict[str, Run], out_dir: Path) -> list[Path
     for ax in axes:
         ax.grid(True)
         ax.legend(loc="upper right")
-    fig.tight_layout()
-    paths.append(out_dir / f"{key}_tracking.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{key}_tracking.png"))
 
     # Fig 5.7 / 5.8 (5.13 / 5.14): weights
     fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
@@ -292,10 +287,7 @@ def _plots(example: CGExample, runs: dict[str, Run], out_dir: Path) -> list[Path
     for ax in axes:
         ax.grid(True)
     axes[0].legend(loc="upper right", fontsize=7)
-    fig.tight_layout()
-    paths.append(out_dir / f"{key}_weights.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{key}_weights.png"))
 
     # Fig 5.9 / 5.15: uncertainties
     true_du = [example.system.unmatched(x)[0] for x in run.x]
@@ -311,10 +303,7 @@ def _plots(example: CGExample, runs: dict[str, Run], out_dir: Path) -> list[Path
     for ax in axes:
         ax.grid(True)
         ax.legend(loc="upper right")
-    fig.tight_layout()
-    paths.append(out_dir / f"{key}_uncertainty.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{key}_uncertainty.png"))
     return paths
 
 

@@ -42,6 +42,7 @@ from companion.control.design import Design
 from companion.control.ir_mrac import IRMRAC
 from companion.control.law import ReferenceModel
 from companion.control.nominal import NominalLaw
+from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.f4_lateral import (
     K_PRINTED,
@@ -225,10 +226,7 @@ def _plots(example: F4Example, run: F4Run, out_dir: Path) -> list[Path]:
     paths: list[Path] = []
 
     def save(fig, name: str) -> None:
-        fig.tight_layout()
-        paths.append(out_dir / f"{KEY}_{name}.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / f"{KEY}_{name}.png"))
 
     names = ("beta [deg]", "p [deg/s]", "r [deg/s]", "phi [deg]")
     fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)

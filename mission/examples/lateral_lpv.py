@@ -54,6 +54,7 @@ from companion.control.mrac import StandardMRAC
 from companion.control.nominal import NominalLaw
 from companion.control.projection import ProjectionBound
 from companion.control.validation import NonFiniteError
+from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.lateral_lpv import (
     NOMINAL_A_P0,
@@ -302,10 +303,7 @@ def _plots(example: LateralExample, runs: dict[str, LateralRun], out_dir: Path) 
     paths: list[Path] = []
 
     def save(fig, name: str) -> None:
-        fig.tight_layout()
-        paths.append(out_dir / f"{KEY}_{name}.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / f"{KEY}_{name}.png"))
 
     any_run = next(iter(runs.values()))
     fig, ax = plt.subplots(figsize=(8, 3))

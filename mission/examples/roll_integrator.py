@@ -18,6 +18,7 @@ import numpy as np
 
 from companion.control.cmrac_lambda import ideal_weights
 from companion.control.design import Design
+from mission.examples import save_figure
 from mission.examples.roll_lambda import (
     DT,
     T_FINAL,
@@ -84,11 +85,8 @@ def _plot_gamma(traces: dict[str, Trace], ctx: ExampleContext):
     axes[1].legend(fontsize=7)
     axes[1].set_xlabel("t (s)")
     fig.suptitle("roll with integrator: standard MRAC, Gamma = 10 vs 1000 (Fig 4.7)")
-    fig.tight_layout()
     path = ctx.out_dir / "roll_integrator_std_mrac_gamma.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def run(ctx: ExampleContext) -> ExampleResult:

@@ -30,6 +30,7 @@ from companion.control.ir_cmrac import IRCMRAC
 from companion.control.law import Law
 from companion.control.nominal import NominalLaw
 from companion.control.projection import ProjectionBound, projected_step
+from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.roll import (
     LAMBDA_LOSS,
@@ -268,10 +269,7 @@ def plot_comparison(traces: dict[str, Trace], W_true: np.ndarray, out_dir: Path,
         ax.legend(loc="upper right", fontsize=7)
     np.atleast_1d(axes)[-1].set_xlabel("t (s)")
     fig.suptitle(f"{prefix}: tracking")
-    fig.tight_layout()
-    paths.append(out_dir / f"{prefix}_tracking.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{prefix}_tracking.png"))
     # estimates: Lambda_hat and weights vs truth (dashed)
     adaptive = [n for n in names if "W_hat" in traces[n].internals]
     fig, axes = plt.subplots(len(adaptive) + 1, 1, figsize=(8, 2.4 * (len(adaptive) + 1)),
@@ -292,10 +290,7 @@ def plot_comparison(traces: dict[str, Trace], W_true: np.ndarray, out_dir: Path,
         ax.legend(fontsize=6, ncol=3)
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(f"{prefix}: estimates (dashed: true)")
-    fig.tight_layout()
-    paths.append(out_dir / f"{prefix}_estimates.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{prefix}_estimates.png"))
     # control input, uncertainty estimate, e_Y and weight-error norms
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
     for n in names:
@@ -322,10 +317,7 @@ def plot_comparison(traces: dict[str, Trace], W_true: np.ndarray, out_dir: Path,
     axes[3].legend(fontsize=7)
     axes[3].set_xlabel("t (s)")
     fig.suptitle(f"{prefix}: control, uncertainty estimate, e_Y, weight error")
-    fig.tight_layout()
-    paths.append(out_dir / f"{prefix}_signals.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    paths.append(save_figure(fig, out_dir / f"{prefix}_signals.png"))
     return paths
 
 
@@ -340,11 +332,8 @@ def _plot_long(implicit: Trace, explicit: Trace, out_dir: Path) -> Path:
     ax.set_ylabel("max |Theta_hat|")
     ax.set_title("Eq 4.14 at 100 Hz, roll with Lambda = 0.2")
     ax.legend()
-    fig.tight_layout()
     path = out_dir / "roll_lambda_theta_step_long_run.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def run(ctx: ExampleContext) -> ExampleResult:

@@ -27,6 +27,7 @@ from companion.control.energy import (
     LongitudinalInputs,
 )
 from companion.control.energy.fixed_tecs import FixedGainTECS, design_fixed_tecs
+from mission.examples import save_figure
 from plant_bridge.thesis_plants.uav_longitudinal import (
     FITTED_PARAMETERS,
     PRINTED_A,
@@ -262,11 +263,8 @@ def _plot_case(case: str, runs: dict[str, Run], out_dir: Path) -> Path:
         for ax in axes[:, j]:
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(fontsize=6, loc="upper right")
-    fig.tight_layout()
     path = out_dir / f"tecs_{case}.png"
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=80)
 
 
 def run(ctx) -> object:

@@ -29,6 +29,7 @@ from companion.control.law import Law
 from companion.control.mrac import StandardMRAC
 from companion.control.nominal import NominalLaw
 from companion.control.validation import NonFiniteError
+from mission.examples import save_figure
 from plant_bridge.thesis_plants import wing_rock as plant_model
 
 KEY = "wing_rock"
@@ -241,10 +242,7 @@ def _plot_tracking(runs: dict[str, Run], path: Path, title: str) -> Path:
     axes[0].legend(fontsize=8, loc="upper right")
     axes[-1].set_xlabel("t (s)")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _plot_control_error(run: Run, path: Path, title: str) -> Path:
@@ -259,10 +257,7 @@ def _plot_control_error(run: Run, path: Path, title: str) -> Path:
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _plot_weights(runs: dict[str, Run], path: Path, title: str) -> Path:
@@ -281,10 +276,7 @@ def _plot_weights(runs: dict[str, Run], path: Path, title: str) -> Path:
     axes[0, 0].legend(fontsize=7, ncol=5, loc="upper right")
     axes[-1, 0].set_xlabel("t (s)  (dashed: true weights W)")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _plot_uncertainty(run: Run, path: Path, title: str) -> Path:
@@ -301,10 +293,7 @@ def _plot_uncertainty(run: Run, path: Path, title: str) -> Path:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 # --- the example ---------------------------------------------------------------------------

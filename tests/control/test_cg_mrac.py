@@ -129,7 +129,8 @@ def test_internals_report_every_signal():
     for name in ("W_hat", "W_u_hat", "x_r", "x_m", "e", "e_m", "z", "Delta_hat",
                  "Delta_u_hat", "Delta_f", "Delta_uf", "Delta_uf_hat", "zeta", "q_tilde"):
         assert name in info and np.all(np.isfinite(info[name])), name
-    np.testing.assert_allclose(info["e"], info["x_m"] - law._x_prev)
+    x_last = law._v_prev[law.mu:]  # [Delta_u_hat; x] at the last sample
+    np.testing.assert_allclose(info["e"], info["x_m"] - x_last)
 
 
 def test_bad_configuration_raises():
@@ -152,7 +153,7 @@ def test_bad_configuration_raises():
     with pytest.raises(ValueError, match="W0 must have shape"):
         CGMRAC(d, example.phi, example.psi, gov, g, example.dt, D=example.system.D,
                W0=np.zeros((3, 1)))
-    with pytest.raises(ValueError, match="Gamma_u must be a scalar or 24x24"):
+    with pytest.raises(ValueError, match="Gamma_u must be a positive scalar or a 24 x 24"):
         CGMRAC(d, example.phi, example.psi, gov, dataclasses.replace(g, Gamma_u=np.eye(3)),
                example.dt, D=example.system.D)
     with pytest.raises(ValueError, match="mu_1"):

@@ -52,11 +52,11 @@ def test_ccf_design_reproduces_the_printed_T_A0_and_Kx():
 
 def test_decoupled_governors_pair_each_chain_with_its_unmatched_channel():
     ccf = _ccf()
-    chains = decoupled_governors(ccf.design.A_r, ccf.design.B_r, ccf.D_0, (5.0, 15.0), 10.0,
-                                 10.0, 0.01)
+    governor = decoupled_governors(ccf.design.A_r, ccf.design.B_r, ccf.D_0, (5.0, 15.0), 10.0,
+                                   10.0, 0.01)
     # Eq 7.30: subsystem 1 (x1, x2) is driven by Delta_u2, subsystem 2 (x3, x4) by Delta_u1
-    assert [(c.states, c.z_index, c.channel) for c in chains] == [((0, 1), 0, 1),
-                                                                   ((2, 3), 1, 0)]
+    assert [(b.states, b.command, b.channel) for b in governor.blocks] == [((0, 1), 0, 1),
+                                                                           ((2, 3), 1, 0)]
 
 
 def test_decoupled_governors_refuse_a_coupled_reference_model():

@@ -9,21 +9,10 @@ from companion.control.cmrac_lambda import (
     LambdaBox,
     ideal_weights,
     implicit_lambda,
-    rank_one_inverse,
 )
 from companion.control.validation import NonFiniteError
 from mission.examples.roll_lambda import DT, RollBasis, roll_design
 from plant_bridge.thesis_plants.roll import LAMBDA_LOSS, W_TRUE, make_roll_plant
-
-
-def test_rank_one_inverse_is_the_inverse():
-    rng = np.random.default_rng(3)
-    A = rng.normal(size=(7, 7))
-    G = A @ A.T + 0.5 * np.eye(7)
-    v = rng.normal(size=7)
-    expected = np.linalg.inv(np.linalg.inv(G) + 2.5 * np.outer(v, v))
-    # exact algebra (Lemma 3.3); only rounding separates the two
-    np.testing.assert_allclose(rank_one_inverse(G, v, 2.5), expected, rtol=1e-9, atol=1e-12)
 
 
 def test_implicit_lambda_step_stays_between_estimate_and_data_for_huge_regressor():

@@ -4,8 +4,9 @@ the Lambda box, bad input."""
 import numpy as np
 import pytest
 
-from companion.control.cmrac_lambda import ideal_weights, rank_one_inverse
+from companion.control.cmrac_lambda import ideal_weights
 from companion.control.ir_cmrac import IRCMRAC, IndirectEstimator
+from companion.control.learning_rate import inverse_free_rate
 from companion.control.projection import ProjectionBound
 from companion.control.validation import NonFiniteError
 from mission.examples.roll_lambda import (
@@ -69,7 +70,7 @@ def test_explicit_step_uses_lemma_4_1_inverse():
     rng = np.random.default_rng(0)
     Phi = rng.normal(size=5)
     L = np.eye(5) + 1.7 * np.outer(Phi, Phi)
-    np.testing.assert_allclose(rank_one_inverse(np.eye(5), Phi, 1.7), np.linalg.inv(L),
+    np.testing.assert_allclose(inverse_free_rate(np.eye(5), Phi, 1.7), np.linalg.inv(L),
                                rtol=1e-10, atol=1e-12)
 
 
@@ -134,6 +135,16 @@ def test_lambda_hat_lower_bound_holds():
     lam = tr.internals["Lambda_hat"][:, 0]
     assert lam.min() >= 0.3
     assert lam[-1] == pytest.approx(0.3)
+
+
+def test_information_diagnostics_on_request():
+    """lambda_min of the information matrix Psi is reported on request, not every frame."""
+    design, basis = roll_design(), RollBasis()
+    law = IRCMRAC(design, basis, DT, **TABLE_4_2_IR)
+    run_roll(law, 5.0, substeps=1)
+    assert "information_min_eig" not in law.internals()
+    got = law.information_diagnostics()["information_min_eig"]
+    assert got == pytest.approx(np.linalg.eigvalsh(law.indirect.Psi)[0], rel=1e-9, abs=1e-15)
 
 
 def test_bad_input_raises_clearly():

@@ -82,6 +82,15 @@ def test_explicit_euler_blows_up_implicit_stays_bounded_600s() -> None:
     L = law.learning_rate()
     S = law.gamma_1 * np.outer(law._phi_f, law._phi_f) + law.gamma_2 * law.Phi
     assert law.dt * np.abs(np.linalg.eigvals(L @ S)).max() > 20.0
+    # the excitation and the rate, on request (not in the per-frame internals): Phi > 0 after
+    # 600 s of the square wave (Assumption 3.1), and L = G^-1 has the eigenvalues of G's inverse
+    diag = law.information_diagnostics()
+    assert "Phi_min_eig" not in law.internals()
+    assert diag["Phi_min_eig"] == pytest.approx(np.linalg.eigvalsh(law.Phi)[0], rel=1e-9)
+    assert diag["Phi_min_eig"] > 0.0
+    G = law.Gamma_inv + law.gamma_m * np.outer(law._phi_f, law._phi_f)
+    np.testing.assert_allclose(diag["learning_rate_eig"], 1.0 / np.linalg.eigvalsh(G)[::-1],
+                               rtol=1e-9)
     # tracking error bounded by the first transient's size (0.2 rad/s at most, measured ~0.1)
     assert implicit["max_e"] < 0.2
 
@@ -139,7 +148,7 @@ def test_bad_inputs_raise() -> None:
         law.step(np.zeros(2), np.zeros(1), np.zeros(2))
     design = Design(wr.A, wr.B, wr.K_X, wr.K_R, wr.Q)
     basis = FunctionBasis(wr.regressor_functions())
-    with pytest.raises(ValueError, match="Gamma must be 5 x 5"):
+    with pytest.raises(ValueError, match="Gamma must be a positive scalar or a 5 x 5"):
         IRMRAC(design, basis, np.eye(4), 1.0, 40.0, 20.0, 8.0, 0.01)
     with pytest.raises(ValueError, match="gamma_2 must be positive"):
         IRMRAC(design, basis, 10.0, 1.0, -40.0, 20.0, 8.0, 0.01)

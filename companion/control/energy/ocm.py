@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..validation import require_finite, require_positive, require_spd
+from ..learning_rate import gain_matrix
+from ..validation import require_finite, require_positive
 
 
 class OptimalControlModification:
@@ -36,8 +37,7 @@ class OptimalControlModification:
         self.PB = np.asarray(P, float) @ self.B
         # M = B^T P A_m^-1 B (m x m)
         self.M = self.B.T @ np.asarray(P, float) @ np.linalg.solve(np.asarray(A_m, float), self.B)
-        self.Gamma = require_spd("Gamma", np.eye(n_basis) * float(Gamma) if np.isscalar(Gamma)
-                                 else np.asarray(Gamma, float))
+        self.Gamma = gain_matrix("Gamma", Gamma, n_basis)
         self.nu = require_positive("nu", nu)
         self.dt = require_positive("dt", dt)
         self.bound = require_positive("weight_bound", weight_bound)
