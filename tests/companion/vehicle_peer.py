@@ -4,7 +4,8 @@ It speaks like ArduPlane where the companion looks (heartbeat armed in MANUAL, t
 telemetry streams at 50 Hz, PARAM_VALUE answers) and records what the companion sends:
     python vehicle_peer.py PORT SYSID_MYGCS SECONDS NAN_FROM_S OUT.json
 From NAN_FROM_S on, ATTITUDE carries a NaN roll. It also plays a ground station (sysid 255,
-compid 190) sending DO_CHANGE_SPEED 30 m/s (allowed) and 500 m/s (refused) to the companion.
+compid 190) sending DO_CHANGE_SPEED 30 m/s (allowed) and 500 m/s (refused) to the companion
+once its first override has arrived.
 """
 
 import json
@@ -40,7 +41,7 @@ while time.monotonic() - t0 < seconds:
     veh.mav.aoa_ssa_send(ms * 1000, 3.0, 0.0)
     veh.mav.global_position_int_send(ms, 0, 0, 1000000, 900000, 0, 0, 0, 0)
     veh.mav.servo_output_raw_send(ms * 1000, 0, 1500, 1450, 1600, 1500, 0, 0, 0, 0)
-    if t > 0.5 and not sent_speed:
+    if record["overrides"] and not sent_speed:  # the companion is up and flying
         sent_speed = True
         for speed in (30.0, 500.0):
             gcs.mav.command_long_send(255, 191, M.MAV_CMD_DO_CHANGE_SPEED, 0, 0, speed, -1,
