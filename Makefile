@@ -14,10 +14,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet pynmeagps defusedxml pyserial
 	touch $(STAMP)
 
-.PHONY: install run test lint bench
+.PHONY: install run reproduce test bench
 install: $(STAMP)
 
+# the main job: the default scenario (fake c172p) flown by every lateral law, companion and
+# fake vehicle as two processes over loopback UDP; runs/default/<law>/ and compare.json
 run: $(STAMP)
+	$(BIN)/mission fly --compare nominal,mrac,cmrac,ir_mrac --out runs/default
+
+reproduce: $(STAMP)
 	$(BIN)/mission reproduce --out runs/reproduce
 
 test: $(STAMP)
