@@ -17,7 +17,7 @@ from companion.cli import controller_path
 from companion.controller_config import load_controller
 from companion.core import Commands, FlightController, Measurement
 
-LAWS = ("nominal", "mrac", "cmrac", "ir_mrac")
+LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
 
 
 def _step_fn(law: str):
