@@ -540,8 +540,8 @@ def add_fly_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentP
                     "and results.json to runs/<scenario>/<law>/.")
     p.add_argument("scenario", nargs="?", help="scenario TOML (default: the shipped default)")
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--law", metavar="LAW", help="lateral law: nominal, mrac, cmrac or "
-                       "ir_mrac (companion.lateral.LAWS; default: the scenario's)")
+    which.add_argument("--law", metavar="LAW", help="lateral law: nominal, mrac, cmrac, "
+                       "ir_mrac or cg_mrac (companion.lateral.LAWS; default: the scenario's)")
     which.add_argument("--compare", metavar="LAWS",
                        help="fly once per law (comma list, e.g. nominal,mrac,ir_mrac) and "
                             "compare")
