@@ -21,13 +21,17 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--only", nargs="+", metavar="NAME", help="examples to run (default all)")
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.set_defaults(func=_reproduce)
+    from .campaign import add_campaign_parser
     from .design import add_design_parser
     from .fly import add_fly_parser
+    from .margin import add_margin_parser
     from .review.cli import add_review_parser
 
     add_design_parser(sub)
     add_fly_parser(sub)
     add_review_parser(sub)
+    add_campaign_parser(sub)
+    add_margin_parser(sub)
     return parser
 
 

@@ -95,15 +95,18 @@ def _console(script: str, module: str) -> list[str]:
     return [found] if found else [sys.executable, "-m", module]
 
 
-def bridge_command(scn: Scenario, port: int, truth_log: Path, realtime: bool) -> list[str]:
+def bridge_command(scn: Scenario, port: int, truth_log: Path, realtime: bool,
+                   seed: int = 0) -> list[str]:
     """plant-bridge for the scenario: aircraft and initial condition from [aircraft], faults
-    from the file, armed in MANUAL, held at frame 0 until the companion answers."""
+    from the file, the plant's seed (noise, turbulence), armed in MANUAL, held at frame 0 until
+    the companion answers."""
     cmd = _console("plant-bridge", "plant_bridge.cli") + [
         "--aircraft", scn.aircraft, "--out", f"udpout:127.0.0.1:{port}",
         "--airspeed-mps", repr(scn.airspeed_mps), "--altitude-m", repr(scn.altitude_m),
         "--heading-deg", repr(scn.heading_deg), "--scenario", str(scn.path),
         "--truth-log", str(truth_log), "--duration-s", repr(scn.duration_s),
-        "--armed", "--mode", "MANUAL", "--wait-for-companion-s", repr(WAIT_FOR_COMPANION_S)]
+        "--armed", "--mode", "MANUAL", "--wait-for-companion-s", repr(WAIT_FOR_COMPANION_S),
+        "--seed", str(seed)]
     if realtime:
         return cmd + ["--clock", "realtime"]
     return cmd + ["--clock", "lockstep", "--lockstep-timeout-s", repr(LOCKSTEP_TIMEOUT_S)]
@@ -158,6 +161,7 @@ class Flight:
     law: str
     out_dir: Path
     realtime: bool = False
+    seed: int = 0
     port: int = field(default_factory=free_udp_port)
     bridge: subprocess.Popen | None = None
     companion: subprocess.Popen | None = None
@@ -190,7 +194,8 @@ class Flight:
                 companion_command(self.scenario, self.law, self.port, self.tlog),
                 self.companion_log)
             self.bridge = self._spawn(
-                bridge_command(self.scenario, self.port, self.truth_log, self.realtime),
+                bridge_command(self.scenario, self.port, self.truth_log, self.realtime,
+                               self.seed),
                 self.bridge_log)
         except OSError as exc:
             self.stop()
@@ -452,10 +457,10 @@ def default_out_dir(scn: Scenario, law: str) -> Path:
 
 def fly(scenario_path: str | Path | None = None, law: str | None = None,
         out_dir: Path | None = None, realtime: bool = False, *,
-        timeout_s: float | None = None, echo: bool = True) -> dict[str, object]:
-    """Fly one scenario (the shipped default if None) with ``law`` (the scenario's if None);
-    returns results.json's content. ConfigError for a bad scenario, FlyError for a flight that
-    could not be flown (logs kept)."""
+        timeout_s: float | None = None, echo: bool = True, seed: int = 0) -> dict[str, object]:
+    """Fly one scenario (the shipped default if None) with ``law`` (the scenario's if None) and
+    the plant's ``seed``; returns results.json's content. ConfigError for a bad scenario,
+    FlyError for a flight that could not be flown (logs kept)."""
     from companion.lateral import LAWS
 
     from .scenario import load_scenario
@@ -465,7 +470,7 @@ def fly(scenario_path: str | Path | None = None, law: str | None = None,
     if law not in LAWS:
         raise ConfigError(scn.path, "--law", f"one of {', '.join(LAWS)}", law)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scn, law)
-    flight = Flight(scn, law, out, realtime)
+    flight = Flight(scn, law, out, realtime, seed)
     with flight:
         flight.wait(timeout_s)
     rec = read_tlog(flight.tlog)

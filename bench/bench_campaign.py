@@ -1,0 +1,103 @@
+"""Campaign speed-up: a 20-case campaign of short flights (8 s of sim, lockstep, 2 laws x 10
+actuator delays), wall time with 1 worker and with 2 workers, and the speed-up (issue target:
+2 workers at least 1.7x faster than 1; printed, never asserted). Each run starts from an
+empty folder, so every case is flown.
+
+    .venv/bin/python bench/bench_campaign.py [CASES]
+    .venv/bin/pytest bench/bench_campaign.py --benchmark-enable -s
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+from mission.scenario import DESIGNS
+
+BASE = f"""
+name = "bench_campaign"
+duration_s = 8.0
+[aircraft]
+name = "c172p"
+airspeed_mps = 50.0
+altitude_m = 1000.0
+heading_deg = 0.0
+[controller]
+file = "{(DESIGNS / 'c172p.toml').as_posix()}"
+law = "ir_mrac"
+longitudinal = true
+[metrics]
+fault_t_s = 4.0
+airspeed_step = [0.0, 8.0]
+altitude_step = [0.0, 8.0]
+[[command]]
+t_s = 0.0
+bank_deg = 0.0
+sideslip_deg = 0.0
+airspeed_mps = 50.0
+altitude_m = 1000.0
+[[command]]
+t_s = 2.0
+bank_deg = 20.0
+[[fault]]
+t_s = 4.0
+name = "SIM_AIL_LOSS"
+value = 0.4
+"""
+
+
+def write_spec(folder: Path, cases: int) -> Path:
+    delays = [round(0.005 * i, 3) for i in range(max(1, cases // 2))]
+    (folder / "base.toml").write_text(BASE)
+    spec = folder / "spec.toml"
+    spec.write_text(textwrap.dedent(f"""
+        name = "bench"
+        scenario = "base.toml"
+        seed = 1
+        metrics = ["bank_rms_after_deg", "disengagements"]
+        [sweep]
+        law = ["nominal", "ir_mrac"]
+        act_delay_s = {delays!r}
+        """))
+    return spec
+
+
+def measure(cases: int = 20) -> dict[str, float]:
+    from mission.campaign import run_campaign
+
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = write_spec(Path(tmp), cases)
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            result = run_campaign(spec, Path(tmp) / f"w{workers}", workers, echo=False,
+                                  plots=False)
+            out[f"wall_s_{workers}"] = time.perf_counter() - t0
+            out["cases"] = len(result.rows)
+            out[f"failed_{workers}"] = sum(r["status"] != "ok" for r in result.rows)
+            walls = [float(r["wall_s"]) for r in result.rows]
+            out[f"case_max_s_{workers}"] = max(walls)
+            out[f"case_mean_s_{workers}"] = sum(walls) / len(walls)
+    out["speedup"] = out["wall_s_1"] / out["wall_s_2"]
+    return out
+
+
+def report(r: dict[str, float]) -> str:
+    return (f"campaign of {r['cases']:.0f} cases (8 s flights): 1 worker {r['wall_s_1']:.1f} s, "
+            f"2 workers {r['wall_s_2']:.1f} s, speed-up x{r['speedup']:.2f} (target >= 1.7); "
+            f"failed cases {r['failed_1']:.0f} / {r['failed_2']:.0f}; one case's wall time "
+            f"mean {r['case_mean_s_1']:.1f} / {r['case_mean_s_2']:.1f} s, max "
+            f"{r['case_max_s_1']:.1f} / {r['case_max_s_2']:.1f} s (1 / 2 workers)")
+
+
+def test_bench_campaign(benchmark):  # noqa: ANN001 - pytest-benchmark fixture
+    result = benchmark.pedantic(measure, rounds=1, iterations=1)
+    print("\n" + report(result))
+    benchmark.extra_info.update(result)
+
+
+if __name__ == "__main__":
+    print(report(measure(int(sys.argv[1]) if len(sys.argv) > 1 else 20)))

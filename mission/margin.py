@@ -1,0 +1,244 @@
+"""``mission margin --aircraft c172p --law ir_mrac [--law nominal ...]``: the actuator-delay
+margin of each law on the JSBSim airframe, by bisection over SIM_ACT_DELAY, as a campaign.
+
+The flight (``margin_<aircraft>.toml``, written into the output folder): the airframe trimmed
+at its design point (the controller file's ``[longitudinal.model]`` airspeed and altitude), bank
+steps 0 / +30 / -30 / 0 / +30 / 0 deg (``BANK_STEPS``), 40 s by default, the delay set at
+t = 0 (SIM_ACT_DELAY, a transport delay of all four commands in the plant).
+
+Criterion (a delay *holds* when the flight): ends engaged throughout (no disengagement: the
+companion disengages on envelope exceedance or non-finite numbers, i.e. divergence) and tracks
+the law's reference model with a bank RMS error (``bank_rms_after_deg``, from 5 s on) at most
+``--rms-bound-deg`` (default 5 deg: several times the error of a healthy flight, well below a
+limit cycle's). The margin is the largest delay that holds.
+
+Bisection: the first batch flies ``lo`` and ``hi`` for every law (``lo`` must hold, ``hi`` must
+not: otherwise the margin is reported as ``< lo`` / ``>= hi``), then each step flies the
+midpoint of every law whose bracket is wider than ``--tol-s``, one case per law, run in
+parallel (the cases of a step are one batch of the campaign). Each flight is a case of the
+campaign machinery (``mission.campaign``): rows in ``DIR/cases.csv``, so an interrupted search
+resumes from the flights already flown. The margins go to ``DIR/margin.json``, beside the wing
+rock's (``runs/reproduce/results.json``: ``wing_rock.delay_margin_s``) when that file exists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from companion.config import ConfigError
+
+from .campaign import CampaignError, Case, CaseRunner, _file_digest, _terminate, dump_toml
+from .fly import FlyError
+
+BANK_STEPS = ((0.0, 0.0), (5.0, 30.0), (15.0, -30.0), (25.0, 0.0), (30.0, 30.0), (37.0, 0.0))
+"""(t_s, bank_deg) of the margin flight's bank commands (scaled to the duration)."""
+SETTLE_S = 5.0
+METRICS = ("bank_rms_after_deg", "disengagements", "engaged_fraction")
+WING_ROCK_RESULTS = Path("runs/reproduce/results.json")
+
+
+def design_point(controller: Path) -> tuple[float, float]:
+    """(airspeed_mps, altitude_m) the controller file was designed at
+    (``[longitudinal.model]``; 50 m/s and 1000 m if it does not say)."""
+    import tomllib
+
+    model = tomllib.loads(controller.read_text()).get("longitudinal", {}).get("model", {})
+    v, h = model.get("airspeed_mps"), model.get("altitude_m")
+    return (round(float(v), 3) if isinstance(v, int | float) else 50.0,
+            round(float(h), 3) if isinstance(h, int | float) else 1000.0)
+
+
+def margin_scenario(aircraft: str, out_dir: Path, duration_s: float = 40.0) -> Path:
+    """Write the margin flight for ``aircraft`` (its design ``companion/designs/<name>.toml``)."""
+    from .scenario import DESIGNS
+
+    controller = DESIGNS / f"{aircraft}.toml"
+    if not controller.is_file():
+        known = ", ".join(sorted(p.stem for p in DESIGNS.glob("*.toml")))
+        raise ConfigError("--aircraft", "aircraft", f"an airframe with a design ({known})",
+                          aircraft)
+    if not duration_s > SETTLE_S + 5.0:
+        raise ConfigError("--duration-s", "duration_s", f"more than {SETTLE_S + 5:g} s",
+                          duration_s)
+    airspeed, altitude = design_point(controller)
+    scale = duration_s / 40.0
+    commands = [{"t_s": 0.0, "bank_deg": 0.0, "sideslip_deg": 0.0, "airspeed_mps": airspeed,
+                 "altitude_m": altitude}]
+    commands += [{"t_s": round(t * scale, 3), "bank_deg": b} for t, b in BANK_STEPS[1:]]
+    doc = {"name": f"margin_{aircraft}", "duration_s": float(duration_s),
+           "aircraft": {"name": aircraft, "airspeed_mps": airspeed, "altitude_m": altitude,
+                        "heading_deg": 0.0},
+           "controller": {"file": str(controller), "law": "ir_mrac", "longitudinal": True},
+           "metrics": {"fault_t_s": SETTLE_S, "airspeed_step": [0.0, float(duration_s)],
+                       "altitude_step": [0.0, float(duration_s)]},
+           "command": commands}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"margin_{aircraft}.toml"
+    text = dump_toml(doc)
+    if not path.is_file() or path.read_text() != text:  # unchanged: case ids stay the same
+        path.write_text(text)
+    return path
+
+
+def holds(row: dict[str, str], rms_bound_deg: float) -> bool:
+    """The criterion of the module docstring."""
+    if row["status"] != "ok" or row["disengagements"] != "0":
+        return False
+    try:
+        rms, engaged = float(row["bank_rms_after_deg"]), float(row["engaged_fraction"])
+    except ValueError:
+        return False
+    return math.isfinite(rms) and rms <= rms_bound_deg and engaged >= 0.999
+
+
+@dataclass
+class Bracket:
+    lo: float  # holds
+    hi: float  # does not hold
+    note: str = ""
+
+    @property
+    def margin_s(self) -> float:
+        return self.lo
+
+
+def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0.0,
+                 hi: float = 0.4, tol_s: float = 0.01, duration_s: float = 40.0,
+                 rms_bound_deg: float = 5.0, workers: int = 2, scheduler: str | None = None,
+                 echo: bool = True) -> dict[str, dict[str, object]]:
+    """Bisect each law's delay margin (module docstring); margin.json's content."""
+    from companion.lateral import LAWS
+
+    bad = [law for law in laws if law not in LAWS]
+    if bad or not laws:
+        raise ConfigError("--law", "law", f"one of {', '.join(LAWS)}", ",".join(bad))
+    if not 0.0 <= lo < hi <= 1.0 or not tol_s > 0:
+        raise ConfigError("--lo/--hi/--tol-s", "delay", "0 <= lo < hi <= 1 s and tol > 0",
+                          [lo, hi, tol_s])
+    # the base scenario is set below: the scheduler is reached before anything is written
+    runner = CaseRunner(Path(), out_dir, ("act_delay_s",), METRICS, workers, scheduler,
+                        echo=echo)
+    runner.connect()  # an unreachable scheduler stops here, nothing written
+    base = margin_scenario(aircraft, out_dir, duration_s)
+    runner.base = base
+    digest = _file_digest(base)
+
+    def case(law: str, delay: float, index: int) -> Case:
+        return Case(index, law, (("act_delay_s", round(delay, 6)),), 0, digest)
+
+    try:
+        first = [case(law, d, 2 * i + j) for i, law in enumerate(laws)
+                 for j, d in enumerate((lo, hi))]
+        rows = runner.run(first)
+        brackets: dict[str, Bracket] = {}
+        for law in laws:
+            lo_ok = holds(rows[case(law, lo, 0).case_id], rms_bound_deg)
+            hi_ok = holds(rows[case(law, hi, 0).case_id], rms_bound_deg)
+            if not lo_ok:
+                brackets[law] = Bracket(math.nan, lo, f"< {lo:g} s (fails at the lower bound)")
+            elif hi_ok:
+                brackets[law] = Bracket(hi, math.nan, f">= {hi:g} s (holds at the upper bound)")
+            else:
+                brackets[law] = Bracket(lo, hi)
+        step = 0
+        while True:
+            open_laws = [law for law, b in brackets.items()
+                         if not b.note and b.hi - b.lo > tol_s + 1e-9]
+            if not open_laws:
+                break
+            step += 1
+            mids = {law: round(0.5 * (brackets[law].lo + brackets[law].hi), 6)
+                    for law in open_laws}
+            batch = [case(law, mids[law], 1000 * step + i) for i, law in enumerate(open_laws)]
+            rows = runner.run(batch)
+            for law, c in zip(open_laws, batch, strict=True):
+                if holds(rows[c.case_id], rms_bound_deg):
+                    brackets[law].lo = mids[law]
+                else:
+                    brackets[law].hi = mids[law]
+            if echo:
+                print("margin step " + str(step) + ": " + ", ".join(
+                    f"{law} [{brackets[law].lo:.4f}, {brackets[law].hi:.4f}] s"
+                    for law in open_laws), file=sys.stderr)
+    finally:
+        runner.close()
+    report: dict[str, object] = {
+        "aircraft": aircraft, "scenario": str(base), "criterion":
+            f"no disengagement, engaged throughout and bank RMS against the reference model "
+            f"(from {SETTLE_S:g} s) <= {rms_bound_deg:g} deg", "tol_s": tol_s,
+        "flights": runner.flights_run,
+        "delay_margin_s": {law: (None if math.isnan(b.margin_s) else round(b.margin_s, 6))
+                           for law, b in brackets.items()},
+        "bracket_s": {law: [None if math.isnan(v) else round(v, 6) for v in (b.lo, b.hi)]
+                      for law, b in brackets.items()},
+        "notes": {law: b.note for law, b in brackets.items() if b.note},
+    }
+    if WING_ROCK_RESULTS.is_file():
+        try:
+            wing = json.loads(WING_ROCK_RESULTS.read_text()).get("wing_rock", {})
+            if "delay_margin_s" in wing:
+                report["wing_rock_delay_margin_s"] = wing["delay_margin_s"]
+        except (OSError, json.JSONDecodeError, AttributeError):
+            pass
+    (out_dir / "margin.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    if echo:
+        print(margin_table(report))
+    return report
+
+
+def margin_table(report: dict[str, object]) -> str:
+    """Each law's margin on the airframe, beside the wing rock's (if known)."""
+    wing = report.get("wing_rock_delay_margin_s", {}) or {}
+    margins: dict = report["delay_margin_s"]  # type: ignore[assignment]
+    notes: dict = report["notes"]  # type: ignore[assignment]
+    lines = [f"delay margin ({report['aircraft']}, {report['criterion']})",
+             f"{'law':10s}{report['aircraft'] + ' s':>14s}{'wing rock s':>14s}"]
+    for law in sorted(set(margins) | set(wing)):
+        m = margins.get(law)
+        text = notes.get(law) or ("-" if m is None else f"{m:.4f}")
+        w = wing.get(law)
+        lines.append(f"{law:10s}{text:>14s}{'-' if w is None else f'{w:.4f}':>14s}")
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    out = Path(args.out) if args.out else Path("runs") / "margin" / args.aircraft
+    try:
+        find_margins(args.aircraft, args.law or ["ir_mrac"], out, lo=args.lo, hi=args.hi,
+                     tol_s=args.tol_s, duration_s=args.duration_s,
+                     rms_bound_deg=args.rms_bound_deg, workers=args.workers,
+                     scheduler=args.scheduler)
+    except (ConfigError, CampaignError, FlyError) as exc:
+        print(f"mission margin: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0
+
+
+def add_margin_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """``mission margin --aircraft c172p --law ir_mrac [--law nominal ...] [--out DIR]``."""
+    p = subparsers.add_parser(
+        "margin", help="actuator-delay margin of each law on a JSBSim airframe (bisection)",
+        description="Bisect SIM_ACT_DELAY for each law: the largest delay with no "
+                    "disengagement and bank RMS against the reference model <= the bound.")
+    p.add_argument("--aircraft", default="c172p", help="airframe with a shipped design")
+    p.add_argument("--law", action="append", help="law (repeat for several; default ir_mrac)")
+    p.add_argument("--out", help="output folder (default runs/margin/<aircraft>/)")
+    p.add_argument("--lo", type=float, default=0.0, help="delay that should hold, s (0)")
+    p.add_argument("--hi", type=float, default=0.4, help="delay that should not, s (0.4)")
+    p.add_argument("--tol-s", type=float, default=0.01, help="bracket width to stop at, s")
+    p.add_argument("--duration-s", type=float, default=40.0, help="flight length, s (40)")
+    p.add_argument("--rms-bound-deg", type=float, default=5.0,
+                   help="bank RMS error bound of the criterion, deg (5)")
+    p.add_argument("--workers", type=int, default=2, help="parallel flights (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    p.set_defaults(func=_run)
+    return p

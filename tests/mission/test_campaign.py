@@ -1,0 +1,259 @@
+"""``mission campaign``: cases flown as full closed loops (plant-bridge and companion over UDP on
+127.0.0.1, lockstep), in a process pool and on a local Dask cluster; cases.csv resumed after a
+kill; bad specs and an unreachable scheduler are one line. Flights are 8 s of sim time."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from companion.config import ConfigError
+from mission.campaign import add_campaign_parser, cases_of, load_spec, run_campaign
+
+ROOT = Path(__file__).resolve().parents[2]
+CONTROLLER = ROOT / "companion" / "designs" / "c172p.toml"
+
+BASE = f"""
+name = "campaign_short"
+duration_s = 8.0
+[aircraft]
+name = "c172p"
+airspeed_mps = 50.0
+altitude_m = 1000.0
+heading_deg = 0.0
+[controller]
+file = "{CONTROLLER.as_posix()}"
+law = "ir_mrac"
+longitudinal = true
+[metrics]
+fault_t_s = 4.0
+airspeed_step = [0.0, 8.0]
+altitude_step = [0.0, 8.0]
+[[command]]
+t_s = 0.0
+bank_deg = 0.0
+sideslip_deg = 0.0
+airspeed_mps = 50.0
+altitude_m = 1000.0
+[[command]]
+t_s = 2.0
+bank_deg = 20.0
+[[fault]]
+t_s = 4.0
+name = "SIM_AIL_LOSS"
+value = 0.4
+"""
+METRICS = ["bank_rms_before_deg", "bank_rms_after_deg", "disengagements"]
+
+
+def write_spec(folder: Path, sweep: str, name: str = "t", extra: str = "") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "base.toml").write_text(BASE)
+    spec = folder / "spec.toml"
+    spec.write_text(textwrap.dedent(f"""
+        name = "{name}"
+        scenario = "base.toml"
+        seed = 5
+        metrics = {METRICS!r}
+        {extra}
+        [sweep]
+        """).replace("'", '"') + sweep)
+    return spec
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def without_wall(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    return sorted(({k: v for k, v in r.items() if k != "wall_s"} for r in rows),
+                  key=lambda r: r["case_id"])
+
+
+FOUR = 'law = ["nominal", "ir_mrac"]\nact_delay_s = [0.0, 0.04]\n'
+
+
+@pytest.fixture(scope="module")
+def pool_campaign(tmp_path_factory: pytest.TempPathFactory):
+    folder = tmp_path_factory.mktemp("pool")
+    spec = write_spec(folder, FOUR)
+    return spec, run_campaign(spec, folder / "out", workers=2, echo=False)
+
+
+def test_four_cases_on_two_workers_write_their_metrics(pool_campaign) -> None:
+    spec, result = pool_campaign
+    rows = read_rows(result.out_dir / "cases.csv")
+    assert result.flights_run == 4 and len(rows) == 4
+    assert {(r["law"], float(r["act_delay_s"])) for r in rows} == {
+        (law, d) for law in ("nominal", "ir_mrac") for d in (0.0, 0.04)}
+    for r in rows:
+        assert r["status"] == "ok", r
+        assert r["disengagements"] == "0"
+        # a healthy 20 deg bank step with at most 40 ms of delay and a 40 % aileron loss:
+        # the laws track their reference model to within 2 deg RMS (measured ~0.1-0.3 deg)
+        for m in ("bank_rms_before_deg", "bank_rms_after_deg"):
+            assert math.isfinite(float(r[m])) and float(r[m]) < 2.0, r
+        assert (result.out_dir / r["case_id"] / "scenario.toml").is_file()
+        assert (result.out_dir / r["case_id"] / "results.json").is_file()
+    # the two laws of one delay met the same plant seed
+    seeds = {}
+    for r in rows:
+        seeds.setdefault(r["act_delay_s"], set()).add(r["plant_seed"])
+    assert all(len(s) == 1 for s in seeds.values())
+    assert {p.name for p in result.plots} == {f"{m}_vs_act_delay_s.png" for m in METRICS}
+    assert all(p.stat().st_size > 1000 for p in result.plots)
+
+
+def test_local_dask_cluster_gives_the_pool_results(pool_campaign, tmp_path: Path) -> None:
+    from dask.distributed import LocalCluster
+
+    spec, pool = pool_campaign
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = run_campaign(spec, tmp_path / "dask", scheduler=cluster.scheduler_address,
+                            echo=False, plots=False)
+    assert dask.flights_run == 4
+    # lockstep flights are deterministic: every column but the wall time is identical
+    assert without_wall(read_rows(dask.out_dir / "cases.csv")) == \
+        without_wall(read_rows(pool.out_dir / "cases.csv"))
+
+
+def processes_naming(text: str) -> list[int]:
+    """Pids whose command line holds ``text`` (a campaign's workers and flights name its
+    folder)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if text in (entry / "cmdline").read_bytes().decode(errors="replace"):
+                    pids.append(int(entry.name))
+            except OSError:
+                pass
+    return pids
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_killed_campaign_resumes_with_the_missing_cases_only(tmp_path: Path, sig: int) -> None:
+    spec = write_spec(tmp_path, 'law = ["ir_mrac"]\nact_delay_s = [0.0, 0.02, 0.04]\n')
+    out = tmp_path / "out"
+    script = ("import sys, argparse; from mission.campaign import add_campaign_parser; "
+              "p = argparse.ArgumentParser(); add_campaign_parser(p.add_subparsers()); "
+              "a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))")
+    workers = "1" if sig == signal.SIGTERM else "2"
+    proc = subprocess.Popen([sys.executable, "-c", script, "campaign", str(spec), "--workers",
+                             workers, "--out", str(out)], cwd=ROOT, stderr=subprocess.PIPE,
+                            text=True)
+    csv_path = out / "cases.csv"
+    deadline = time.monotonic() + 90
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if csv_path.is_file() and len(read_rows(csv_path)) >= 1:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.stderr.read()
+        os.kill(proc.pid, sig)
+        assert proc.wait(30) == (128 + sig if sig == signal.SIGTERM else -sig)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    # the workers and their flights end with the campaign (SIGKILL: each worker notices its
+    # parent is gone within 0.5 s and stops its flight, which takes a few seconds)
+    deadline = time.monotonic() + 45
+    while processes_naming(str(out)) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert processes_naming(str(out)) == []
+    before = read_rows(csv_path)
+    assert 1 <= len(before) < 3
+    rerun = run_campaign(spec, out, workers=2, echo=False, plots=False)
+    after = read_rows(csv_path)
+    assert rerun.flights_run == 3 - len(before)  # only the missing cases were flown
+    assert len(after) == 3 and len({r["case_id"] for r in after}) == 3
+    assert after[:len(before)] == before  # the rows already written are kept as they were
+    assert all(r["status"] == "ok" for r in after)
+
+
+def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, list[str]]:
+    p = argparse.ArgumentParser()
+    add_campaign_parser(p.add_subparsers())
+    args = p.parse_args(argv)
+    code = args.func(args)
+    return code, capsys.readouterr().err.strip().splitlines()
+
+
+@pytest.mark.parametrize(("sweep", "extra", "key"), [
+    ("wing_span = [1.0, 2.0]\n", "", "sweep.wing_span"),
+    ("act_delay_s = [0.0, 2.0]\n", "", "sweep.act_delay_s"),
+    ("law = [\"nominal\", \"pid\"]\n", "", "sweep.law"),
+    ("law = [\"nominal\"]\n", "[sample]\nlaw = [0, 1]\ncount = 2\n", "sample.law"),
+])
+def test_bad_spec_is_one_line_naming_the_key(tmp_path: Path, capsys, sweep: str, extra: str,
+                                             key: str) -> None:
+    text = sweep if not extra else sweep + extra
+    spec = write_spec(tmp_path, text)
+    with pytest.raises(ConfigError) as err:
+        load_spec(spec)
+    assert key in str(err.value) and str(spec) in str(err.value)
+    code, lines = _cli(["campaign", str(spec), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and len(lines) == 1 and key in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_unreachable_scheduler_is_one_line_and_keeps_the_folder(tmp_path: Path,
+                                                                 capsys) -> None:
+    spec = write_spec(tmp_path, FOUR)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "cases.csv").write_text("kept\n")
+    code, lines = _cli(["campaign", str(spec), "--out", str(out), "--scheduler",
+                        "tcp://127.0.0.1:1"], capsys)
+    assert code == 2 and len(lines) == 1
+    assert "tcp://127.0.0.1:1" in lines[0] and lines[0].startswith("mission campaign: error:")
+    assert sorted(p.name for p in out.iterdir()) == ["cases.csv"]
+    assert (out / "cases.csv").read_text() == "kept\n"
+
+
+def test_cases_are_derived_from_the_spec_only(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, 'law = ["nominal", "ir_mrac"]\n',
+                      extra="")
+    spec.write_text(spec.read_text() + "[sample]\ncount = 3\nact_delay_s = [0.0, 0.1]\n"
+                    "turbulence = [0, 4]\n")
+    a, b = cases_of(load_spec(spec)), cases_of(load_spec(spec))
+    assert [c.case_id for c in a] == [c.case_id for c in b] and len(a) == 6
+    assert len({c.case_id for c in a}) == 6
+    for law_pair in zip(a[::2], a[1::2], strict=True):  # both laws of a draw: same plant
+        assert law_pair[0].values == law_pair[1].values
+        assert law_pair[0].seed == law_pair[1].seed
+    assert all(0.0 <= c.value("act_delay_s") <= 0.1 and c.value("turbulence") in range(5)
+               for c in a)
+    spec.write_text(spec.read_text().replace("seed = 5", "seed = 6"))
+    assert [c.case_id for c in cases_of(load_spec(spec))] != [c.case_id for c in a]
+
+
+def test_margin_flight_and_criterion(tmp_path: Path) -> None:
+    from mission.margin import holds, margin_scenario
+    from mission.scenario import load_scenario
+
+    scn = load_scenario(margin_scenario("c172p", tmp_path, 40.0))
+    assert scn.duration_s == 40.0 and scn.aircraft == "c172p"
+    assert abs(scn.airspeed_mps - 50.0) < 0.01  # the shipped design's trim airspeed
+    with pytest.raises(ConfigError, match="aircraft"):
+        margin_scenario("wright_flyer", tmp_path)
+    ok = {"status": "ok", "disengagements": "0", "bank_rms_after_deg": "0.2",
+          "engaged_fraction": "1.0"}
+    assert holds(ok, 5.0)
+    assert not holds({**ok, "bank_rms_after_deg": "14.5"}, 5.0)  # a limit cycle
+    assert not holds({**ok, "disengagements": "1"}, 5.0)  # divergence: envelope disengage
+    assert not holds({**ok, "status": "error: companion exited"}, 5.0)
+    assert not holds({**ok, "bank_rms_after_deg": ""}, 5.0)  # never engaged after 5 s
