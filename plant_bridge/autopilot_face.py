@@ -17,11 +17,11 @@ What a companion can see and do, and how it follows ArduPlane (sources: ArduPilo
   enabled in every mode but MANUAL.
 - Streams in ArduPlane's SR groups (SRn_RAW_SENS: SCALED_IMU, RAW_IMU; SRn_EXT_STAT: SYS_STATUS,
   GPS_RAW_INT; SRn_POSITION: GLOBAL_POSITION_INT; SRn_RC_CHAN: SERVO_OUTPUT_RAW, RC_CHANNELS;
-  SRn_EXTRA1: ATTITUDE, AOA_SSA; SRn_EXTRA2: VFR_HUD), ArduPlane defaults 1 Hz each (PARAMS 10,
-  ADSB 5); REQUEST_DATA_STREAM sets a group's SR parameter of that link,
-  MAV_CMD_SET_MESSAGE_INTERVAL one message (0 = default, -1 = off). HOME_POSITION and
-  AUTOPILOT_VERSION on MAV_CMD_REQUEST_MESSAGE (or by interval). Rates are in sim time and
-  capped at the frame rate.
+  SRn_EXTRA1: ATTITUDE, AOA_SSA, SIMSTATE (true attitude and rates, as SITL); SRn_EXTRA2:
+  VFR_HUD), ArduPlane defaults 1 Hz each (PARAMS 10, ADSB 5); REQUEST_DATA_STREAM sets a
+  group's SR parameter of that link, MAV_CMD_SET_MESSAGE_INTERVAL one message (0 = default,
+  -1 = off). HOME_POSITION and AUTOPILOT_VERSION on MAV_CMD_REQUEST_MESSAGE (or by interval).
+  Rates are in sim time and capped at the frame rate.
 - Parameters: every parameter is a MAV_PARAM_TYPE_REAL32 float. PARAM_SET replies go to all links
   with param_index = -1 (65535), as ``GCS::send_parameter_value``. Unlike ArduPilot (which only
   refuses NaN/inf), values outside the documented range are refused too; a refused set is answered
@@ -98,7 +98,8 @@ STREAM_GROUPS: dict[str, tuple[int, tuple[int, ...]]] = {
     "RAW_CTRL": (mavlink.MAV_DATA_STREAM_RAW_CONTROLLER, ()),
     "POSITION": (mavlink.MAV_DATA_STREAM_POSITION, (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,)),
     "EXTRA1": (mavlink.MAV_DATA_STREAM_EXTRA1,
-               (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_AOA_SSA)),
+               (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_AOA_SSA,
+                mavlink.MAVLINK_MSG_ID_SIMSTATE)),
     "EXTRA2": (mavlink.MAV_DATA_STREAM_EXTRA2, (mavlink.MAVLINK_MSG_ID_VFR_HUD,)),
     "EXTRA3": (mavlink.MAV_DATA_STREAM_EXTRA3, ()),
     "PARAMS": (mavlink.MAV_DATA_STREAM_ALL + 100, ()),
@@ -420,6 +421,8 @@ class AutopilotFace:
         self._signing_key = signing_key
         self._sig_failed = False
         self._last_state: AircraftState | None = None
+        self._truth_second = -1
+        self._truth_faults: dict[str, float] = {}
 
         s0 = plant.state()
         self.home = (s0.lat_deg, s0.lon_deg, s0.alt_msl_m - s0.alt_agl_m)
@@ -956,6 +959,28 @@ class AutopilotFace:
                 name = self.params.name_at(i)
                 if name is not None:
                     self._send(link, self._param_value(link, name, i))
+        self._publish_truth(t_s)
+
+    def _publish_truth(self, t_s: float) -> None:
+        """The plant's truth for reviews, as SITL does: every fault in force as
+        NAMED_VALUE_FLOAT (its SIM_* name without ``SIM_``: AIL_LOSS, ACT_DELAY, ...), and the
+        true sideslip, angle of attack and true airspeed (T_BETA, T_ALPHA rad; T_TAS m/s),
+        once a second of sim time and at once when a fault changes."""
+        truth = self.plant.truth()
+        faults = {name: truth[name] for name in self.plant.faults() if name in truth}
+        if int(t_s) == self._truth_second and faults == self._truth_faults:
+            return
+        self._truth_second, self._truth_faults = int(t_s), faults
+        boot_ms = int(round(t_s * 1000)) & 0xFFFFFFFF
+        values = {name.removeprefix("SIM_")[:10]: v for name, v in faults.items()}
+        values.update(T_BETA=truth.get("beta_rad", math.nan),
+                      T_ALPHA=truth.get("alpha_rad", math.nan),
+                      T_TAS=truth.get("airspeed_tas_mps", math.nan))
+        for link in self.links:
+            if link.alive:
+                for name, v in values.items():
+                    self._send(link, link.mav.named_value_float_encode(boot_ms, name.encode(),
+                                                                       float(v)))
 
     def _make(self, link: Link, msgid: int, s: AircraftState) -> object:
         mav = link.mav
@@ -980,6 +1005,11 @@ class AutopilotFace:
             return mav.vfr_hud_encode(s.airspeed_mps, s.groundspeed_mps, hdg,
                                       int(round(self.applied.throttle * 100)), s.alt_msl_m,
                                       s.climb_mps)
+        if msgid == M.MAVLINK_MSG_ID_SIMSTATE:
+            t = self.plant.truth()
+            return mav.simstate_encode(
+                t["roll_rad"], t["pitch_rad"], t["yaw_rad"], s.ax_mps2, s.ay_mps2, s.az_mps2,
+                t["p_rps"], t["q_rps"], t["r_rps"], _deg7(s.lat_deg), _deg7(s.lon_deg))
         if msgid == M.MAVLINK_MSG_ID_AOA_SSA:
             return mav.aoa_ssa_encode(usec, math.degrees(s.alpha_rad), math.degrees(s.beta_rad))
         if msgid == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
