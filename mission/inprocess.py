@@ -3,9 +3,10 @@
 ``JsbsimAircraft`` (trimmed at the scenario's condition) + ``companion.core.FlightController``
 (built from the scenario's controller file and law) + the scenario's command schedule + its
 fault schedule, one control frame per ``1 / rate_hz`` of sim time, as the lockstep bridge runs
-it: at frame k the faults due are set, the controller sees the measured state at t_k and the
-surfaces the plant reports (what SERVO_OUTPUT_RAW carries: the surface positions reached,
-through the same 1100/1500/1900 us PWM quantization as the link), its command is applied
+it: at frame k the faults due are set, the controller sees the measured state at t_k and, as
+the applied input, the command of the last frame (what the fake vehicle's and ArduPilot's
+SERVO_OUTPUT_RAW carry: the servo command, before any actuator delay or rate limit of the
+plant, through the same 1100/1500/1900 us PWM quantization as the link), its command is applied
 (quantized the same way) and the plant integrates the frame's JSBSim steps (2 or 3 at 120 Hz
 for 50 Hz frames, alternating as in ``plant_bridge.bridge``). Engaged from the first frame:
 the supervisor's envelope is the MAVLink loop's business, not the design's.
@@ -89,16 +90,17 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     n_frames = int(round(duration * rate))
     out = {k: np.empty(n_frames) for k in SERIES}
     trim = plant.trim
+    commanded = {"aileron": trim.aileron, "elevator": trim.elevator, "rudder": trim.rudder,
+                 "throttle": trim.throttle}
+    if quantize:
+        commanded = _quantized(commanded)
     ctl_time = 0.0
     start = time.perf_counter()
     for k in range(n_frames):
         t = k / rate
         faults.apply_due(plant, t + 1e-9)
         s = plant.state()
-        reported = {"aileron": s.surfaces.aileron, "elevator": s.surfaces.elevator,
-                    "rudder": s.surfaces.rudder, "throttle": s.surfaces.throttle}
-        if quantize:
-            reported = _quantized(reported)
+        reported = dict(commanded)
         c = sc.commands.at(t, initial)
         m = Measurement(roll=s.roll_rad, pitch=s.pitch_rad, p=s.p_rps, q=s.q_rps, r=s.r_rps,
                         airspeed=s.airspeed_mps, altitude=s.alt_msl_m, climb=s.climb_mps,
@@ -112,6 +114,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
             u = _quantized(u)
         plant.set_controls(Controls(aileron=u["aileron"], elevator=u["elevator"],
                                     rudder=u["rudder"], throttle=u["throttle"]))
+        commanded = {name: u[name] for name in ("aileron", "elevator", "rudder", "throttle")}
         x_r = controller.lateral.law.internals().get("x_r")
         row = out
         row["t"][k] = t
