@@ -80,6 +80,8 @@ class Companion:
         self._release_left = 0
         self._stop = False
         self._last_frame_ms: int | None = None
+        self._answered_at = -math.inf
+        self._spare = self._new_controller()
 
     # --- connection ---------------------------------------------------------------------
 
@@ -156,17 +158,32 @@ class Companion:
         self._last_frame_ms = t_ms
         return True
 
+    def _new_controller(self) -> FlightController:
+        """A fresh controller, built (and its first step's one-off costs paid on a throwaway
+        twin) while not flying, so that an engagement frame costs no more than any other."""
+        warm = FlightController(self.config, longitudinal=self.longitudinal)
+        t = self.config.trim
+        model = self.config.longitudinal.model
+        warm.step(Measurement(roll=0.0, pitch=model.theta_rad, p=0.0, q=0.0, r=0.0,
+                              airspeed=model.airspeed_mps, altitude=model.altitude_m,
+                              climb=0.0, alpha=model.alpha_rad, beta=0.0,
+                              applied={"aileron": t.aileron, "elevator": t.elevator,
+                                       "rudder": t.rudder, "throttle": t.throttle}),
+                  self.ground)
+        warm.internals()
+        return FlightController(self.config, longitudinal=self.longitudinal)
+
     def _check_only(self, now: float) -> None:
         """Between frames: notice stale telemetry even when no ATTITUDE arrives, and release
         at once (not at the next frame, which may never come)."""
-        event = self.supervisor.update(self.state, now)
+        event = self.supervisor.update(self.state, now, answered_at=self._answered_at)
         if event:
             self._on_event(event)
             self._release()
 
     def _frame(self, t_rx: float) -> None:
         self.frames += 1
-        event = self.supervisor.update(self.state, t_rx)
+        event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at)
         if event:
             self._on_event(event)
         if not self.supervisor.engaged:
@@ -181,7 +198,8 @@ class Companion:
             self._release()
             return
         self.link.rc_override(self.channels.override_channels(surfaces))
-        latency = (time.monotonic() - t_rx) * 1e6
+        self._answered_at = time.monotonic()
+        latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
         self._publish(latency)
 
@@ -189,13 +207,15 @@ class Companion:
         if not event:
             return
         if event == "ENGAGED":
-            self.controller = FlightController(self.config, longitudinal=self.longitudinal)
+            self.controller, self._spare = self._spare or self._new_controller(), None
             self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
                                   airspeed_mps=self.state.airspeed,
                                   altitude_m=self.state.alt_msl)
         else:
             self._release_left = RELEASE_FRAMES
         self._announce(event)
+        if self._spare is None and not self.supervisor.engaged:
+            self._spare = self._new_controller()  # for the next engagement, built now
 
     def _release(self, frames: int | None = None) -> None:
         n = self._release_left if frames is None else frames

@@ -60,8 +60,12 @@ class Supervisor:
         self._ever_engaged = False
         self._needs_rearm = False  # after a disengage: wait for a switch/mode toggle
 
-    def blockers(self, state: VehicleState, now: float) -> list[str]:
-        """Every reason the companion may not fly now (empty: it may)."""
+    def blockers(self, state: VehicleState, now: float,
+                 answered_at: float = -math.inf) -> list[str]:
+        """Every reason the companion may not fly now (empty: it may). ``answered_at``: when
+        our last override went out; a source is stale when nothing new came for ``stale_s``
+        since its last message *and* since that answer, so that our own frame's computing time
+        is not counted against the vehicle (a vehicle in lockstep waits for the answer)."""
         lim = self.limits
         reasons = []
         if self.stopped:
@@ -71,7 +75,7 @@ class Supervisor:
         if state.custom_mode != lim.engage_mode:
             reasons.append(f"mode {state.custom_mode} is not {lim.engage_mode}")
         for source in self.required:
-            if state.age(source, now) > lim.stale_s:
+            if min(state.age(source, now), now - answered_at) > lim.stale_s:
                 reasons.append(f"{source} stale")
         if abs(state.roll) > lim.max_bank_rad:
             reasons.append(f"bank {math.degrees(state.roll):.0f} deg beyond limit")
@@ -83,9 +87,10 @@ class Supervisor:
             reasons.append("pilot switch off")
         return reasons
 
-    def update(self, state: VehicleState, now: float, finite: bool = True) -> str | None:
+    def update(self, state: VehicleState, now: float, finite: bool = True,
+               answered_at: float = -math.inf) -> str | None:
         """Re-evaluate; returns 'ENGAGED' or 'DISENGAGED: reason' when the flag changes."""
-        reasons = self.blockers(state, now)
+        reasons = self.blockers(state, now, answered_at)
         if not finite:
             reasons.insert(0, "non-finite number in the loop")
         if self.engaged:

@@ -94,3 +94,13 @@ def test_bad_limits_are_named():
         SafetyLimits(stale_s=0)
     with pytest.raises(ValueError, match="max_airspeed_mps"):
         SafetyLimits(min_airspeed_mps=50, max_airspeed_mps=40)
+
+
+def test_our_own_computing_time_is_not_counted_as_stale_telemetry():
+    """In lockstep the vehicle waits for our answer: 0.5 s spent computing a frame must not
+    make its telemetry look stale before it had 0.3 s to send the next frame."""
+    sup = Supervisor(SafetyLimits())
+    state = fed(VehicleState(), 0.0)
+    assert sup.update(state, 0.0) == "ENGAGED"
+    assert sup.update(state, 0.55, answered_at=0.5) is None  # 0.05 s since our answer
+    assert "stale" in sup.update(state, 0.85, answered_at=0.5)  # 0.35 s since our answer
