@@ -190,8 +190,9 @@ class Companion:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
             return
+        commands = self._commands()
         try:
-            surfaces = self.controller.step(self._measurement(), self._commands())
+            surfaces = self.controller.step(self._measurement(), commands)
         except NonFiniteError as exc:
             self._on_event(self.supervisor.update(self.state, t_rx, finite=False) or "")
             self.say(f"companion: {exc}")
@@ -201,7 +202,7 @@ class Companion:
         self._answered_at = time.monotonic()
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
-        self._publish(latency)
+        self._publish(latency, commands)
 
     def _on_event(self, event: str) -> None:
         if not event:
@@ -276,7 +277,7 @@ class Companion:
 
     # --- publishing ---------------------------------------------------------------------
 
-    def _publish(self, latency_us: float) -> None:
+    def _publish(self, latency_us: float, c: Commands) -> None:
         t_ms = self.state.vehicle_time_ms
         internals = self.controller.internals()
         link = self.link
@@ -287,7 +288,6 @@ class Companion:
             v = float(value if index is None else np.asarray(value).ravel()[index])
             if math.isfinite(v):
                 link.named_value_float(t_ms, name, v)
-        c = self._commands()
         for name, v in (("lat_phi_c", c.bank_rad), ("lat_bet_c", c.sideslip_rad),
                         ("lon_V_c", c.airspeed_mps), ("lon_h_c", c.altitude_m),
                         ("loop_us", latency_us), ("engaged", 1.0)):

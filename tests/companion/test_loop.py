@@ -13,6 +13,7 @@ import pytest
 from companion.control.energy.params import AirframeModel, ControllerParams
 from companion.controller_config import ControllerConfig, LongitudinalDesign, save_controller
 from companion.lateral import LateralDesign, lqr_gain
+from plant_bridge.thesis_plants.uav_longitudinal import PRINTED_A, PRINTED_B
 
 PEER = Path(__file__).with_name("vehicle_peer.py")
 # the F-4 lateral model of 3.5.3 and the UAV longitudinal model of 6.4: any consistent
@@ -20,10 +21,7 @@ PEER = Path(__file__).with_name("vehicle_peer.py")
 A_P = np.array([[-1.47, 0.0, -1.0, 0.075], [-18.85, -7.52, 2.89, 0.0],
                 [15.15, 0.56, -7.61, 0.0], [0.0, 1.0, 0.0, 0.0]])
 B_P = np.array([[0.0, -0.15], [8.48, -0.96], [-0.18, 3.94], [0.0, 0.0]])
-A_LON = np.array([[-0.005, -9.696, 0.378, -4.384, 0], [0, 0, 0, 1.0, 0],
-                  [-0.531, -1.471, -1.120, 28.884, 0], [0.071, 0, -0.418, -1.329, 0],
-                  [0.150, 28.0, -0.989, 0, 0]])
-B_LON = np.array([[4.91, -0.33], [0, 0], [0, -0.05], [-0.64, 14.41], [0, 0]])
+A_LON, B_LON = PRINTED_A, PRINTED_B
 
 
 @pytest.fixture(scope="module")

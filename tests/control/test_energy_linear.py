@@ -15,11 +15,9 @@ from companion.control.energy import (
     Limits,
     LongitudinalInputs,
 )
+from plant_bridge.thesis_plants.uav_longitudinal import PRINTED_A, PRINTED_B
 
-A = np.array([[-0.005, -9.696, 0.378, -4.384, 0], [0, 0, 0, 1.0, 0],
-              [-0.531, -1.471, -1.120, 28.884, 0], [0.071, 0, -0.418, -1.329, 0],
-              [0.150, 28.0, -0.989, 0, 0]])
-B = np.array([[4.91, -0.33], [0, 0], [0, -0.05], [-0.64, 14.41], [0, 0]])
+A, B = PRINTED_A, PRINTED_B  # the linear model printed in 6.4, order [u, theta, w, q, h]
 V0, ALPHA0, H0, DT = 28.0, 0.149, 4572.0, 0.01
 U0, W0 = V0 * math.cos(ALPHA0), V0 * math.sin(ALPHA0)
 
