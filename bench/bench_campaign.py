@@ -1,9 +1,10 @@
 """Campaign speed-up: a 20-case campaign of short flights (8 s of sim, lockstep, 2 laws x 10
 actuator delays), wall time with 1 worker and with 2 workers, and the speed-up (issue target:
-2 workers at least 1.7x faster than 1; printed, never asserted). Each run starts from an
-empty folder, so every case is flown.
+2 workers at least 1.7x faster than 1; printed, never asserted), for each transport: the
+in-memory pipe (one process a case, the campaign's default) and UDP (two processes a case).
+Each run starts from an empty folder, so every case is flown.
 
-    .venv/bin/python bench/bench_campaign.py [CASES]
+    .venv/bin/python bench/bench_campaign.py [CASES] [pipe|udp ...]
     .venv/bin/pytest bench/bench_campaign.py --benchmark-enable -s
 """
 
@@ -49,7 +50,7 @@ value = 0.4
 """
 
 
-def write_spec(folder: Path, cases: int) -> Path:
+def write_spec(folder: Path, cases: int, transport: str) -> Path:
     delays = [round(0.005 * i, 3) for i in range(max(1, cases // 2))]
     (folder / "base.toml").write_text(BASE)
     spec = folder / "spec.toml"
@@ -57,6 +58,7 @@ def write_spec(folder: Path, cases: int) -> Path:
         name = "bench"
         scenario = "base.toml"
         seed = 1
+        transport = "{transport}"
         metrics = ["bank_rms_after_deg", "disengagements"]
         [sweep]
         law = ["nominal", "ir_mrac"]
@@ -65,12 +67,12 @@ def write_spec(folder: Path, cases: int) -> Path:
     return spec
 
 
-def measure(cases: int = 20) -> dict[str, float]:
+def measure(cases: int = 20, transport: str = "pipe") -> dict[str, float]:
     from mission.campaign import run_campaign
 
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        spec = write_spec(Path(tmp), cases)
+        spec = write_spec(Path(tmp), cases, transport)
         for workers in (1, 2):
             t0 = time.perf_counter()
             result = run_campaign(spec, Path(tmp) / f"w{workers}", workers, echo=False,
@@ -85,8 +87,9 @@ def measure(cases: int = 20) -> dict[str, float]:
     return out
 
 
-def report(r: dict[str, float]) -> str:
-    return (f"campaign of {r['cases']:.0f} cases (8 s flights): 1 worker {r['wall_s_1']:.1f} s, "
+def report(r: dict[str, float], transport: str) -> str:
+    return (f"{transport}: campaign of {r['cases']:.0f} cases (8 s flights): 1 worker "
+            f"{r['wall_s_1']:.1f} s, "
             f"2 workers {r['wall_s_2']:.1f} s, speed-up x{r['speedup']:.2f} (target >= 1.7); "
             f"failed cases {r['failed_1']:.0f} / {r['failed_2']:.0f}; one case's wall time "
             f"mean {r['case_mean_s_1']:.1f} / {r['case_mean_s_2']:.1f} s, max "
@@ -95,9 +98,16 @@ def report(r: dict[str, float]) -> str:
 
 def test_bench_campaign(benchmark):  # noqa: ANN001 - pytest-benchmark fixture
     result = benchmark.pedantic(measure, rounds=1, iterations=1)
-    print("\n" + report(result))
+    print("\n" + report(result, "pipe"))
     benchmark.extra_info.update(result)
 
 
 if __name__ == "__main__":
-    print(report(measure(int(sys.argv[1]) if len(sys.argv) > 1 else 20)))
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+    runs = {t: measure(n, t) for t in (sys.argv[2:] or ["pipe", "udp"])}
+    for t, r in runs.items():
+        print(report(r, t))
+    if len(runs) == 2:
+        pipe, udp = runs["pipe"], runs["udp"]
+        print(f"pipe against udp, 1 worker: x{udp['wall_s_1'] / pipe['wall_s_1']:.2f}; "
+              f"2 workers: x{udp['wall_s_2'] / pipe['wall_s_2']:.2f}")

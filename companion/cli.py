@@ -12,8 +12,10 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .config import ConfigError
 from .controller_config import load_controller
@@ -21,6 +23,9 @@ from .lateral import LAWS
 from .link import Link, LinkError, load_signing_key, parse_connection
 from .loop import Companion
 from .schedule import CommandSchedule
+
+if TYPE_CHECKING:
+    from pymavlink.mavutil import mavfile
 
 DESIGNS = Path(str(resources.files("companion") / "designs"))
 
@@ -56,20 +61,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def make_companion(args: argparse.Namespace, conn: mavfile | None = None,
+                   say: Callable[[str], None] = print) -> Companion:
+    """The companion the parsed ``args`` describe, on ``args.connect`` or, if given, the open
+    connection ``conn`` (e.g. an end of ``mission.pipe.pipe_pair``). ConfigError, LinkError,
+    OSError or ValueError for a user's mistake."""
+    if conn is None:
+        parse_connection(args.connect)
+    config = load_controller(controller_path(args.controller))
+    if args.law:
+        config = config.with_law(args.law)
+    schedule = CommandSchedule.from_file(args.schedule) if args.schedule else None
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    link = Link("pipe" if conn is not None else args.connect, sysid=args.sysid,
+                compid=args.compid, signing_key=key, tlog_path=args.tlog, conn=conn)
+    return Companion(link, config, schedule=schedule, longitudinal=not args.no_longitudinal,
+                     say=say)
+
+
+def latency_text(companion: Companion) -> str:
+    """The line a run ends with: frames flown and the loop latency."""
+    lat = sorted(companion.latency_us)
+    if not lat:
+        return f"companion: {companion.frames} frames, none engaged"
+    return (f"companion: {companion.frames} frames, loop latency median "
+            f"{lat[len(lat) // 2]:.0f} us, p99 {lat[int(len(lat) * 0.99)]:.0f} us")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     companion = None
     try:
-        parse_connection(args.connect)
-        config = load_controller(controller_path(args.controller))
-        if args.law:
-            config = config.with_law(args.law)
-        schedule = CommandSchedule.from_file(args.schedule) if args.schedule else None
-        key = load_signing_key(args.signing_key) if args.signing_key else None
-        link = Link(args.connect, sysid=args.sysid, compid=args.compid, signing_key=key,
-                    tlog_path=args.tlog)
-        companion = Companion(link, config, schedule=schedule,
-                              longitudinal=not args.no_longitudinal)
+        companion = make_companion(args)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: companion.request_stop())
         companion.connect(args.connect_timeout_s)
@@ -81,11 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if companion is not None:
             companion.link.close()
-            if companion.latency_us:
-                lat = sorted(companion.latency_us)
-                print(f"companion: {companion.frames} frames, loop latency median "
-                      f"{lat[len(lat) // 2]:.0f} us, p99 {lat[int(len(lat) * 0.99)]:.0f} us",
-                      file=sys.stderr)
+            print(latency_text(companion), file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -72,16 +72,23 @@ class Link:
     def __init__(self, connection: str, *, sysid: int = 255,
                  compid: int = MAV_COMP_ID_ONBOARD_COMPUTER,
                  signing_key: bytes | None = None, tlog_path: str | Path | None = None,
-                 heartbeat_s: float = 1.0) -> None:
+                 heartbeat_s: float = 1.0, conn: mavutil.mavfile | None = None) -> None:
+        """``conn``: an already open pymavlink connection to use instead of opening
+        ``connection`` (then only its label), e.g. an end of ``mission.pipe.pipe_pair``; one
+        whose ``datagrams`` attribute is true is parsed datagram by datagram, as UDP is."""
         if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
             raise LinkError(f"sysid and compid must be 1..255, got {sysid}/{compid}")
-        device, baud = parse_connection(connection)
-        try:
-            self.conn = mavutil.mavlink_connection(
-                device, baud=baud or 57600, source_system=sysid, source_component=compid,
-                dialect="ardupilotmega", autoreconnect=False)
-        except (OSError, ValueError) as exc:
-            raise LinkError(f"cannot open {connection!r}: {exc}") from exc
+        if conn is None:
+            device, baud = parse_connection(connection)
+            try:
+                conn = mavutil.mavlink_connection(
+                    device, baud=baud or 57600, source_system=sysid, source_component=compid,
+                    dialect="ardupilotmega", autoreconnect=False)
+            except (OSError, ValueError) as exc:
+                raise LinkError(f"cannot open {connection!r}: {exc}") from exc
+        else:
+            conn.mav.srcSystem, conn.mav.srcComponent = sysid, compid
+        self.conn = conn
         self.connection = connection
         self.sysid, self.compid = sysid, compid
         if signing_key is not None:
@@ -92,7 +99,7 @@ class Link:
         self._pending: deque = deque()
         self._heartbeat_s = heartbeat_s
         self._last_heartbeat = -1e9
-        self._datagrams = isinstance(self.conn, mavutil.mavudp)
+        self._datagrams = isinstance(conn, mavutil.mavudp) or getattr(conn, "datagrams", False)
         self.bad_frames = 0
         self.received = 0
         self.sent = 0

@@ -150,13 +150,12 @@ class Companion:
         return self.state.update(msg, getattr(msg, "t_rx", now))
 
     def _new_frame(self) -> bool:
-        """False for an ATTITUDE whose time stamp is not newer than the last frame flown (a
-        vehicle repeating its frame-0 telemetry while it waits for us)."""
+        """False for an ATTITUDE whose time stamp is not newer than the last frame we answered
+        (a vehicle repeating its frame-0 telemetry while it waits for us). A repeat of a frame
+        we did not answer (not engaged yet, e.g. its VFR_HUD had not come) is flown: the
+        vehicle is waiting for exactly that answer."""
         t_ms = self.state.vehicle_time_ms
-        if self._last_frame_ms is not None and t_ms <= self._last_frame_ms:
-            return False
-        self._last_frame_ms = t_ms
-        return True
+        return self._last_frame_ms is None or t_ms > self._last_frame_ms
 
     def _new_controller(self) -> FlightController:
         """A fresh controller, built (and its first step's one-off costs paid on a throwaway
@@ -200,6 +199,7 @@ class Companion:
             return
         self.link.rc_override(self.channels.override_channels(surfaces))
         self._answered_at = time.monotonic()
+        self._last_frame_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
         self._publish(latency, commands)

@@ -1,6 +1,9 @@
 """``mission campaign SPEC.toml``: many flights of one scenario, swept or sampled, each one full
-closed loop (plant-bridge and companion as two processes over loopback UDP, lockstep, the same
-MAVLink bytes as ``mission fly``), in parallel processes on this machine or on a Dask cluster.
+closed loop (plant-bridge and companion exchanging the same MAVLink bytes as ``mission fly``,
+lockstep), in parallel processes on this machine or on a Dask cluster. A case's two sides run
+in one process over the in-memory byte pipe (``mission.pipe_flight``; a lockstep flight gives
+the same results as over UDP, tested) unless the spec says ``transport = "udp"`` (two
+processes over loopback UDP, as ``mission fly``).
 
 The spec (TOML, checked on load: a bad one stops with one line naming file, key, expectation)::
 
@@ -10,6 +13,7 @@ The spec (TOML, checked on load: a bad one stops with one line naming file, key,
     seed = 1                    # campaign seed: the random draws and each case's plant seed
     metrics = ["bank_rms_after_deg", "disengagements"]   # keys of fly()'s results.json
     fault_entry = 0             # which [[fault]] of the base the fault_* axes change
+    transport = "pipe"          # "pipe" (one process a case) or "udp" (two processes)
     [sweep]                     # axes swept: every combination (a grid)
     law = ["nominal", "ir_mrac"]
     fault_value = [0.3, 0.6]
@@ -75,7 +79,7 @@ from typing import Any
 
 from companion.config import ConfigError, Table, load_toml
 
-from .fly import RESULT_KEYS, FlyError
+from .fly import RESULT_KEYS, TRANSPORTS, FlyError
 
 AXES = ("law", "fault_value", "fault_t_s", "act_delay_s", "wind_mps", "wind_dir_deg",
         "turbulence", "seed", "airspeed_mps", "duration_s")
@@ -126,6 +130,7 @@ class CampaignSpec:
     sample: dict[str, tuple[float, float]]
     count: int
     laws: tuple[str, ...]
+    transport: str = "pipe"
 
     @property
     def axes(self) -> tuple[str, ...]:
@@ -194,6 +199,7 @@ def load_spec(path: str | Path) -> CampaignSpec:
                          and all(m in METRICS for m in v),
                          f"a non-empty list of results.json keys: {', '.join(METRICS)}")
     entry = root.integer("fault_entry", 0, minimum=0)
+    transport = root.string("transport", "pipe", choices=TRANSPORTS)
     sweep_t = root.table("sweep", required=False)
     sample_t = root.table("sample", required=False)
     root.done()
@@ -245,7 +251,7 @@ def load_spec(path: str | Path) -> CampaignSpec:
         raise ConfigError(path, sample_t.key("count"), "the number of random draws (>= 1)")
     laws = tuple(sweep.pop("law", [base.law]))
     return CampaignSpec(path, name, scenario, seed, tuple(metrics), entry, sweep, sample,
-                        count, laws)
+                        count, laws, transport)
 
 
 def cases_of(spec: CampaignSpec) -> list[Case]:
@@ -344,15 +350,17 @@ def case_scenario(base_path: Path, case: Case, fault_entry: int = 0) -> dict[str
 
 # --------------------------------------------------------------------------- flying a case
 def fly_case(scenario_path: Path, law: str, out_dir: Path, seed: int,
-             timeout_s: float | None = None) -> dict[str, object]:
-    """One case: ``fly()`` with the plant seeded (results.json's content, written to
-    ``out_dir``)."""
+             timeout_s: float | None = None, transport: str = "pipe") -> dict[str, object]:
+    """One case: ``fly()`` with the plant seeded over ``transport`` (results.json's content,
+    written to ``out_dir``)."""
     from .fly import fly
 
-    return fly(scenario_path, law, out_dir, timeout_s=timeout_s, echo=False, seed=seed)
+    return fly(scenario_path, law, out_dir, timeout_s=timeout_s, echo=False, seed=seed,
+               transport=transport)
 
 
-def run_case(base_path: str, case: Case, case_dir: str, fault_entry: int = 0) -> dict[str, Any]:
+def run_case(base_path: str, case: Case, case_dir: str, fault_entry: int = 0,
+             transport: str = "pipe") -> dict[str, Any]:
     """Fly one case (in a worker): {"results": results.json or None, "status", "wall_s"}."""
     t0 = time.monotonic()
     folder = Path(case_dir)
@@ -362,7 +370,8 @@ def run_case(base_path: str, case: Case, case_dir: str, fault_entry: int = 0) ->
     scenario.write_text(dump_toml(doc))
     try:
         results = fly_case(scenario, case.law, folder, case.seed,
-                           timeout_s=120.0 + CASE_TIMEOUT_FACTOR * float(doc["duration_s"]))
+                           timeout_s=120.0 + CASE_TIMEOUT_FACTOR * float(doc["duration_s"]),
+                           transport=transport)
         status = "ok"
     except (FlyError, ConfigError) as exc:
         results, status = None, "error: " + str(exc).replace("\n", " ")
@@ -525,6 +534,7 @@ class CaseRunner:
     scheduler: str | None = None
     fault_entry: int = 0
     echo: bool = True
+    transport: str = "pipe"
     flights_run: int = 0
     _client: Any = field(default=None, repr=False)
 
@@ -574,8 +584,8 @@ class CaseRunner:
             log.close()
 
     def _execute(self, todo: Sequence[Case]) -> Iterable[tuple[Case, dict[str, Any]]]:
-        args = [(str(self.base), c, str(self.out_dir / c.case_id), self.fault_entry)
-                for c in todo]
+        args = [(str(self.base), c, str(self.out_dir / c.case_id), self.fault_entry,
+                 self.transport) for c in todo]
         if self._client is not None:
             from dask.distributed import as_completed
 
@@ -675,7 +685,7 @@ def run_campaign(spec_path: str | Path, out_dir: str | Path | None = None, worke
     cases = cases_of(spec)
     out = Path(out_dir) if out_dir is not None else Path("runs") / "campaigns" / spec.name
     runner = CaseRunner(spec.scenario, out, spec.axes, spec.metrics, workers, scheduler,
-                        spec.fault_entry, echo)
+                        spec.fault_entry, echo, spec.transport)
     try:
         runner.connect()
         out.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,8 @@
 """``mission fly``: a scenario flown by ``plant-bridge`` and ``companion`` as two processes over
 UDP on 127.0.0.1, the topology of a real flight (the vehicle sends to the companion's port:
-bridge ``--out udpout:127.0.0.1:P``, companion ``--connect udpin:127.0.0.1:P``).
+bridge ``--out udpout:127.0.0.1:P``, companion ``--connect udpin:127.0.0.1:P``), or with
+``--transport pipe`` both in this process over an in-memory byte pipe carrying the same bytes
+(``mission.pipe_flight``: the same results in lockstep).
 
 The same scenario file goes to both: the bridge reads its ``[[fault]]`` table (and gets the
 aircraft, initial condition and duration on its command line), the companion its
@@ -53,7 +55,8 @@ import numpy as np
 from companion.config import ConfigError
 
 if TYPE_CHECKING:  # the laws, the scenario and its checks import scipy: loaded when flying,
-    from .scenario import Scenario  # so that ``mission --help`` stays fast
+    from .pipe_flight import PipeFlight  # so that ``mission --help`` stays fast
+    from .scenario import Scenario
 
 LOCKSTEP_TIMEOUT_S = 2.0
 """Lockstep timeout handed to the bridge: long enough that a loaded machine never times out a
@@ -95,31 +98,43 @@ def _console(script: str, module: str) -> list[str]:
     return [found] if found else [sys.executable, "-m", module]
 
 
-def bridge_command(scn: Scenario, port: int, truth_log: Path, realtime: bool,
-                   seed: int = 0) -> list[str]:
-    """plant-bridge for the scenario: aircraft and initial condition from [aircraft], faults
-    from the file, the plant's seed (noise, turbulence), armed in MANUAL, held at frame 0 until
-    the companion answers."""
-    cmd = _console("plant-bridge", "plant_bridge.cli") + [
-        "--aircraft", scn.aircraft, "--out", f"udpout:127.0.0.1:{port}",
+def bridge_args(scn: Scenario, truth_log: Path, realtime: bool, seed: int = 0) -> list[str]:
+    """plant-bridge's arguments for the scenario (all but ``--out``): aircraft and initial
+    condition from [aircraft], faults from the file, the plant's seed (noise, turbulence),
+    armed in MANUAL, held at frame 0 until the companion answers."""
+    args = [
+        "--aircraft", scn.aircraft,
         "--airspeed-mps", repr(scn.airspeed_mps), "--altitude-m", repr(scn.altitude_m),
         "--heading-deg", repr(scn.heading_deg), "--scenario", str(scn.path),
         "--truth-log", str(truth_log), "--duration-s", repr(scn.duration_s),
         "--armed", "--mode", "MANUAL", "--wait-for-companion-s", repr(WAIT_FOR_COMPANION_S),
         "--seed", str(seed)]
     if realtime:
-        return cmd + ["--clock", "realtime"]
-    return cmd + ["--clock", "lockstep", "--lockstep-timeout-s", repr(LOCKSTEP_TIMEOUT_S)]
+        return args + ["--clock", "realtime"]
+    return args + ["--clock", "lockstep", "--lockstep-timeout-s", repr(LOCKSTEP_TIMEOUT_S)]
+
+
+def companion_args(scn: Scenario, law: str, tlog: Path) -> list[str]:
+    """companion's arguments for the scenario (all but ``--connect``): controller from
+    [controller], schedule from the file."""
+    args = ["--controller", str(scn.controller_file), "--law", law,
+            "--schedule", str(scn.path), "--tlog", str(tlog),
+            "--sysid", str(COMPANION_SYSID), "--compid", str(COMPANION_COMPID),
+            "--duration-s", repr(scn.duration_s)]
+    return args if scn.longitudinal else args + ["--no-longitudinal"]
+
+
+def bridge_command(scn: Scenario, port: int, truth_log: Path, realtime: bool,
+                   seed: int = 0) -> list[str]:
+    """The plant-bridge process, sending to the companion's port."""
+    return (_console("plant-bridge", "plant_bridge.cli") + ["--out", f"udpout:127.0.0.1:{port}"]
+            + bridge_args(scn, truth_log, realtime, seed))
 
 
 def companion_command(scn: Scenario, law: str, port: int, tlog: Path) -> list[str]:
-    """companion for the scenario: controller from [controller], schedule from the file."""
-    cmd = _console("companion", "companion.cli") + [
-        "--connect", f"udpin:127.0.0.1:{port}", "--controller", str(scn.controller_file),
-        "--law", law, "--schedule", str(scn.path), "--tlog", str(tlog),
-        "--sysid", str(COMPANION_SYSID), "--compid", str(COMPANION_COMPID),
-        "--duration-s", repr(scn.duration_s)]
-    return cmd if scn.longitudinal else cmd + ["--no-longitudinal"]
+    """The companion process, listening on ``port``."""
+    return (_console("companion", "companion.cli") + ["--connect", f"udpin:127.0.0.1:{port}"]
+            + companion_args(scn, law, tlog))
 
 
 def _last_line(path: Path, errors_only: bool = False) -> str:
@@ -153,19 +168,11 @@ def stop_process(proc: subprocess.Popen | None, sig: int = signal.SIGINT,
     return proc.wait()
 
 
-@dataclass
-class Flight:
-    """The two processes of one flight (``with Flight(...) as f: f.wait()``)."""
+class FlightFiles:
+    """Where a flight writes (``out_dir``): the companion's tlog, the truth log, the two
+    sides' own output."""
 
-    scenario: Scenario
-    law: str
     out_dir: Path
-    realtime: bool = False
-    seed: int = 0
-    port: int = field(default_factory=free_udp_port)
-    bridge: subprocess.Popen | None = None
-    companion: subprocess.Popen | None = None
-    wall_s: float = 0.0
 
     @property
     def tlog(self) -> Path:
@@ -183,11 +190,29 @@ class Flight:
     def companion_log(self) -> Path:
         return self.out_dir / "companion.log"
 
-    def start(self) -> None:
-        """Companion first (it binds the port), then the bridge; each in its own group."""
+    def _prepare(self) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         for stale in (self.tlog, self.truth_log):  # the tlog writer appends
             stale.unlink(missing_ok=True)
+
+
+@dataclass
+class Flight(FlightFiles):
+    """The two processes of one flight over UDP (``with Flight(...) as f: f.wait()``)."""
+
+    scenario: Scenario
+    law: str
+    out_dir: Path
+    realtime: bool = False
+    seed: int = 0
+    port: int = field(default_factory=free_udp_port)
+    bridge: subprocess.Popen | None = None
+    companion: subprocess.Popen | None = None
+    wall_s: float = 0.0
+
+    def start(self) -> None:
+        """Companion first (it binds the port), then the bridge; each in its own group."""
+        self._prepare()
         self._t0 = time.monotonic()
         try:
             self.companion = self._spawn(
@@ -404,7 +429,7 @@ def flight_results(scn: Scenario, law: str, rec: FlightRecord) -> dict[str, obje
     }
 
 
-def _timing(flight: Flight, rec: FlightRecord) -> dict[str, object]:
+def _timing(flight: Flight | PipeFlight, rec: FlightRecord) -> dict[str, object]:
     loop = np.sort(rec.loop_us)
     sim_s = float(rec.t_s[-1]) if rec.t_s.size else 0.0
 
@@ -415,6 +440,7 @@ def _timing(flight: Flight, rec: FlightRecord) -> dict[str, object]:
     return {"wall_s": round(flight.wall_s, 3), "sim_s": sim_s,
             "real_time_factor": round(sim_s / flight.wall_s, 3) if flight.wall_s else None,
             "clock": "realtime" if flight.realtime else "lockstep",
+            "transport": "pipe" if not isinstance(flight, Flight) else "udp",
             "loop_us_median": pct(0.5), "loop_us_p99": pct(0.99),
             "loop_us_max": round(float(loop[-1]), 1) if loop.size else None,
             "tlog_messages": rec.messages}
@@ -455,12 +481,19 @@ def default_out_dir(scn: Scenario, law: str) -> Path:
     return Path("runs") / scn.name / law
 
 
+TRANSPORTS = ("udp", "pipe")
+"""How the two sides talk: two processes over UDP on 127.0.0.1 (``Flight``), or one process
+over the in-memory byte pipe (``mission.pipe_flight.PipeFlight``): the same bytes either way."""
+
+
 def fly(scenario_path: str | Path | None = None, law: str | None = None,
         out_dir: Path | None = None, realtime: bool = False, *,
-        timeout_s: float | None = None, echo: bool = True, seed: int = 0) -> dict[str, object]:
+        timeout_s: float | None = None, echo: bool = True, seed: int = 0,
+        transport: str = "udp") -> dict[str, object]:
     """Fly one scenario (the shipped default if None) with ``law`` (the scenario's if None) and
-    the plant's ``seed``; returns results.json's content. ConfigError for a bad scenario,
-    FlyError for a flight that could not be flown (logs kept)."""
+    the plant's ``seed`` over ``transport`` (``TRANSPORTS``); returns results.json's content.
+    ConfigError for a bad scenario, FlyError for a flight that could not be flown (logs
+    kept)."""
     from companion.lateral import LAWS
 
     from .scenario import load_scenario
@@ -469,8 +502,15 @@ def fly(scenario_path: str | Path | None = None, law: str | None = None,
     law = law or scn.law
     if law not in LAWS:
         raise ConfigError(scn.path, "--law", f"one of {', '.join(LAWS)}", law)
+    if transport not in TRANSPORTS:
+        raise FlyError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
     out = Path(out_dir) if out_dir is not None else default_out_dir(scn, law)
-    flight = Flight(scn, law, out, realtime, seed)
+    if transport == "pipe":
+        from .pipe_flight import PipeFlight
+
+        flight: Flight | PipeFlight = PipeFlight(scn, law, out, realtime, seed)
+    else:
+        flight = Flight(scn, law, out, realtime, seed)
     with flight:
         flight.wait(timeout_s)
     rec = read_tlog(flight.tlog)
@@ -486,7 +526,8 @@ def fly(scenario_path: str | Path | None = None, law: str | None = None,
 
 
 def compare(scenario_path: str | Path | None, laws: list[str], out_dir: Path | None = None,
-            realtime: bool = False, *, echo: bool = True) -> dict[str, dict[str, object]]:
+            realtime: bool = False, *, echo: bool = True,
+            transport: str = "udp") -> dict[str, dict[str, object]]:
     """Fly the scenario once per law into ``out_dir/<law>/``; compare.json keyed by law (the
     flights done so far are written even if a later one fails)."""
     from companion.lateral import LAWS
@@ -503,7 +544,8 @@ def compare(scenario_path: str | Path | None, laws: list[str], out_dir: Path | N
     results: dict[str, dict[str, object]] = {}
     try:
         for law in laws:
-            results[law] = fly(scn.path, law, root / law, realtime, echo=False)
+            results[law] = fly(scn.path, law, root / law, realtime, echo=False,
+                               transport=transport)
             if echo:
                 print(f"{scn.name} / {law}: done ({root / law})")
     finally:
@@ -525,9 +567,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         if args.compare:
             compare(args.scenario, [x.strip() for x in args.compare.split(",") if x.strip()],
-                    out, args.realtime)
+                    out, args.realtime, transport=args.transport)
         else:
-            fly(args.scenario, args.law, out, args.realtime)
+            fly(args.scenario, args.law, out, args.realtime, transport=args.transport)
     except (ConfigError, FlyError) as exc:
         print(f"mission fly: error: {exc}", file=sys.stderr)
         return 2
@@ -553,5 +595,9 @@ def add_fly_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentP
     p.add_argument("--out", help="output folder (default runs/<scenario>/<law>/ or "
                                  "runs/<scenario>/ with --compare)")
     p.add_argument("--realtime", action="store_true", help="real time instead of lockstep")
+    p.add_argument("--transport", choices=TRANSPORTS, default="udp",
+                   help="udp: two processes over loopback UDP (default, a real flight's "
+                        "topology); pipe: both in this process over an in-memory byte pipe, "
+                        "the same bytes")
     p.set_defaults(func=_run)
     return p

@@ -365,8 +365,21 @@ class Link:
         return [c.port] if getattr(c, "port", None) is not None else []
 
 
-def open_link(spec: str, index: int, sysid: int) -> Link:
-    """Open one endpoint; ValueError with a one-line reason on failure."""
+def open_link(spec: str | mavutil.mavfile, index: int, sysid: int) -> Link:
+    """Open one endpoint; ValueError with a one-line reason on failure.
+
+    ``spec`` may also be an open pymavlink connection whose ``datagrams`` attribute is true
+    (an end of the in-memory pipe of ``mission.pipe``): it is used as it is, kind ``pipe``,
+    each write and each read one datagram, as on UDP.
+    """
+    if not isinstance(spec, str):
+        if not getattr(spec, "datagrams", False):
+            raise ValueError(f"endpoint {spec!r} is neither a connection string nor a "
+                             "datagram connection")
+        spec.mav.srcSystem = sysid
+        spec.mav.srcComponent = mavlink.MAV_COMP_ID_AUTOPILOT1
+        spec.mav.robust_parsing = True
+        return Link(spec=spec.address, index=index, conn=spec, kind="pipe")
     check_endpoint(spec)
     kind = spec.split(":", 1)[0]
     if kind == "udp":
@@ -459,9 +472,12 @@ class AutopilotFace:
             p.add(f"RC{n}_TRIM", trim, 800, 2200, "PWM us")
             p.add(f"RC{n}_MAX", 1900, 800, 2200, "PWM us")
             p.add(f"RC{n}_REVERSED", 0, 0, 1, "0 normal, 1 reversed")
-        for n, fn in ((1, 4), (2, 19), (3, 70), (4, 21)):
+        # outputs 5-8 exist but are disabled (function 0), as on an ArduPlane using four: a
+        # ground station or companion reading SERVO1..8 gets an answer for each
+        for n, fn in ((1, 4), (2, 19), (3, 70), (4, 21), (5, 0), (6, 0), (7, 0), (8, 0)):
             trim = 1100 if n == 3 else 1500
-            p.add(f"SERVO{n}_FUNCTION", fn, fn, fn, "fixed: 4 aileron 19 elevator 70 thr 21 rudder")
+            p.add(f"SERVO{n}_FUNCTION", fn, fn, fn,
+                  "fixed: 4 aileron 19 elevator 70 thr 21 rudder, 0 disabled")
             p.add(f"SERVO{n}_MIN", 1100, 800, 2200, "PWM us")
             p.add(f"SERVO{n}_TRIM", trim, 800, 2200, "PWM us")
             p.add(f"SERVO{n}_MAX", 1900, 800, 2200, "PWM us")
@@ -616,15 +632,24 @@ class AutopilotFace:
             if link.alive:
                 for s in link.sockets():
                     socks[s] = link
-        if not socks:
+        pipes = [link for link in self.links if link.alive and link.kind == "pipe"]
+        if pipes:
+            # an in-memory pipe has no socket to select on: wait on the first pipe, then take
+            # whatever the sockets hold without waiting
+            pipes[0].conn.select(max(0.0, timeout_s))
+            timeout_s = 0.0
+        elif not socks:
             if timeout_s > 0:
                 time.sleep(timeout_s)
             return
         try:
-            ready, _, _ = select.select(list(socks), [], [], max(0.0, timeout_s))
+            ready, _, _ = select.select(list(socks), [], [], max(0.0, timeout_s)) if socks \
+                else ([], [], [])
         except (OSError, ValueError):
             return
         deadline = time.monotonic() + self.input_budget_s
+        for link in pipes:
+            self._drain(link, deadline)
         for s in ready:
             self._drain(socks[s], deadline)
 
@@ -644,6 +669,8 @@ class AutopilotFace:
     def _recv(self, link: Link) -> tuple[bytes | None, tuple | None]:
         c = link.conn
         try:
+            if link.kind == "pipe":
+                return c.recv() or None, None
             if link.kind in ("udpin", "udpout"):
                 data, addr = c.port.recvfrom(65535)
                 if link.kind == "udpin":
@@ -683,7 +710,7 @@ class AutopilotFace:
         except Exception:  # noqa: BLE001 - a parser bug must never stop the vehicle
             self.counters.parser_exceptions += 1
             msgs = []
-        if link.kind in ("udpin", "udpout"):
+        if link.kind in ("udpin", "udpout", "pipe"):
             # one datagram = whole frames: a truncated frame must not eat the next datagram
             if mav.buf_len() > 0:
                 self.counters.truncated += 1

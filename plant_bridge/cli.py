@@ -24,6 +24,10 @@ import math
 import signal
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from plant_bridge.bridge import Bridge, RunSummary
 
 PROG = "plant-bridge"
 
@@ -49,10 +53,12 @@ def _finite(kind: str, lo: float | None = None, lo_open: bool = False):  # noqa:
     return parse
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(require_out: bool = True) -> argparse.ArgumentParser:
+    """The command line; ``require_out=False`` for a caller that hands the face its endpoints
+    itself (``make_bridge``)."""
     p = _Parser(prog=PROG, description="Fake ArduPlane-like vehicle: JSBSim behind MAVLink.")
     p.add_argument("--aircraft", default="c172p", help="JSBSim model name or path (c172p)")
-    p.add_argument("--out", action="append", required=True, metavar="CONN",
+    p.add_argument("--out", action="append", required=require_out, metavar="CONN",
                    help="pymavlink connection string (udpout:, udpin:, tcp:, tcpin:); repeatable")
     p.add_argument("--clock", default="realtime", help="realtime | lockstep | speedup=N")
     p.add_argument("--lockstep-timeout-s", type=_finite("timeout", 0, True), default=0.25)
@@ -105,10 +111,30 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, stop: _Stop) -> int:
+    try:
+        bridge = make_bridge(args, args.out)
+    except ValueError as e:
+        return _fail(str(e))
+    stop.bridge = bridge
+    if stop.requested:
+        bridge.request_stop()
+    try:
+        summary = bridge.run()
+    finally:
+        bridge.face.close()
+    sys.stderr.write(summary_text(summary, args))
+    return 0
+
+
+def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge:
+    """The bridge the parsed ``args`` describe, its face on ``endpoints`` (connection strings,
+    or open datagram connections such as ``mission.pipe`` ends). ValueError, one line, for a
+    user's mistake; nothing is left open then."""
     if args.rate_hz > args.sim_rate_hz:
-        return _fail(f"--rate-hz {args.rate_hz:g} exceeds --sim-rate-hz {args.sim_rate_hz:g}")
+        raise ValueError(f"--rate-hz {args.rate_hz:g} exceeds --sim-rate-hz "
+                         f"{args.sim_rate_hz:g}")
     if args.sim_rate_hz < 10:
-        return _fail(f"--sim-rate-hz must be >= 10, got {args.sim_rate_hz:g}")
+        raise ValueError(f"--sim-rate-hz must be >= 10, got {args.sim_rate_hz:g}")
 
     # imports here so that --help and argument errors stay fast
     from plant_bridge.autopilot_face import (
@@ -123,58 +149,51 @@ def _run(args: argparse.Namespace, stop: _Stop) -> int:
     from plant_bridge.fault_schedule import FaultSchedule
     from plant_bridge.jsbsim_aircraft import JsbsimAircraft
 
-    try:
-        for spec in args.out:
+    for spec in endpoints:
+        if isinstance(spec, str):
             check_endpoint(spec)
-        clock = parse_clock(args.clock, args.rate_hz, lockstep_timeout_s=args.lockstep_timeout_s)
-        key = load_signing_key(args.signing_key) if args.signing_key else None
-    except ValueError as e:
-        return _fail(str(e))
+    clock = parse_clock(args.clock, args.rate_hz, lockstep_timeout_s=args.lockstep_timeout_s)
+    key = load_signing_key(args.signing_key) if args.signing_key else None
     try:
         plant = JsbsimAircraft(args.aircraft, airspeed_mps=args.airspeed_mps,
                                altitude_m=args.altitude_m, heading_deg=args.heading_deg,
                                dt_s=1.0 / args.sim_rate_hz, seed=args.seed)
     except ValueError as e:
-        return _fail(f"aircraft: {e}".replace("\n", " "))
+        raise ValueError(f"aircraft: {e}".replace("\n", " ")) from None
     try:
         schedule = FaultSchedule.from_toml(args.scenario, plant.faults()) if args.scenario \
             else None
     except ValueError as e:
-        return _fail(str(e).replace("\n", " "))
+        raise ValueError(str(e).replace("\n", " ")) from None
 
     face = None
     log = None
     try:
-        face = AutopilotFace(plant, args.out, rate_hz=args.rate_hz, signing_key=key,
+        face = AutopilotFace(plant, endpoints, rate_hz=args.rate_hz, signing_key=key,
                              start_armed=args.armed,
                              start_mode=MODE_FBWA if args.mode == "FBWA" else MODE_MANUAL)
         log = TruthLog(args.truth_log) if args.truth_log else None
-        bridge = Bridge(plant, face, clock, schedule=schedule, truth_log=log,
-                        duration_s=args.duration_s,
-                        wait_for_companion_s=args.wait_for_companion_s)
-    except ValueError as e:
+        return Bridge(plant, face, clock, schedule=schedule, truth_log=log,
+                      duration_s=args.duration_s,
+                      wait_for_companion_s=args.wait_for_companion_s)
+    except ValueError:
         if face is not None:
             face.close()
         if log is not None:
             log.close()
-        return _fail(str(e))
+        raise
 
-    stop.bridge = bridge
-    if stop.requested:
-        bridge.request_stop()
-    try:
-        summary = bridge.run()
-    finally:
-        face.close()
-    sys.stderr.write(
-        f"{PROG}: {summary.frames} frames, {summary.sim_time_s:.2f} s sim in "
-        f"{summary.wall_time_s:.2f} s wall (x{summary.real_time_factor:.2f}), "
-        f"{summary.overruns} overruns, {summary.lockstep_timeouts} lockstep timeouts"
-        + (f", held {summary.companion_wait_s:.2f} s at frame 0 "
-           f"({'companion answered' if summary.companion_arrived else 'no companion'})"
-           if args.wait_for_companion_s > 0 else "") + "\n")
-    sys.stderr.write(f"{PROG}: counters {json.dumps(summary.counters, sort_keys=True)}\n")
-    return 0
+
+def summary_text(summary: RunSummary, args: argparse.Namespace) -> str:
+    """The two lines a run ends with (frames, timing, hold; the face's counters)."""
+    hold = (f", held {summary.companion_wait_s:.2f} s at frame 0 "
+            f"({'companion answered' if summary.companion_arrived else 'no companion'})"
+            if args.wait_for_companion_s > 0 else "")
+    return (f"{PROG}: {summary.frames} frames, {summary.sim_time_s:.2f} s sim in "
+            f"{summary.wall_time_s:.2f} s wall (x{summary.real_time_factor:.2f}), "
+            f"{summary.overruns} overruns, {summary.lockstep_timeouts} lockstep timeouts"
+            f"{hold}\n"
+            f"{PROG}: counters {json.dumps(summary.counters, sort_keys=True)}\n")
 
 
 if __name__ == "__main__":

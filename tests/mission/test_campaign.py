@@ -1,6 +1,7 @@
-"""``mission campaign``: cases flown as full closed loops (plant-bridge and companion over UDP on
-127.0.0.1, lockstep), in a process pool and on a local Dask cluster; cases.csv resumed after a
-kill; bad specs and an unreachable scheduler are one line. Flights are 8 s of sim time."""
+"""``mission campaign``: cases flown as full closed loops (plant-bridge and companion over the
+in-memory pipe, and over UDP on 127.0.0.1: the same rows; lockstep), in a process pool and on a
+local Dask cluster; cases.csv resumed after a kill; bad specs and an unreachable scheduler are
+one line. Flights are 8 s of sim time."""
 
 from __future__ import annotations
 
@@ -127,6 +128,25 @@ def test_local_dask_cluster_gives_the_pool_results(pool_campaign, tmp_path: Path
     # lockstep flights are deterministic: every column but the wall time is identical
     assert without_wall(read_rows(dask.out_dir / "cases.csv")) == \
         without_wall(read_rows(pool.out_dir / "cases.csv"))
+
+
+def test_cases_over_udp_give_the_pipe_results(pool_campaign, tmp_path: Path) -> None:
+    spec, pool = pool_campaign  # flown over the in-memory pipe, the default
+    udp_spec = write_spec(tmp_path, FOUR, extra='transport = "udp"')
+    udp = run_campaign(udp_spec, tmp_path / "udp", workers=2, echo=False, plots=False)
+    assert udp.flights_run == 4 and load_spec(udp_spec).transport == "udp"
+    # two processes over loopback UDP fly the same frames as one process over the pipe (the
+    # case ids are equal too: the transport is not part of a case)
+    assert without_wall(read_rows(udp.out_dir / "cases.csv")) == \
+        without_wall(read_rows(pool.out_dir / "cases.csv"))
+    timing = (udp.out_dir / read_rows(udp.out_dir / "cases.csv")[0]["case_id"] / "timing.json")
+    assert '"transport": "udp"' in timing.read_text()
+
+
+def test_bad_transport_is_one_line(tmp_path: Path) -> None:
+    spec = write_spec(tmp_path, FOUR, extra='transport = "pigeon"')
+    with pytest.raises(ConfigError, match="transport: expected one of udp, pipe"):
+        load_spec(spec)
 
 
 def processes_naming(text: str) -> list[int]:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import filecmp
 import json
 import math
 import os
@@ -149,6 +150,23 @@ def test_tlog_opens_in_mavlogdump_with_vehicle_and_controller_interleaved(flown)
                    if a == "ATTITUDE" and b in ("RC_CHANNELS_OVERRIDE", "NAMED_VALUE_FLOAT"))
     assert answered >= 1500, (answered, attitudes)
     assert kinds.count("RC_CHANNELS_OVERRIDE") >= 1500
+
+
+@needs_companion
+def test_a_lockstep_flight_over_the_pipe_is_the_flight_over_udp(flown, tmp_path):
+    scn, udp_out, udp_results = flown  # the 30 s flight of test_fly, over UDP in lockstep
+    t0 = time.monotonic()
+    results = fly(scn, None, tmp_path, echo=False, transport="pipe")
+    print(f"30 s lockstep flight over the pipe: {time.monotonic() - t0:.1f} s wall")
+    # the same frames flown: results.json and the plant's truth log are byte for byte equal
+    assert results == udp_results
+    assert (tmp_path / "results.json").read_bytes() == (udp_out / "results.json").read_bytes()
+    assert filecmp.cmp(tmp_path / "truth.csv", udp_out / "truth.csv", shallow=False)
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["transport"] == "pipe" and timing["clock"] == "lockstep"
+    assert "1500 frames" in (tmp_path / "bridge.log").read_text()
+    assert "ENGAGED" in (tmp_path / "companion.log").read_text()
+
 
 
 CLI = textwrap.dedent("""

@@ -1,0 +1,200 @@
+"""A flight with both sides in this process, over the in-memory byte pipe of ``mission.pipe``.
+
+``PipeFlight`` is ``mission.fly.Flight`` without sockets or child processes: the same
+plant-bridge and companion, built from the same command lines (``make_bridge`` /
+``make_companion`` on the arguments of ``bridge_args`` / ``companion_args``), each running its
+own loop in a thread, the MAVLink bytes between them going through memory. The companion frames
+on each ATTITUDE and the bridge waits (lockstep) for its answer, exactly as over UDP, so a
+lockstep flight gives the same truth log and the same results.json as a flight over UDP
+(tested). It saves the two interpreter start-ups and the kernel round trips of each case: a
+campaign's cases run this way by default.
+
+The sides' own output goes to ``bridge.log`` and ``companion.log`` as from the processes. A
+side that fails (a bad file, an exception) ends the flight with ``FlyError`` naming it, the
+other side stopped, everything written kept. Threads are daemons: a side that does not stop
+within ``STOP_GRACE_S`` of being asked cannot keep the interpreter alive.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
+
+from companion.config import ConfigError
+
+from .fly import (
+    END_GRACE_S,
+    STOP_GRACE_S,
+    FlightFiles,
+    FlyError,
+    bridge_args,
+    companion_args,
+)
+from .pipe import pipe_pair
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+CONNECT_TIMEOUT_S = 30.0
+"""How long the companion waits for the vehicle's heartbeat (as its command line's default)."""
+
+
+@dataclass
+class _Side:
+    """One side's thread and how it ended."""
+
+    name: str
+    thread: threading.Thread | None = None
+    error: str | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.thread is not None and not self.thread.is_alive()
+
+
+@dataclass
+class PipeFlight(FlightFiles):
+    """The two sides of one flight in threads (``with PipeFlight(...) as f: f.wait()``)."""
+
+    scenario: Scenario
+    law: str
+    out_dir: Path
+    realtime: bool = False
+    seed: int = 0
+    wall_s: float = 0.0
+    _bridge: Any = field(default=None, repr=False)
+    _companion: Any = field(default=None, repr=False)
+    _sides: dict[str, _Side] = field(default_factory=dict, repr=False)
+    _logs: list[IO[str]] = field(default_factory=list, repr=False)
+
+    def start(self) -> None:
+        """Build both sides (a user's mistake: FlyError, nothing left open), then run them."""
+        from companion.cli import build_parser as companion_parser
+        from companion.cli import make_companion
+        from companion.link import LinkError
+        from plant_bridge.cli import build_parser as bridge_parser
+        from plant_bridge.cli import make_bridge
+
+        self._prepare()
+        self._t0 = time.monotonic()
+        vehicle_end, companion_end = pipe_pair(f"{self.scenario.name}/{self.law}")
+        blog, clog = self.bridge_log.open("w"), self.companion_log.open("w")
+        self._logs = [blog, clog]
+        self._clog = clog
+        c_args = companion_parser().parse_args(
+            companion_args(self.scenario, self.law, self.tlog))
+        b_args = bridge_parser(require_out=False).parse_args(
+            bridge_args(self.scenario, self.truth_log, self.realtime, self.seed))
+        try:
+            self._companion = make_companion(c_args, companion_end, say=self._say)
+        except (ConfigError, LinkError, OSError, ValueError) as exc:
+            self._close_logs()
+            raise FlyError(f"companion: {exc}") from None
+        try:
+            self._bridge = make_bridge(b_args, [vehicle_end])
+        except ValueError as exc:
+            self._companion.link.close()
+            self._close_logs()
+            raise FlyError(f"plant-bridge: {exc}") from None
+        self._b_args = b_args
+        self._sides = {"companion": _Side("companion"), "plant-bridge": _Side("plant-bridge")}
+        self._launch("companion", self._run_companion)
+        self._launch("plant-bridge", self._run_bridge)
+
+    def _say(self, text: str) -> None:
+        self._clog.write(text + "\n")
+        self._clog.flush()
+
+    def _launch(self, name: str, target: Any) -> None:
+        side = self._sides[name]
+
+        def run() -> None:
+            try:
+                target()
+            except Exception as exc:  # noqa: BLE001 - reported as the side's failure
+                side.error = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                log = self._logs[0] if name == "plant-bridge" else self._clog
+                log.write(traceback.format_exc())
+                log.flush()
+
+        side.thread = threading.Thread(target=run, name=f"{name} {self.law}", daemon=True)
+        side.thread.start()
+
+    def _run_companion(self) -> None:
+        from companion.cli import latency_text
+
+        companion = self._companion
+        try:
+            companion.connect(CONNECT_TIMEOUT_S)
+            companion.run(self.scenario.duration_s)
+        finally:
+            companion.link.close()
+            self._say(latency_text(companion))
+
+    def _run_bridge(self) -> None:
+        from plant_bridge.cli import summary_text
+
+        bridge = self._bridge
+        try:
+            summary = bridge.run()
+        finally:
+            bridge.face.close()
+        self._logs[0].write(summary_text(summary, self._b_args))
+        self._logs[0].flush()
+
+    def wait(self, timeout_s: float | None = None) -> None:
+        """Until both sides have ended; FlyError (the other stopped) if either fails."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        try:
+            while True:
+                for side in self._sides.values():
+                    if side.error is not None:
+                        raise FlyError(f"{side.name} failed: {side.error}")
+                ended = [s for s in self._sides.values() if s.done]
+                if len(ended) == len(self._sides):
+                    return
+                if ended:
+                    # one ended at the scenario's end: the other follows within a frame; one
+                    # that does not is stopped, as the flight is over
+                    other = next(s for s in self._sides.values() if not s.done)
+                    other.thread.join(END_GRACE_S)
+                    if not other.done:
+                        self.stop()
+                    if other.error is not None:
+                        raise FlyError(f"{other.name} failed: {other.error}")
+                    return
+                if deadline is not None and time.monotonic() > deadline:
+                    raise FlyError(f"flight {self.scenario.name}/{self.law} did not end within "
+                                   f"{timeout_s:.0f} s of wall time")
+                next(iter(self._sides.values())).thread.join(0.05)
+        finally:
+            self.wall_s = time.monotonic() - self._t0
+
+    def stop(self) -> None:
+        """Ask both sides to stop and wait for them; idempotent."""
+        if self._companion is not None:
+            self._companion.request_stop()
+        if self._bridge is not None:
+            self._bridge.request_stop()
+        end = time.monotonic() + STOP_GRACE_S
+        for side in self._sides.values():
+            if side.thread is not None:
+                side.thread.join(max(0.0, end - time.monotonic()))
+        if all(s.done for s in self._sides.values()):
+            self._close_logs()
+
+    def _close_logs(self) -> None:
+        for log in self._logs:
+            if not log.closed:
+                log.close()
+
+    def __enter__(self) -> PipeFlight:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
