@@ -168,11 +168,17 @@ def stop_process(proc: subprocess.Popen | None, sig: int = signal.SIGINT,
     return proc.wait()
 
 
-class FlightFiles:
-    """Where a flight writes (``out_dir``): the companion's tlog, the truth log, the two
-    sides' own output."""
+@dataclass
+class BaseFlight:
+    """What a flight is (scenario, law, output folder, clock, the plant's seed) and where it
+    writes: the companion's tlog, the truth log, the two sides' own output."""
 
+    scenario: Scenario
+    law: str
     out_dir: Path
+    realtime: bool = False
+    seed: int = 0
+    wall_s: float = 0.0
 
     @property
     def tlog(self) -> Path:
@@ -197,18 +203,12 @@ class FlightFiles:
 
 
 @dataclass
-class Flight(FlightFiles):
+class Flight(BaseFlight):
     """The two processes of one flight over UDP (``with Flight(...) as f: f.wait()``)."""
 
-    scenario: Scenario
-    law: str
-    out_dir: Path
-    realtime: bool = False
-    seed: int = 0
     port: int = field(default_factory=free_udp_port)
     bridge: subprocess.Popen | None = None
     companion: subprocess.Popen | None = None
-    wall_s: float = 0.0
 
     def start(self) -> None:
         """Companion first (it binds the port), then the bridge; each in its own group."""

@@ -21,23 +21,19 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
 from companion.config import ConfigError
 
 from .fly import (
     END_GRACE_S,
     STOP_GRACE_S,
-    FlightFiles,
+    BaseFlight,
     FlyError,
     bridge_args,
     companion_args,
 )
 from .pipe import pipe_pair
-
-if TYPE_CHECKING:
-    from .scenario import Scenario
 
 CONNECT_TIMEOUT_S = 30.0
 """How long the companion waits for the vehicle's heartbeat (as its command line's default)."""
@@ -57,15 +53,9 @@ class _Side:
 
 
 @dataclass
-class PipeFlight(FlightFiles):
+class PipeFlight(BaseFlight):
     """The two sides of one flight in threads (``with PipeFlight(...) as f: f.wait()``)."""
 
-    scenario: Scenario
-    law: str
-    out_dir: Path
-    realtime: bool = False
-    seed: int = 0
-    wall_s: float = 0.0
     _bridge: Any = field(default=None, repr=False)
     _companion: Any = field(default=None, repr=False)
     _sides: dict[str, _Side] = field(default_factory=dict, repr=False)

@@ -322,6 +322,8 @@ class Counters:
     not_for_us: int = 0
     budget_exhausted: int = 0
     tx_errors: int = 0
+    ignored: int = 0
+    """Datagrams of well-framed messages the vehicle does not act on (``HANDLED_IDS``)."""
 
     def as_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
@@ -705,6 +707,11 @@ class AutopilotFace:
 
     def _parse(self, link: Link, data: bytes, addr: tuple | None) -> None:
         mav = link.mav
+        if link.kind in ("udpin", "udpout", "pipe") and _only_unhandled(data):
+            # a datagram of whole frames none of which the vehicle acts on (the companion's
+            # NAMED_VALUE_FLOAT internals, most of its traffic): not decoded, only counted
+            self.counters.ignored += 1
+            return
         try:
             msgs = mav.parse_buffer(data) or []
         except Exception:  # noqa: BLE001 - a parser bug must never stop the vehicle
@@ -1105,6 +1112,34 @@ class AutopilotFace:
             except OSError:
                 pass
             link.alive = False
+
+
+HANDLED_IDS = frozenset({
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RC_CHANNELS_OVERRIDE,
+    mavlink.MAVLINK_MSG_ID_COMMAND_LONG, mavlink.MAVLINK_MSG_ID_COMMAND_INT,
+    mavlink.MAVLINK_MSG_ID_SET_MODE, mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_LIST,
+    mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ, mavlink.MAVLINK_MSG_ID_PARAM_SET,
+    mavlink.MAVLINK_MSG_ID_REQUEST_DATA_STREAM})
+"""The messages the vehicle decodes: those it acts on, and HEARTBEAT (a peer is there)."""
+
+
+def _only_unhandled(data: bytes) -> bool:
+    """True if ``data`` is one or more whole MAVLink frames (by their headers) whose ids are all
+    outside ``HANDLED_IDS``; anything else (a handled id, garbage, a cut frame) goes to the
+    parser, which checks and counts it."""
+    i, size = 0, len(data)
+    while i < size:
+        if data[i] == 0xFD and i + 10 <= size:
+            msgid = data[i + 7] | data[i + 8] << 8 | data[i + 9] << 16
+            i += 12 + data[i + 1] + (13 if data[i + 2] & 1 else 0)
+        elif data[i] == 0xFE and i + 6 <= size:
+            msgid = data[i + 5]
+            i += 8 + data[i + 1]
+        else:
+            return False
+        if msgid in HANDLED_IDS or i > size:
+            return False
+    return size > 0
 
 
 def _deg7(deg: float) -> int:

@@ -204,7 +204,7 @@ class Bridge:
         t0 = time.monotonic()
         end = t0 + self.wait_for_companion_s
         accepted0 = face.counters.overrides_accepted
-        heard0 = face.counters.messages
+        heard0 = face.counters.messages + face.counters.ignored
 
         def streams() -> list[dict[int, int]]:
             return [dict(link.intervals_us) for link in face.links]
@@ -219,7 +219,7 @@ class Bridge:
             if now >= end:
                 break
             since = now - last_resend
-            heard = face.counters.messages > heard0
+            heard = face.counters.messages + face.counters.ignored > heard0
             if since >= HOLD_IDLE_RESEND_S or (since >= HOLD_RESEND_S and (
                     not heard or streams() != sent_streams)):
                 last_resend = now

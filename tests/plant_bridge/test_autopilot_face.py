@@ -285,6 +285,23 @@ def test_manual_override_drives_servo_output_and_wrong_sysid_is_ignored(h):
     assert (rc.chan1_raw, rc.chan2_raw, rc.chan4_raw) == (1900, 1300, 1700)
 
 
+def test_messages_the_vehicle_does_not_act_on_are_counted_not_decoded(h):
+    codec = mavutil.mavlink.MAVLink(None, srcSystem=255, srcComponent=191)
+    named = codec.named_value_float_encode(0, b"lat_phi_r", 0.5).pack(codec)
+    override = codec.rc_channels_override_encode(1, 1, 1700, *([65535] * 7)).pack(codec)
+    before = dict(h.face.counters.as_dict())
+    h.client.write(named)
+    h.client.write(named + named)  # two whole frames in one datagram: ignored together
+    h.client.write(named + override)  # a handled message inside: the parser takes the lot
+    h.client.write(named[:-4])  # a cut frame: the parser sees (and counts) it
+    h.run(2)
+    c = h.face.counters
+    assert c.ignored - before["ignored"] == 2
+    assert c.messages - before["messages"] == 2  # the NAMED_VALUE_FLOAT and the override
+    assert c.truncated - before["truncated"] == 1
+    assert h.face.overridden("ROLL") == 1700
+
+
 def test_signing_rejects_unsigned_wrong_key_and_replay():
     key = hashlib.sha256(b"fake vehicle key").digest()
     h = Harness(signing_key=key)
