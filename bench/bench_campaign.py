@@ -2,7 +2,8 @@
 actuator delays), wall time with 1 worker and with 2 workers, and the speed-up (issue target:
 2 workers at least 1.7x faster than 1; printed, never asserted), for each transport: the
 in-memory pipe (one process a case, the campaign's default) and UDP (two processes a case).
-Each run starts from an empty folder, so every case is flown.
+Each count is flown twice, in the order 1, 2, 2, 1 workers (``ORDER``), each run from an empty
+folder so that every case is flown; the figures are the means.
 
     .venv/bin/python bench/bench_campaign.py [CASES] [pipe|udp ...]
     .venv/bin/pytest bench/bench_campaign.py --benchmark-enable -s
@@ -67,29 +68,36 @@ def write_spec(folder: Path, cases: int, transport: str) -> Path:
     return spec
 
 
+ORDER = (1, 2, 2, 1)
+"""Worker counts in the order flown (A B B A): a machine whose load drifts during the
+benchmark weighs on both counts alike."""
+
+
 def measure(cases: int = 20, transport: str = "pipe") -> dict[str, float]:
     from mission.campaign import run_campaign
 
-    out: dict[str, float] = {}
+    out: dict[str, float] = {"wall_s_1": 0.0, "wall_s_2": 0.0, "failed_1": 0, "failed_2": 0}
+    walls: dict[int, list[float]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
         spec = write_spec(Path(tmp), cases, transport)
-        for workers in (1, 2):
+        for run, workers in enumerate(ORDER):
             t0 = time.perf_counter()
-            result = run_campaign(spec, Path(tmp) / f"w{workers}", workers, echo=False,
+            result = run_campaign(spec, Path(tmp) / f"run{run}", workers, echo=False,
                                   plots=False)
-            out[f"wall_s_{workers}"] = time.perf_counter() - t0
+            out[f"wall_s_{workers}"] += (time.perf_counter() - t0) / ORDER.count(workers)
             out["cases"] = len(result.rows)
-            out[f"failed_{workers}"] = sum(r["status"] != "ok" for r in result.rows)
-            walls = [float(r["wall_s"]) for r in result.rows]
-            out[f"case_max_s_{workers}"] = max(walls)
-            out[f"case_mean_s_{workers}"] = sum(walls) / len(walls)
+            out[f"failed_{workers}"] += sum(r["status"] != "ok" for r in result.rows)
+            walls[workers] += [float(r["wall_s"]) for r in result.rows]
+    for workers, w in walls.items():
+        out[f"case_max_s_{workers}"] = max(w)
+        out[f"case_mean_s_{workers}"] = sum(w) / len(w)
     out["speedup"] = out["wall_s_1"] / out["wall_s_2"]
     return out
 
 
 def report(r: dict[str, float], transport: str) -> str:
-    return (f"{transport}: campaign of {r['cases']:.0f} cases (8 s flights): 1 worker "
-            f"{r['wall_s_1']:.1f} s, "
+    return (f"{transport}: campaign of {r['cases']:.0f} cases (8 s flights), mean of two runs "
+            f"each (order 1, 2, 2, 1 workers): 1 worker {r['wall_s_1']:.1f} s, "
             f"2 workers {r['wall_s_2']:.1f} s, speed-up x{r['speedup']:.2f} (target >= 1.7); "
             f"failed cases {r['failed_1']:.0f} / {r['failed_2']:.0f}; one case's wall time "
             f"mean {r['case_mean_s_1']:.1f} / {r['case_mean_s_2']:.1f} s, max "
