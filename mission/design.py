@@ -38,7 +38,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -212,6 +212,11 @@ def longitudinal_model(aircraft: JsbsimAircraft, A: np.ndarray, B: np.ndarray,
         elevator_trim=trim.elevator, limits=limits)
 
 
+# outer adaptive element's rate (1/s) and OCM corner (rad/s), see ``longitudinal_params``
+OUTER_RATE_RPS = 0.6
+OUTER_CORNER_RPS = 3.0
+
+
 def longitudinal_limits(trim: Trim) -> Limits:
     """The room trim leaves on the absolute ranges (throttle 0..1, elevator +-1)."""
     return Limits(delta_th_min=-trim.throttle, delta_th_max=1.0 - trim.throttle,
@@ -225,7 +230,20 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
     zeta 0.8. Flight path: omega_sp,d / 3. Energy: omega_H = omega_L = 0.3 rad/s: below the
     flight-path loop by far more than three, because the throttle reaches thrust through the
     engine's rpm lag (~1.2 s on the c172p) that the steady-state model folds away; at 0.3
-    rad/s that lag costs ~20 deg of phase in the throttle channel."""
+    rad/s that lag costs ~20 deg of phase in the throttle channel.
+
+    Outer adaptation (6.19) on, with gains from ``OUTER_RATE_RPS`` and ``OUTER_CORNER_RPS``
+    (``companion.control.energy.outer_gains_for``; the figures of ``EnergyParams``). The same
+    lag caps them: measured on the default scenario in process (c172p), a corner of 0.4 rad/s
+    or less (rates 0.6-60 /s; the former gamma_o 0.03 / nu_o 0.0005 is 60 /s at 0.1 rad/s) left
+    the element an integrator through the lag and the throttle went into a limit cycle between
+    its limits (period ~6 s); 1.7 rad/s at 2 /s still oscillated. With the corner at ten times
+    omega_H, 3 rad/s (the element then acts as a fast-settling proportional term on the energy
+    error), and the rate at 0.6 /s it is clean (airspeed excursion in the altitude step 0.15 m/s
+    against 0.23 without the element); 2-6 /s at 3-10 rad/s gave 0.12 m/s with visibly more
+    throttle activity, left as margin for the MAVLink loop's extra latency."""
+    from companion.control.energy import outer_gains_for
+    from companion.control.energy.energy import design_outer_loop
     from companion.control.energy.pitch_sas import short_period_model
 
     A_sp, _, _ = short_period_model(model)
@@ -233,11 +251,14 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
     omega_sp = max(9.0, 1.3 * omega_air)
     omega_gamma = omega_sp / 3.0
     omega_e = min(0.3, omega_gamma / 3.0)
+    energy = EnergyParams(omega_H=omega_e, omega_L=omega_e, separation=3.0)
+    gamma_o, nu_o = outer_gains_for(design_outer_loop(model, energy), OUTER_RATE_RPS,
+                                    OUTER_CORNER_RPS)
     return ControllerParams(
         sas=PitchSASParams(omega_sp_d=omega_sp, zeta_sp_d=0.8),
         flight_path=FlightPathParams(omega_gamma=omega_gamma, separation=3.0),
-        energy=EnergyParams(omega_H=omega_e, omega_L=omega_e, separation=3.0),
-        switches=ControllerSwitches(inner_adaptation=True, outer_adaptation=False),
+        energy=replace(energy, gamma_o=gamma_o, nu_o=nu_o),
+        switches=ControllerSwitches(inner_adaptation=True, outer_adaptation=True),
         dt=dt)
 
 

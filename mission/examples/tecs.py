@@ -119,10 +119,18 @@ class Run:
 
 def simulate(case: str, step: str, duration_s: float = DURATION_S,
              params: ControllerParams | None = None, schedule=None,
-             limits: Limits = THESIS_LIMITS, throttle_cap: float | None = None) -> Run:
+             limits: Limits = THESIS_LIMITS, throttle_cap: float | None = None,
+             thrust_lag_s: float = 0.0) -> Run:
     """Fly one case and one command step on the nonlinear UAV. ``schedule(t) -> (dV, dh)``
     overrides the step (commands relative to trim). ``throttle_cap`` clips the throttle the
-    plant receives (an autopilot limit the controller learns of only from the applied value)."""
+    plant receives (an autopilot limit the controller learns of only from the applied value).
+    ``thrust_lag_s`` puts a first-order lag (exact per sample) between the throttle and the
+    thrust that the controller does not see (it is told the throttle it commanded, as an
+    autopilot reports its servo output; an engine's lag, 6.4's model has none)."""
+    if not (math.isfinite(thrust_lag_s) and thrust_lag_s >= 0.0):
+        raise ValueError(f"thrust_lag_s must be >= 0, got {thrust_lag_s}")
+    lag_a = math.exp(-DT / thrust_lag_s) if thrust_lag_s > 0.0 else 0.0
+    thrust_th = 0.0
     uncertain, _ = CASES[case]
     uav = UAVLongitudinal(FITTED_PARAMETERS)
     model = airframe_model(uav, limits)
@@ -169,11 +177,14 @@ def simulate(case: str, step: str, duration_s: float = DURATION_S,
             d_th = out.throttle - model.throttle_trim
             if throttle_cap is not None:
                 d_th = min(d_th, throttle_cap)
-            plant.step(np.array([d_th, out.elevator - model.elevator_trim]))
+            thrust_th = lag_a * thrust_th + (1.0 - lag_a) * d_th
+            plant.step(np.array([thrust_th, out.elevator - model.elevator_trim]))
         except (FloatingPointError, ValueError):
             run.diverged, run.diverged_at_s = True, t
             break
         applied = plant.applied_mean.copy()
+        if lag_a:
+            applied[0] = d_th  # the throttle, not the lagged thrust
     return run
 
 
@@ -248,6 +259,10 @@ def _plot_case(case: str, runs: dict[str, Run], out_dir: Path) -> Path:
         axes[2, j].plot(t, a["elevator"], label="delta_e (rad)")
         for name in ("delta_th_adaptive", "delta_e_adaptive"):
             axes[2, j].plot(t, np.array(run.internals[name]), ":", label=name)
+        if "Theta_outer" in run.internals:
+            ax4 = axes[2, j].twinx()
+            ax4.plot(t, np.array(run.internals["Theta_outer"]), lw=0.6)
+            ax4.set_ylabel("outer Theta_hat")
         if "H_s" in run.internals:
             H = np.array(run.internals["H_s"])
             L = np.array(run.internals["L_s"])
@@ -309,5 +324,8 @@ def run(ctx) -> object:
               f"K_sp {np.round(dsg['K_sp'], 3).tolist()}, k_r {dsg['k_r']:.3f}; flight path "
               f"K_p {dsg['fp_K_p']:.3f}, K_i {dsg['fp_K_i']:.3f} (zero on the slow pole "
               f"{dsg['fp_slow_pole']:.3f}, crossover {dsg['omega_gamma']} rad/s); omega_H = "
-              f"omega_L = {dsg['omega_H']} rad/s, k_th {dsg['k_th']:.4f}.", "", fit_md]
+              f"omega_L = {dsg['omega_H']} rad/s, k_th {dsg['k_th']:.4f}; outer adaptation "
+              f"gamma_o {dsg['gamma_o']}, nu_o {dsg['nu_o']} (rate "
+              f"{dsg['outer_rate_rps']:.3g} /s, OCM corner {dsg['outer_ocm_corner_rps']:.3g} "
+              "rad/s: EnergyParams' rule, corner about ten times omega_H).", "", fit_md]
     return ExampleResult(figures=figures, how=how, report_md="\n".join(lines), plots=plots)

@@ -139,3 +139,21 @@ def test_non_finite_telemetry_is_refused():
     bad = LongitudinalInputs(28.0, 4572.0, 0.0, math.nan, 0.0, 0.149, 0.0, 0.0, 28.0, 4572.0)
     with pytest.raises(NonFiniteError, match="pitch_rad"):
         c.step(bad)
+
+
+def test_outer_gain_rule_round_trips_and_matches_the_bias_weight_lag():
+    from companion.control.energy import outer_adaptation_figures, outer_gains_for
+
+    c = AdaptiveEnergyController(model())
+    d, e = c.outer_design, c.params.energy
+    fig = outer_adaptation_figures(d, e.gamma_o, e.nu_o)
+    # the corner is gamma_o nu_o |M| of the element's own M (OCM), for the throttle column
+    assert fig["ocm_corner_rps"] == pytest.approx(e.gamma_o * e.nu_o * abs(c.energy.ocm.M[0, 0]))
+    # the defaults put the corner at about ten times omega_H (EnergyParams' rule; within 2x)
+    assert 5.0 * e.omega_H < fig["ocm_corner_rps"] < 20.0 * e.omega_H
+    g, n = outer_gains_for(d, fig["rate_rps"], fig["ocm_corner_rps"])
+    assert (g, n) == (pytest.approx(e.gamma_o), pytest.approx(e.nu_o))
+    with pytest.raises(ValueError, match="corner_rps"):
+        outer_gains_for(d, 1.0, 0.0)
+    with pytest.raises(ValueError, match="rate_rps"):
+        outer_gains_for(d, -1.0, 1.0)

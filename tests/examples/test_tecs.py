@@ -72,10 +72,37 @@ def test_inner_and_outer_adaptation_track_both(runs):
 def test_coupling_adaptive_versus_nominal_and_fixed_tecs(runs):
     alt4, alt1, alt_f = (alt_excursion(runs[c]["airspeed"])
                          for c in ("inner_outer", "nominal_clean", "fixed_tecs"))
-    spd4, spd_f = (airspeed_excursion(runs[c]["altitude"]) for c in ("inner_outer", "fixed_tecs"))
+    spd4, spd1, spd_f = (airspeed_excursion(runs[c]["altitude"])
+                         for c in ("inner_outer", "nominal_clean", "fixed_tecs"))
     # altitude excursion in the airspeed step: (iv) no worse than (i) (10 % + 1 cm for the
     # residual adaptation), and smaller than the fixed-gain TECS
     assert alt4 <= 1.1 * alt1 + 0.01
     assert alt4 < alt_f
-    # airspeed excursion in the altitude step: smaller than the fixed-gain TECS
+    # airspeed excursion in the altitude step: (iv) no worse than (i) (no tolerance: measured
+    # 0.020 against 0.050 m/s), and smaller than the fixed-gain TECS
+    assert spd4 <= spd1
     assert spd4 < spd_f
+
+
+def late_throttle_travel(run):
+    """Summed |throttle increments| after the climb (t > 20 s): ~0 once settled."""
+    a = run.arrays()
+    return float(np.sum(np.abs(np.diff(a["throttle"][a["t"] > 20.0]))))
+
+
+def test_outer_element_does_not_oscillate_in_the_altitude_step(runs):
+    # the element's OCM corner (EnergyParams' rule, ~10 omega_H) damps its integral action:
+    # after the climb the throttle travels less than 0.2 in all (measured 0.002 with the
+    # defaults, 2.1 with the earlier corner of 0.003 rad/s, whose ~3 rad/s throttle/airspeed
+    # oscillation was the coupling of case (iv))
+    assert late_throttle_travel(runs["inner_outer"]["altitude"]) < 0.2
+
+
+def test_outer_element_tolerates_a_hidden_thrust_lag():
+    # a 0.1 s first-order thrust lag the controller does not see: no limit cycle (throttle
+    # travel after the climb < 0.2, measured 0.001; a corner near omega_H, gamma_o 0.3 /
+    # nu_o 0.02, limit-cycled here at ~80) and the coupling stays below 0.1 m/s (measured 0.056)
+    run = tecs.simulate("inner_outer", "altitude", T, thrust_lag_s=0.1)
+    assert not run.diverged
+    assert late_throttle_travel(run) < 0.2
+    assert airspeed_excursion(run) < 0.1

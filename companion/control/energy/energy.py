@@ -27,6 +27,9 @@ model, the nominal law with integral action and the outer adaptive element.
   Eq 6.19 writes u_out itself as the adaptive law with Theta containing K_x,out and K_r,out;
   here the adaptive term augments the nominal law of Eq 6.18 (Theta_hat(0) = 0), so that the
   nominal and the adaptive cases differ only by this term, and the integral action is kept in both.
+  Gains: the text gives none; ``EnergyParams`` states the rule (OCM corner gamma_o nu_o |M|
+  about ten times omega_H, rate gamma_o b^T P_out b as high as the throttle path allows) and
+  ``outer_adaptation_figures`` / ``outer_gains_for`` compute it.
 
 Anti-windup (both say "freeze"): while a channel of u_out is saturated (throttle at its limit,
 or the flight-path or pitch command clipped in the direction the channel pushes), the
@@ -36,6 +39,7 @@ further into the limit, and the outer adaptation is frozen.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,6 +125,29 @@ def design_outer_loop(model: AirframeModel, params: EnergyParams) -> OuterLoopDe
     H_0, L_0 = specific_energies(V0, model.altitude_m, model.g)
     return OuterLoopDesign(A_out, B_out, A_r, B_r, d.K_x, d.K_r, K_iz, d.P, H_0, L_0,
                            V0 * V0 / model.g, params.omega_H, params.omega_L)
+
+
+def outer_adaptation_figures(design: OuterLoopDesign, gamma_o: float,
+                             nu_o: float) -> dict[str, float]:
+    """The outer adaptive element's airframe-free figures (``EnergyParams``): ``rate_rps`` =
+    gamma_o b^T P_out b and ``ocm_corner_rps`` = gamma_o nu_o |b^T P_out A_r^-1 b|, b the
+    throttle column of B_out (its bias weight is a lag with this corner on b^T P_out e)."""
+    b = design.B_out[:, :1]
+    bPb = float((b.T @ design.P_out @ b)[0, 0])
+    M = float((b.T @ design.P_out @ np.linalg.solve(design.A_r, b))[0, 0])
+    return {"rate_rps": gamma_o * bPb, "ocm_corner_rps": gamma_o * nu_o * abs(M)}
+
+
+def outer_gains_for(design: OuterLoopDesign, rate_rps: float,
+                    corner_rps: float) -> tuple[float, float]:
+    """(gamma_o, nu_o) giving the rate and OCM corner of ``outer_adaptation_figures``."""
+    if not (math.isfinite(rate_rps) and rate_rps > 0.0):
+        raise ValueError(f"outer adaptation rate_rps must be positive, got {rate_rps}")
+    if not (math.isfinite(corner_rps) and corner_rps > 0.0):
+        raise ValueError(f"outer OCM corner_rps must be positive, got {corner_rps}")
+    unit = outer_adaptation_figures(design, 1.0, 1.0)
+    gamma_o = rate_rps / unit["rate_rps"]
+    return gamma_o, corner_rps / (gamma_o * unit["ocm_corner_rps"])
 
 
 @dataclass

@@ -29,7 +29,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..validation import NonFiniteError
-from .energy import CommandShaper, EnergyLoop, design_outer_loop, specific_energies
+from .energy import (
+    CommandShaper,
+    EnergyLoop,
+    design_outer_loop,
+    outer_adaptation_figures,
+    specific_energies,
+)
 from .flight_path import FlightPathPI, design_flight_path_pi
 from .params import AirframeModel, ControllerParams
 from .pitch_sas import PitchSAS, design_pitch_sas
@@ -207,4 +213,7 @@ class AdaptiveEnergyController:
             "omega_gamma": f.omega_gamma, "omega_H": o.omega_H, "omega_L": o.omega_L,
             "k_th": self.model.k_th, "K_x_out": o.K_x.tolist(), "K_r_out": o.K_r.tolist(),
             "K_iz": o.K_iz.tolist(), "P_out": o.P_out.tolist(),
+            "gamma_o": self.params.energy.gamma_o, "nu_o": self.params.energy.nu_o,
+            **{f"outer_{k}": v for k, v in outer_adaptation_figures(
+                o, self.params.energy.gamma_o, self.params.energy.nu_o).items()},
         }

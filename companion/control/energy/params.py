@@ -226,6 +226,24 @@ class EnergyParams:
     omega_H and omega_L must be equal for coordinated control (Remark 6.3) unless
     ``unequal_bandwidth_reason`` says why they differ (the text allows it to compensate loops of
     different speed).
+
+    Outer adaptation gains (6.19; the text gives no values). The element's bias weight alone
+    is a first-order lag on the error, u_ad' = gamma_o b^T P e - gamma_o nu_o |M| u_ad
+    (b = B_out's throttle column, M = b^T P_out A_r^-1 b), so two airframe-free figures
+    describe a choice (``energy.outer_adaptation_figures``): the rate gamma_o b^T P_out b (1/s)
+    and the OCM corner gamma_o nu_o |M| (rad/s). Rule: corner about ten times omega_H, rate as
+    high as the throttle path allows. Measured on the 6.4 UAV: a corner far below omega_H
+    (the former 0.03 / 0.0005: 0.003 rad/s) leaves the element an undamped integrator, whose
+    ~3 rad/s throttle/airspeed oscillation was the coupling of case (iv) (0.138 m/s against
+    0.050 for case (i)); a corner near omega_H (0.3 / 0.02: 1.2 rad/s) gives 0.020 m/s but holds
+    the throttle in a limit cycle once a first-order thrust lag of 0.1 s is hidden from the
+    controller; at ten times (these defaults, 1.0 / 0.05: rate 196 /s, corner 9.8 rad/s) the
+    bias weight settles fast enough to act as a proportional term: 0.021 m/s, and with a hidden
+    lag of 0.1 / 0.2 s 0.056 / 0.16 m/s without a limit cycle. The price of a high corner is the
+    modification's pull toward zero: a speed bias (0.05 m/s 30 s after a 2 m/s step) that the
+    integrator z removes slowly, and a 0.06 m/s overshoot. ``outer_gains_for`` turns a (rate,
+    corner) into (gamma_o, nu_o) for another airframe; an engine lag outside the model caps
+    the rate far lower (c172p, ~1.2 s: 0.6 /s at a 3 rad/s corner, ``mission.design``).
     """
 
     omega_H: float = 1.0
@@ -233,8 +251,8 @@ class EnergyParams:
     unequal_bandwidth_reason: str | None = None
     K_z: tuple[float, float] = (0.05, 0.05)
     Q_out_scale: float = 1.0
-    gamma_o: float = 0.03
-    nu_o: float = 0.0005
+    gamma_o: float = 1.0
+    nu_o: float = 0.05
     # typical size of each entry of sigma = [1, q, x_out/E, r_out/E] (E = V0^2/g);
     # Gamma_o = diag(gamma_o / scale^2)
     basis_scales: tuple[float, ...] = (1.0, 0.1, 0.1, 0.1, 0.1, 0.1)
