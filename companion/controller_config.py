@@ -8,6 +8,7 @@ below, nested dataclasses as sub-tables)::
     rate_hz = 50.0
     [trim]            absolute normalized commands holding trim (ArduPilot signs)
     [surfaces.*]      per surface: minimum, maximum (absolute), rate_per_s (0: none)
+    [actuators]       input_delay_s: the servo path's transport delay (companion.input_delay)
     [safety]          engage mode, staleness, envelope, pilot switch (companion.supervisor)
     [commands]        what the companion accepts from the ground
     [lateral]         companion.lateral.LateralDesign
@@ -24,6 +25,7 @@ from .actuators import SurfaceLimit
 from .config import ConfigError, Table, load_toml
 from .control.energy.params import AirframeModel, ControllerParams
 from .dataclass_toml import dumps, from_table, to_table
+from .input_delay import MAX_DELAY_S
 from .lateral import LateralDesign
 from .supervisor import SafetyLimits
 
@@ -42,6 +44,22 @@ class Surfaces:
     elevator: SurfaceLimit = SurfaceLimit(-1.0, 1.0)
     rudder: SurfaceLimit = SurfaceLimit(-1.0, 1.0)
     throttle: SurfaceLimit = SurfaceLimit(0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """The actuator path between the servo command the autopilot reports and the plant.
+
+    ``input_delay_s``: its transport delay; the companion delays its record of the applied
+    input by it before the laws and the energy controller see it (``companion.input_delay``).
+    0 (the default) takes the reported command as applied."""
+
+    input_delay_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        d = self.input_delay_s
+        if not (math.isfinite(d) and 0.0 <= d <= MAX_DELAY_S):
+            raise ValueError(f"input_delay_s must be in 0..{MAX_DELAY_S} s, got {d}")
 
 
 @dataclass(frozen=True)
@@ -79,6 +97,7 @@ class ControllerConfig:
     rate_hz: float = 50.0
     trim: Trim = Trim()
     surfaces: Surfaces = Surfaces()
+    actuators: Actuators = Actuators()
     safety: SafetyLimits = SafetyLimits()
     commands: CommandLimits = CommandLimits()
 
@@ -107,4 +126,4 @@ def save_controller(config: ControllerConfig, path: str | Path, header: str = ""
 
 
 __all__ = ["ConfigError", "ControllerConfig", "LongitudinalDesign", "Trim", "Surfaces",
-           "CommandLimits", "load_controller", "save_controller"]
+           "Actuators", "CommandLimits", "load_controller", "save_controller"]

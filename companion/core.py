@@ -4,10 +4,23 @@ and the laws' internals out. The MAVLink loop (``companion.loop``) and in-proces
 
 Lateral: ``companion.lateral.LateralLoop`` (beta, p, r, phi + integrators; aileron, rudder).
 Longitudinal: the chapter 6 controller (``AdaptiveEnergyController``; throttle, elevator).
-Both see the input the autopilot reports it applied (SERVO_OUTPUT_RAW), as offsets from trim
-for the lateral laws and absolute for the energy controller, and both outputs go through the
-configured saturation and rate limits; the lateral integrators hold while a lateral surface
-is limited (anti-windup).
+Both see the input the autopilot reports it applied (SERVO_OUTPUT_RAW: the servo command),
+as offsets from trim for the lateral laws and absolute for the energy controller, and both
+outputs go through the configured saturation and rate limits; the lateral integrators hold
+while a lateral surface is limited (anti-windup).
+
+Actuator delay. The report is the command before the actuators' transport delay; the filters
+of the laws (Eq 2.12) need what the plant received. Aileron, rudder and elevator (the pitch
+SAS's IR-MRAC filters it) are therefore delayed by the controller file's ``[actuators]
+input_delay_s`` (``companion.input_delay``; 0 passes the report through bit for bit).
+Decision: the throttle goes to the energy controller undelayed. It compares the applied
+throttle with its own last command to notice an autopilot holding it (and then freezes its
+outer adaptation and flies speed priority); a delayed throttle differs from that command by
+more than the test's 1e-3 whenever the throttle moves, and was taken for a hold on 6373 of
+12000 frames of the default flight (50 ms delay), against 0 undelayed. The throttle is slow
+(its use as a known input of the pitch SAS barely notices 50 ms), so the consistent check
+wins; delaying it too needs that comparison made against the command of ``input_delay_s``
+ago, inside ``AdaptiveEnergyController``.
 """
 
 from __future__ import annotations
@@ -21,6 +34,7 @@ from .actuators import SurfaceLimiter
 from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
+from .input_delay import InputDelayLine
 from .lateral import LateralLoop
 
 
@@ -62,6 +76,7 @@ class FlightController:
         s = config.surfaces
         self.limiter = SurfaceLimiter({"aileron": s.aileron, "elevator": s.elevator,
                                        "rudder": s.rudder, "throttle": s.throttle})
+        self.applied_delay = InputDelayLine(config.actuators.input_delay_s, config.rate_hz)
         self._lateral_limited = False
         self.last: dict[str, float] = {}
 
@@ -74,8 +89,9 @@ class FlightController:
             raise NonFiniteError("non-finite measurement, applied input or command")
         trim = self.config.trim
         x_p = np.array([m.beta, m.p, m.r, m.roll])
-        applied_lat = np.array([m.applied["aileron"] - trim.aileron,
-                                m.applied["rudder"] - trim.rudder])
+        received = self.applied_delay.push(np.array([
+            m.applied["aileron"], m.applied["elevator"], m.applied["rudder"]]))
+        applied_lat = np.array([received[0] - trim.aileron, received[2] - trim.rudder])
         u_lat = self.lateral.step(x_p, np.array([c.sideslip_rad, c.bank_rad]), applied_lat,
                                   hold_integrators=self._lateral_limited)
         command = {"aileron": trim.aileron + float(u_lat[0]),
@@ -84,7 +100,7 @@ class FlightController:
             out = self.longitudinal.step(LongitudinalInputs(
                 airspeed_mps=m.airspeed, altitude_m=m.altitude, climb_mps=m.climb,
                 pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
-                throttle_applied=m.applied["throttle"], elevator_applied=m.applied["elevator"],
+                throttle_applied=m.applied["throttle"], elevator_applied=float(received[1]),
                 airspeed_cmd_mps=c.airspeed_mps, altitude_cmd_m=c.altitude_m))
             command["throttle"], command["elevator"] = out.throttle, out.elevator
         limited, _ = self.limiter.apply(command, self.dt)
