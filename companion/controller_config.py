@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .actuators import SurfaceLimit
+from .airdata import calibrated_from_true
 from .config import ConfigError, Table, load_toml
 from .control.energy.params import AirframeModel, ControllerParams
 from .dataclass_toml import dumps, from_table, to_table
@@ -85,8 +86,16 @@ class CommandLimits:
 
 @dataclass(frozen=True)
 class LongitudinalDesign:
+    """The chapter 6 design: ``model.airspeed_mps`` is the *true* airspeed at trim (the
+    energies of Eq 6.14 are made of it; ``companion.airdata``)."""
+
     model: AirframeModel
     params: ControllerParams = field(default_factory=ControllerParams)
+
+    @property
+    def trim_airspeed_cas_mps(self) -> float:
+        """The trim airspeed as the autopilot reports and the ground commands it: calibrated."""
+        return calibrated_from_true(self.model.airspeed_mps, self.model.altitude_m)
 
 
 @dataclass(frozen=True)

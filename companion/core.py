@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actuators import SurfaceLimiter
+from .airdata import true_from_calibrated
 from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
@@ -97,11 +98,17 @@ class FlightController:
         command = {"aileron": trim.aileron + float(u_lat[0]),
                    "rudder": trim.rudder + float(u_lat[1])}
         if self.longitudinal is not None:
+            # the energies want true airspeed; the autopilot and the ground speak calibrated
+            try:
+                v_true = true_from_calibrated(m.airspeed, m.altitude)
+                v_true_cmd = true_from_calibrated(c.airspeed_mps, m.altitude)
+            except ValueError as exc:  # telemetry no aircraft flies: the loop cannot use it
+                raise NonFiniteError(f"air data out of range: {exc}") from None
             out = self.longitudinal.step(LongitudinalInputs(
-                airspeed_mps=m.airspeed, altitude_m=m.altitude, climb_mps=m.climb,
+                airspeed_mps=v_true, altitude_m=m.altitude, climb_mps=m.climb,
                 pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
                 throttle_applied=m.applied["throttle"], elevator_applied=float(received[1]),
-                airspeed_cmd_mps=c.airspeed_mps, altitude_cmd_m=c.altitude_m))
+                airspeed_cmd_mps=v_true_cmd, altitude_cmd_m=c.altitude_m))
             command["throttle"], command["elevator"] = out.throttle, out.elevator
         limited, _ = self.limiter.apply(command, self.dt)
         self._lateral_limited = any(abs(limited[s] - command[s]) > 1e-12

@@ -72,7 +72,7 @@ class Companion:
         self.supervisor = Supervisor(config.safety)
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
-        self.ground = Commands(airspeed_mps=config.longitudinal.model.airspeed_mps,
+        self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
         self.events: list[tuple[float, str]] = []
         self.frames = 0
@@ -164,7 +164,8 @@ class Companion:
         t = self.config.trim
         model = self.config.longitudinal.model
         warm.step(Measurement(roll=0.0, pitch=model.theta_rad, p=0.0, q=0.0, r=0.0,
-                              airspeed=model.airspeed_mps, altitude=model.altitude_m,
+                              airspeed=self.config.longitudinal.trim_airspeed_cas_mps,
+                              altitude=model.altitude_m,
                               climb=0.0, alpha=model.alpha_rad, beta=0.0,
                               applied={"aileron": t.aileron, "elevator": t.elevator,
                                        "rudder": t.rudder, "throttle": t.throttle}),
@@ -241,7 +242,7 @@ class Companion:
     def _commands(self) -> Commands:
         if self.schedule is not None:
             return self.schedule.at(self.vehicle_time(), replace(
-                self.ground, airspeed_mps=self.config.longitudinal.model.airspeed_mps,
+                self.ground, airspeed_mps=self.config.longitudinal.trim_airspeed_cas_mps,
                 altitude_m=self.config.longitudinal.model.altitude_m))
         return self.ground
 

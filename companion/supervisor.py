@@ -92,7 +92,7 @@ class Supervisor:
         """Re-evaluate; returns 'ENGAGED' or 'DISENGAGED: reason' when the flag changes."""
         reasons = self.blockers(state, now, answered_at)
         if not finite:
-            reasons.insert(0, "non-finite number in the loop")
+            reasons.insert(0, "non-finite or out-of-range number in the loop")
         if self.engaged:
             if reasons:
                 self.engaged = False

@@ -15,9 +15,10 @@ Steps (every number from the model, none typed by hand):
    Bryson-like weights (see ``LateralWeights``), Q = I for Eq 2.3, the thesis's IR-MRAC gains
    with Gamma retuned (``DESIGN_GAINS``).
 3. Longitudinal (chapter 6): the model on body states [u, w, theta, q, h] by the linearized
-   change of variables u = V cos(alpha), w = V sin(alpha), with V the *calibrated* airspeed
-   (what VFR_HUD reports and ``companion.core`` feeds the energy controller; the true-airspeed
-   row is rescaled by dV_c/dV_t and dV_c/dh of the ISA at the trim). Engine rpm: eliminated by
+   change of variables u = V cos(alpha), w = V sin(alpha), with V the *true* airspeed, the one
+   the specific energies of Eq 6.14 are made of (``companion.core`` converts the calibrated
+   airspeed VFR_HUD reports, and the calibrated commands, with ``companion.airdata``; the
+   model's ``airspeed_mps`` is the true airspeed at trim). Engine rpm: eliminated by
    folding its steady-state gain: FGLinearization re-settles the engines after every
    perturbation (``FGStateSpace::run`` calls ``GetSteadyState``), so the throttle column of B
    already holds the steady-state thrust and the rpm column of A is zero (checked here; if a
@@ -25,9 +26,7 @@ Steps (every number from the model, none typed by hand):
    fold hides (c172p: ~1.2 s, measured from a throttle step) is why the energy bandwidths are
    set well below 1/lag. Thrust per unit throttle = m dV_t'/dthrottle / cos(alpha) (c172p:
    4.30 kN; two trims at +-1 deg flight path give 4.28 kN from ``propulsion/engine/thrust-lbs``),
-   mass from ``inertia/mass-slugs``; written times dV_c/dV_t (0.95 on the c172p at 1000 m) so
-   that k_th V0 of Eq 6.16 is the throttle's rate of the calibrated-airspeed energy the loop
-   is fed.
+   mass from ``inertia/mass-slugs``.
 4. Limits: surfaces at +-1 absolute (throttle 0..1), the longitudinal limits as the room trim
    leaves; envelope from trims: the lowest and highest trimmable airspeeds at the altitude
    (bisection), command limits inside them with a stall margin of 1.3.
@@ -63,7 +62,7 @@ from companion.controller_config import (
 )
 from companion.lateral import LAWS, LateralDesign, augment, lqr_gain
 from companion.supervisor import SafetyLimits
-from plant_bridge.jsbsim_aircraft import JsbsimAircraft, TrimError, calibrated_from_true
+from plant_bridge.jsbsim_aircraft import JsbsimAircraft, TrimError
 
 LATERAL_STATES = ("beta_rad", "p_rps", "r_rps", "phi_rad")
 LATERAL_INPUTS = ("aileron", "rudder")
@@ -166,49 +165,33 @@ def eliminate_rpm(A: np.ndarray, B: np.ndarray, states: Sequence[str],
     return A_xx - S @ A_rx, B_x - S @ B_r, [names[i] for i in keep]
 
 
-def _calibrated_slopes(true_mps: float, altitude_m: float) -> tuple[float, float]:
-    """(dV_c/dV_t, dV_c/dh) of the ISA at the trim, by central differences."""
-    dv, dh = 0.01 * true_mps, 10.0
-    k_v = (calibrated_from_true(true_mps + dv, altitude_m)
-           - calibrated_from_true(true_mps - dv, altitude_m)) / (2 * dv)
-    k_h = (calibrated_from_true(true_mps, altitude_m + dh)
-           - calibrated_from_true(true_mps, altitude_m - dh)) / (2 * dh)
-    return k_v, k_h
-
-
 def longitudinal_model(aircraft: JsbsimAircraft, A: np.ndarray, B: np.ndarray,
                        states: Sequence[str], inputs: Sequence[str],
                        limits: Limits) -> AirframeModel:
-    """The chapter 6 ``AirframeModel`` on [u, w, theta, q, h] (calibrated-airspeed based)."""
+    """The chapter 6 ``AirframeModel`` on [u, w, theta, q, h] (true-airspeed based)."""
     A, B, states = eliminate_rpm(A, B, states)
     ix = _index(states, LONGITUDINAL_STATES, "longitudinal states")
     iu = _index(inputs, LONGITUDINAL_INPUTS, "longitudinal inputs")
     A5, B5 = A[np.ix_(ix, ix)], B[np.ix_(ix, iu)]
     truth = aircraft.truth()
-    V_t, V_c = truth["airspeed_tas_mps"], truth["airspeed_cas_mps"]
+    V_t = truth["airspeed_tas_mps"]
     alpha, theta, h = truth["alpha_rad"], truth["pitch_rad"], truth["alt_msl_m"]
     mass = truth["mass_kg"]
     thrust_per_throttle = mass * B5[0, 0] / math.cos(alpha)
     if not thrust_per_throttle > 0:
         raise DesignError(f"throttle does not accelerate {aircraft.aircraft!r} at trim "
                           f"(dV/dthrottle = {B5[0, 0]:.3g} m/s^2)")
-    k_v, k_h = _calibrated_slopes(V_t, h)
-    # [V_c, alpha, theta, q, h] = C [V_t, alpha, theta, q, h]
-    C = np.eye(5)
-    C[0, 0], C[0, 4] = k_v, k_h
-    # [u, w, theta, q, h] = J [V_c, alpha, ...] linearized about (V_c, alpha)
+    # [u, w, theta, q, h] = J [V_t, alpha, ...] linearized about (V_t, alpha)
     J = np.eye(5)
-    J[0, :2] = [math.cos(alpha), -V_c * math.sin(alpha)]
-    J[1, :2] = [math.sin(alpha), V_c * math.cos(alpha)]
-    T = J @ C
-    A_body = T @ A5 @ np.linalg.inv(T)
-    B_body = T @ B5
-    # the thrust felt in the calibrated speed: dV_c'/dthrottle = k_v dV_t'/dthrottle
+    J[0, :2] = [math.cos(alpha), -V_t * math.sin(alpha)]
+    J[1, :2] = [math.sin(alpha), V_t * math.cos(alpha)]
+    A_body = J @ A5 @ np.linalg.inv(J)
+    B_body = J @ B5
     trim = aircraft.trim
     return AirframeModel(
-        A=A_body, B=B_body, state_order=("u", "w", "theta", "q", "h"), airspeed_mps=V_c,
+        A=A_body, B=B_body, state_order=("u", "w", "theta", "q", "h"), airspeed_mps=V_t,
         alpha_rad=alpha, theta_rad=theta, altitude_m=h, mass_kg=mass,
-        thrust_per_throttle_n=thrust_per_throttle * k_v, throttle_trim=trim.throttle,
+        thrust_per_throttle_n=thrust_per_throttle, throttle_trim=trim.throttle,
         elevator_trim=trim.elevator, limits=limits)
 
 

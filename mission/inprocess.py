@@ -83,7 +83,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         notes.append(f"controller designed for {cfg.aircraft}, flown on {sc.aircraft}")
     controller = FlightController(cfg, longitudinal=use_lon)
     faults = FaultSchedule(sc.faults.events)  # a cursor of our own
-    initial = Commands(airspeed_mps=cfg.longitudinal.model.airspeed_mps,
+    initial = Commands(airspeed_mps=cfg.longitudinal.trim_airspeed_cas_mps,
                        altitude_m=cfg.longitudinal.model.altitude_m)
     rate = cfg.rate_hz
     steps_per_frame = (1.0 / plant.dt_s) / rate

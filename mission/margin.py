@@ -44,14 +44,18 @@ WING_ROCK_RESULTS = Path("runs/reproduce/results.json")
 
 
 def design_point(controller: Path) -> tuple[float, float]:
-    """(airspeed_mps, altitude_m) the controller file was designed at
-    (``[longitudinal.model]``; 50 m/s and 1000 m if it does not say)."""
+    """(calibrated airspeed_mps, altitude_m) the controller file was designed at
+    (``[longitudinal.model]``, whose airspeed is the true one; 50 m/s and 1000 m if it does not
+    say)."""
     import tomllib
+
+    from companion.airdata import calibrated_from_true
 
     model = tomllib.loads(controller.read_text()).get("longitudinal", {}).get("model", {})
     v, h = model.get("airspeed_mps"), model.get("altitude_m")
-    return (round(float(v), 3) if isinstance(v, int | float) else 50.0,
-            round(float(h), 3) if isinstance(h, int | float) else 1000.0)
+    h = round(float(h), 3) if isinstance(h, int | float) else 1000.0
+    return (round(calibrated_from_true(float(v), h), 3) if isinstance(v, int | float)
+            else 50.0, h)
 
 
 def margin_scenario(aircraft: str, out_dir: Path, duration_s: float = 40.0) -> Path:

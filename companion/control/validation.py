@@ -6,7 +6,8 @@ import numpy as np
 
 
 class NonFiniteError(ValueError):
-    """A non-finite number reached a law (NaN or inf in a state, command, input or weight)."""
+    """A number the loop cannot use reached it: NaN or inf in a state, command, input or
+    weight (or telemetry outside every model, e.g. air data beyond the atmosphere's)."""
 
 
 def require_finite(name: str, value) -> np.ndarray:

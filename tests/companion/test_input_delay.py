@@ -91,6 +91,7 @@ def _stream(config, n: int, seed: int = 0):
     """n frames of plausible telemetry near the design's trim, applied inputs varying."""
     rng = np.random.default_rng(seed)
     trim, model = config.trim, config.longitudinal.model
+    cas = config.longitudinal.trim_airspeed_cas_mps  # what the autopilot reports
     out = []
     for k in range(n):
         t = 0.02 * k
@@ -102,10 +103,10 @@ def _stream(config, n: int, seed: int = 0):
                         r=0.01 * math.sin(0.3 * t), beta=0.005 * rng.normal(),
                         pitch=model.theta_rad + 0.01 * math.sin(0.6 * t),
                         q=0.006 * math.cos(0.6 * t), alpha=model.alpha_rad + 0.003 * math.sin(t),
-                        airspeed=model.airspeed_mps + 0.5 * math.sin(0.3 * t),
+                        airspeed=cas + 0.5 * math.sin(0.3 * t),
                         altitude=model.altitude_m + 0.5 * math.sin(0.2 * t),
                         climb=0.1 * math.cos(0.2 * t), applied=applied)
-        out.append((m, Commands(bank_rad=math.radians(10.0), airspeed_mps=model.airspeed_mps,
+        out.append((m, Commands(bank_rad=math.radians(10.0), airspeed_mps=cas,
                                 altitude_m=model.altitude_m)))
     return out
 
@@ -113,6 +114,7 @@ def _stream(config, n: int, seed: int = 0):
 def _step_as_before(fc: FlightController, m: Measurement, c: Commands) -> dict[str, float]:
     """``FlightController.step`` as it was before the delay line (the reported input fed to
     both controllers as it came), on ``fc``'s own parts: the reference for delay 0."""
+    from companion.airdata import true_from_calibrated
     from companion.control.energy.longitudinal import LongitudinalInputs
 
     trim = fc.config.trim
@@ -123,9 +125,10 @@ def _step_as_before(fc: FlightController, m: Measurement, c: Commands) -> dict[s
                             hold_integrators=fc._lateral_limited)
     command = {"aileron": trim.aileron + float(u_lat[0]), "rudder": trim.rudder + float(u_lat[1])}
     out = fc.longitudinal.step(LongitudinalInputs(
-        airspeed_mps=m.airspeed, altitude_m=m.altitude, climb_mps=m.climb, pitch_rad=m.pitch,
-        pitch_rate_rps=m.q, alpha_rad=m.alpha, throttle_applied=m.applied["throttle"],
-        elevator_applied=m.applied["elevator"], airspeed_cmd_mps=c.airspeed_mps,
+        airspeed_mps=true_from_calibrated(m.airspeed, m.altitude), altitude_m=m.altitude,
+        climb_mps=m.climb, pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
+        throttle_applied=m.applied["throttle"], elevator_applied=m.applied["elevator"],
+        airspeed_cmd_mps=true_from_calibrated(c.airspeed_mps, m.altitude),
         altitude_cmd_m=c.altitude_m))
     command["throttle"], command["elevator"] = out.throttle, out.elevator
     limited, _ = fc.limiter.apply(command, fc.dt)

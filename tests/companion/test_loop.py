@@ -3,6 +3,7 @@ it engages, answers every frame, refuses out-of-limit ground commands, warns on 
 SYSID_MYGCS, and a NaN in the telemetry never reaches a surface."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 from companion.control.energy.params import AirframeModel, ControllerParams
 from companion.controller_config import ControllerConfig, LongitudinalDesign, save_controller
 from companion.lateral import LateralDesign, lqr_gain
+from mission.fly import tlog_messages
 from plant_bridge.thesis_plants.uav_longitudinal import PRINTED_A, PRINTED_B
 
 PEER = Path(__file__).with_name("vehicle_peer.py")
@@ -65,11 +67,18 @@ def test_engages_acks_limits_and_nan_never_reaches_a_surface(controller, udp_por
     # ground commands: 30 m/s is inside the [commands] limits (25..70), 500 m/s is not
     assert [178, 0] in rec["acks"] and [178, 2] in rec["acks"]  # ACCEPTED, DENIED
     # NaN roll from 3.5 s: the companion stops flying within the staleness limit (0.3 s,
-    # plus a frame) and releases every channel; no override after that carries a surface
-    last_flying = max(o[1] for o in flying)
-    assert 3.5 <= last_flying <= 3.5 + 0.3 + 0.04
-    releases = [o for o in rec["overrides"] if o[1] > last_flying]
-    assert releases and all(o[2:] == [0] * 8 for o in releases)
+    # plus a frame) and releases every channel; no override after that carries a surface.
+    # Timed on the companion's own clock (its tlog): the peer's frame clock lags when the
+    # shared machine starves it, which is not the companion's doing
+    log = [(t, m) for t, m in tlog_messages(tmp_path / "c.tlog", wanted=(30, 70))]
+    first_nan = min(t for t, m in log if m.get_type() == "ATTITUDE" and math.isnan(m.roll))
+    sent = [(t, [getattr(m, f"chan{i}_raw") for i in range(1, 9)]) for t, m in log
+            if m.get_type() == "RC_CHANNELS_OVERRIDE"]
+    last_flying = max(t for t, ch in sent if any(0 < c < 65535 for c in ch[:4]))
+    assert last_flying <= first_nan + 0.3 + 0.04
+    releases = [ch for t, ch in sent if t > last_flying]
+    assert releases and all(ch == [0] * 8 for ch in releases)
+    assert max(o[1] for o in flying) >= 3.5 - 0.1  # it flew up to the NaN
     assert "ATTITUDE stale" in text
 
 

@@ -58,9 +58,11 @@ def test_reference_bank_response_is_reasonable(c172p):
 def test_longitudinal_model(c172p):
     m = c172p.longitudinal.model
     assert m.state_order == ("u", "w", "theta", "q", "h")
-    assert math.isclose(m.airspeed_mps, 50.0, rel_tol=1e-3)  # calibrated, as measured
+    # true airspeed: 50 m/s calibrated at 1000 m is 52.47 m/s true (JSBSim's vt)
+    assert math.isclose(m.airspeed_mps, 52.47, rel_tol=1e-3)
+    assert math.isclose(c172p.longitudinal.trim_airspeed_cas_mps, 50.0, rel_tol=1e-4)
     # c172p: ~850 kg, steady-state thrust per unit throttle ~4.3 kN (JSBSim's own two-trim
-    # check gives 4.28 kN true; the model holds it scaled by dV_c/dV_t ~ 0.95)
+    # check gives 4.28 kN)
     assert 800 < m.mass_kg < 1100
     assert 3000 < m.thrust_per_throttle_n < 5500
     assert m.limits.delta_th_min == pytest.approx(-c172p.trim.throttle)
@@ -116,7 +118,9 @@ def test_bad_law():
 def test_shipped_designs_load(name, aircraft, airspeed):
     config = load_controller(DESIGNS / name)
     assert config.aircraft == aircraft
-    assert config.longitudinal.model.airspeed_mps == pytest.approx(airspeed, rel=1e-3)
+    # designed on true airspeed; the trim the autopilot reports is the calibrated one asked
+    assert config.longitudinal.trim_airspeed_cas_mps == pytest.approx(airspeed, rel=1e-3)
+    assert config.longitudinal.model.airspeed_mps > airspeed * 1.04  # TAS above CAS aloft
     assert np.max(np.linalg.eigvals(config.lateral.design().A_r).real) < 0
     assert config.safety.engage_mode == 0
     assert (DESIGNS / name).read_text().startswith("# Controller for")
