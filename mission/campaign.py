@@ -23,22 +23,24 @@ The spec (TOML, checked on load: a bad one stops with one line naming file, key,
 
 Axes (:data:`AXES`): ``law`` (swept only), ``fault_value`` / ``fault_t_s`` (value and onset of
 the base scenario's [[fault]] entry ``fault_entry``; the [metrics] fault_t_s, where the
-``*_before`` / ``*_after`` metrics split, follows the onset), ``act_delay_s`` (SIM_ACT_DELAY
-as a fault at t = 0), ``wind_mps`` / ``wind_dir_deg`` (SIM_WIND_SPD / SIM_WIND_DIR at t = 0),
-``turbulence`` (SIM_TURB at t = 0, an integer severity), ``seed`` (the plant's ``--seed``:
-turbulence and sensor noise), ``airspeed_mps`` (the [aircraft] trim airspeed; every
-[[command]] airspeed_mps is shifted by the same amount, so the aircraft is asked to hold the
-speed it was trimmed at. The controller file is designed at one airspeed: away from it the
-laws fly an off-design aircraft, which is the point of this axis), ``duration_s``. An unknown
-axis is an error.
+``*_before`` / ``*_after`` metrics split, follows the onset), ``act_delay_s`` (SIM_ACT_DELAY as
+a fault at t = 0), ``input_delay_s`` (the controller file's ``[actuators] input_delay_s``, the
+delay the companion assumes between its commands and the surfaces: each case flies a copy of the
+controller file with it set, ``<case id>/controller.toml``), ``wind_mps`` / ``wind_dir_deg``
+(SIM_WIND_SPD / SIM_WIND_DIR at t = 0), ``turbulence`` (SIM_TURB at t = 0, an integer severity),
+``seed`` (the plant's ``--seed``: turbulence and sensor noise), ``airspeed_mps`` (the [aircraft]
+trim airspeed; every [[command]] airspeed_mps is shifted by the same amount, so the aircraft is
+asked to hold the speed it was trimmed at. The controller file is designed at one airspeed: away
+from it the laws fly an off-design aircraft, which is the point of this axis), ``duration_s``.
+An unknown axis is an error.
 
 Cases, deterministic (from the spec only): the grid of the swept axes other than ``law``, times
 the ``count`` draws of the sampled ones (``numpy.random.default_rng(seed)``, axes in the order
 of :data:`AXES`), times the laws. Each grid-and-draw point has one plant seed,
 ``default_rng([seed, point index])`` (unless ``seed`` is an axis), shared by its laws so that
 the laws meet the same gusts. A case's id is a hash of its law, its axis values, its plant
-seed, the base scenario's text and ``fault_entry``: the same case in any campaign (or margin
-search) over the same base has the same id.
+seed, the base scenario's text, its controller file's text and ``fault_entry``: the same case
+in any campaign (or margin search) over the same base has the same id.
 
 Output, ``DIR`` (default ``runs/campaigns/<name>/``): ``cases.csv`` (one row per case, appended
 and flushed as each case ends, so that a rerun of an interrupted campaign runs only the cases
@@ -73,7 +75,7 @@ import threading
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -81,8 +83,8 @@ from companion.config import ConfigError, Table, load_toml
 
 from .fly import RESULT_KEYS, TRANSPORTS, FlyError
 
-AXES = ("law", "fault_value", "fault_t_s", "act_delay_s", "wind_mps", "wind_dir_deg",
-        "turbulence", "seed", "airspeed_mps", "duration_s")
+AXES = ("law", "fault_value", "fault_t_s", "act_delay_s", "input_delay_s", "wind_mps",
+        "wind_dir_deg", "turbulence", "seed", "airspeed_mps", "duration_s")
 """The axes a campaign may sweep or sample, in the order cases and draws use."""
 INTEGER_AXES = frozenset({"turbulence", "seed"})
 METRICS = (*RESULT_KEYS, "disengagements", "engaged_fraction", "vehicle_time_s", "frames")
@@ -138,8 +140,13 @@ class CampaignSpec:
         return tuple(a for a in AXES if a != "law" and (a in self.sweep or a in self.sample))
 
 
-def _file_digest(path: Path) -> str:
-    return hashlib.sha1(path.read_bytes()).hexdigest()[:12]
+def base_digest(scenario: Path) -> str:
+    """A digest of what a case flies besides its axis values: the base scenario's text and
+    the text of the controller file it names (a redesigned controller makes new cases)."""
+    from .scenario import load_scenario
+
+    controller = load_scenario(scenario).controller_file
+    return hashlib.sha1(scenario.read_bytes() + b"\0" + controller.read_bytes()).hexdigest()[:12]
 
 
 def _scenario_path(spec_path: Path, name: str | None) -> Path:
@@ -174,6 +181,11 @@ def _check_axis_value(spec_path: Path, key: str, axis: str, value: Any, laws: It
             check_fault(fault_name, value)
     except ValueError as exc:
         raise ConfigError(spec_path, key, f"a valid value ({exc})", value) from None
+    if axis == "input_delay_s":
+        from companion.input_delay import MAX_DELAY_S
+
+        if not 0.0 <= value <= MAX_DELAY_S:
+            raise ConfigError(spec_path, key, f"a delay in 0..{MAX_DELAY_S:g} s", value)
     limits = {"fault_t_s": (0.0, "a time >= 0 s"), "seed": (0, f"a seed in 0..{SEED_LIMIT}"),
               "airspeed_mps": (1e-9, "an airspeed > 0"), "duration_s": (1e-9, "a duration > 0")}
     if axis in limits and value < limits[axis][0] or axis == "seed" and value > SEED_LIMIT:
@@ -270,7 +282,7 @@ def cases_of(spec: CampaignSpec) -> list[Case]:
             draw[axis] = (int(rng.integers(lo, hi, endpoint=True)) if axis in INTEGER_AXES
                           else round(float(rng.uniform(lo, hi)), 6))
         draws.append(draw)
-    digest = f"{_file_digest(spec.scenario)}:{spec.fault_entry}"
+    digest = f"{base_digest(spec.scenario)}:{spec.fault_entry}"
     cases: list[Case] = []
     for p, (g, d) in enumerate(itertools.product(grid, draws or [{}])):
         point = {**g, **d}
@@ -359,6 +371,18 @@ def fly_case(scenario_path: Path, law: str, out_dir: Path, seed: int,
                transport=transport)
 
 
+def case_controller(controller: Path, input_delay_s: float, folder: Path) -> Path:
+    """``folder/controller.toml``: ``controller`` with ``[actuators] input_delay_s`` set."""
+    from companion.controller_config import load_controller, save_controller
+
+    config = load_controller(controller)
+    path = folder / "controller.toml"
+    save_controller(replace(config, actuators=replace(config.actuators,
+                                                      input_delay_s=input_delay_s)),
+                    path, header=f"{controller.name} with input_delay_s = {input_delay_s:g}")
+    return path
+
+
 def run_case(base_path: str, case: Case, case_dir: str, fault_entry: int = 0,
              transport: str = "pipe") -> dict[str, Any]:
     """Fly one case (in a worker): {"results": results.json or None, "status", "wall_s"}."""
@@ -366,6 +390,10 @@ def run_case(base_path: str, case: Case, case_dir: str, fault_entry: int = 0,
     folder = Path(case_dir)
     folder.mkdir(parents=True, exist_ok=True)
     doc = case_scenario(Path(base_path), case, fault_entry)
+    if case.value("input_delay_s") is not None:
+        doc["controller"]["file"] = str(case_controller(
+            Path(doc["controller"]["file"]), float(case.value("input_delay_s")),
+            folder).resolve())
     scenario = folder / "scenario.toml"
     scenario.write_text(dump_toml(doc))
     try:

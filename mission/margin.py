@@ -6,6 +6,10 @@ at its design point (the controller file's ``[longitudinal.model]`` airspeed and
 steps 0 / +30 / -30 / 0 / +30 / 0 deg (``BANK_STEPS``), 40 s by default, the delay set at
 t = 0 (SIM_ACT_DELAY, a transport delay of all four commands in the plant).
 
+With ``--input-delay match`` each flight's controller assumes the plant's delay (the campaign
+axis ``input_delay_s`` set to SIM_ACT_DELAY: ``companion.input_delay`` feeds the laws the
+input the surfaces had); by default the controller file's own value (0 as shipped).
+
 Criterion (a delay *holds* when the flight): ends engaged throughout (no disengagement: the
 companion disengages on envelope exceedance or non-finite numbers, i.e. divergence) and tracks
 the law's reference model with a bank RMS error (``bank_rms_after_deg``, from 5 s on) at most
@@ -33,7 +37,7 @@ from pathlib import Path
 
 from companion.config import ConfigError
 
-from .campaign import CampaignError, Case, CaseRunner, _file_digest, _terminate, dump_toml
+from .campaign import CampaignError, Case, CaseRunner, _terminate, base_digest, dump_toml
 from .fly import FlyError
 
 BANK_STEPS = ((0.0, 0.0), (5.0, 30.0), (15.0, -30.0), (25.0, 0.0), (30.0, 30.0), (37.0, 0.0))
@@ -115,8 +119,11 @@ class Bracket:
 def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0.0,
                  hi: float = 0.4, tol_s: float = 0.01, duration_s: float = 40.0,
                  rms_bound_deg: float = 5.0, workers: int = 2, scheduler: str | None = None,
-                 echo: bool = True) -> dict[str, dict[str, object]]:
-    """Bisect each law's delay margin (module docstring); margin.json's content."""
+                 echo: bool = True,
+                 match_input_delay: bool = False) -> dict[str, dict[str, object]]:
+    """Bisect each law's delay margin (module docstring); margin.json's content.
+    ``match_input_delay``: each flight's controller assumes the delay the plant has
+    (``[actuators] input_delay_s`` = SIM_ACT_DELAY, the campaign axis ``input_delay_s``)."""
     from companion.lateral import LAWS
 
     bad = [law for law in laws if law not in LAWS]
@@ -126,15 +133,15 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
         raise ConfigError("--lo/--hi/--tol-s", "delay", "0 <= lo < hi <= 1 s and tol > 0",
                           [lo, hi, tol_s])
     # the base scenario is set below: the scheduler is reached before anything is written
-    runner = CaseRunner(Path(), out_dir, ("act_delay_s",), METRICS, workers, scheduler,
-                        echo=echo)
+    axes = ("act_delay_s", "input_delay_s") if match_input_delay else ("act_delay_s",)
+    runner = CaseRunner(Path(), out_dir, axes, METRICS, workers, scheduler, echo=echo)
     runner.connect()  # an unreachable scheduler stops here, nothing written
     base = margin_scenario(aircraft, out_dir, duration_s)
     runner.base = base
-    digest = _file_digest(base)
+    digest = base_digest(base)
 
     def case(law: str, delay: float, index: int) -> Case:
-        return Case(index, law, (("act_delay_s", round(delay, 6)),), 0, digest)
+        return Case(index, law, tuple((a, round(delay, 6)) for a in axes), 0, digest)
 
     try:
         first = [case(law, d, 2 * i + j) for i, law in enumerate(laws)
@@ -173,7 +180,8 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     finally:
         runner.close()
     report: dict[str, object] = {
-        "aircraft": aircraft, "scenario": str(base), "criterion":
+        "aircraft": aircraft, "scenario": str(base), "input_delay_matched": match_input_delay,
+        "criterion":
             f"no disengagement, engaged throughout and bank RMS against the reference model "
             f"(from {SETTLE_S:g} s) <= {rms_bound_deg:g} deg", "tol_s": tol_s,
         "flights": runner.flights_run,
@@ -218,7 +226,7 @@ def _run(args: argparse.Namespace) -> int:
         find_margins(args.aircraft, args.law or ["ir_mrac"], out, lo=args.lo, hi=args.hi,
                      tol_s=args.tol_s, duration_s=args.duration_s,
                      rms_bound_deg=args.rms_bound_deg, workers=args.workers,
-                     scheduler=args.scheduler)
+                     scheduler=args.scheduler, match_input_delay=args.input_delay == "match")
     except (ConfigError, CampaignError, FlyError) as exc:
         print(f"mission margin: error: {exc}", file=sys.stderr)
         return 2
@@ -244,5 +252,8 @@ def add_margin_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
                    help="bank RMS error bound of the criterion, deg (5)")
     p.add_argument("--workers", type=int, default=2, help="parallel flights (default 2)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--input-delay", choices=("design", "match"), default="design",
+                   help="design: the controller file's input_delay_s (as shipped, 0); match: "
+                        "each flight's controller assumes the plant's delay")
     p.set_defaults(func=_run)
     return p

@@ -143,6 +143,33 @@ def test_cases_over_udp_give_the_pipe_results(pool_campaign, tmp_path: Path) -> 
     assert '"transport": "udp"' in timing.read_text()
 
 
+def test_input_delay_axis_flies_a_controller_copy_with_it(tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    import tomllib
+
+    spec = write_spec(tmp_path, 'law = ["ir_mrac"]\nact_delay_s = [0.05]\n'
+                                'input_delay_s = [0.0, 0.05]\n')
+    monkeypatch.chdir(tmp_path)  # a relative output folder, as the command line's default
+    result = run_campaign(spec, Path("out"), workers=2, echo=False, plots=False)
+    rows = {float(r["input_delay_s"]): r for r in result.rows}
+    assert set(rows) == {0.0, 0.05} and all(r["status"] == "ok" for r in rows.values()), rows
+    for delay, r in rows.items():
+        folder = result.out_dir / r["case_id"]
+        scenario = tomllib.loads((folder / "scenario.toml").read_text())
+        assert scenario["controller"]["file"] == str((folder / "controller.toml").resolve())
+        controller = tomllib.loads((folder / "controller.toml").read_text())
+        assert controller["actuators"]["input_delay_s"] == delay
+    # 50 ms of actuator delay: IR-MRAC assuming it tracks the 20 deg bank step better
+    # (measured 0.20 against 0.34 deg RMS; lockstep flights are deterministic, the bound
+    # 0.75x leaves room for a changed design; tests/companion/test_input_delay.py has the
+    # long closed-loop claim)
+    before = {d: float(r["bank_rms_before_deg"]) for d, r in rows.items()}
+    assert before[0.05] < 0.75 * before[0.0]
+    bad = write_spec(tmp_path / "bad", 'input_delay_s = [0.0, 0.9]\n')
+    with pytest.raises(ConfigError, match="sweep.input_delay_s: expected a delay in 0..0.5"):
+        load_spec(bad)
+
+
 def test_bad_transport_is_one_line(tmp_path: Path) -> None:
     spec = write_spec(tmp_path, FOUR, extra='transport = "pigeon"')
     with pytest.raises(ConfigError, match="transport: expected one of udp, pipe"):
