@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
 from .actuators import SurfaceLimit
@@ -92,7 +93,7 @@ class LongitudinalDesign:
     model: AirframeModel
     params: ControllerParams = field(default_factory=ControllerParams)
 
-    @property
+    @cached_property
     def trim_airspeed_cas_mps(self) -> float:
         """The trim airspeed as the autopilot reports and the ground commands it: calibrated."""
         return calibrated_from_true(self.model.airspeed_mps, self.model.altitude_m)
