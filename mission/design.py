@@ -224,7 +224,9 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
     omega_H, 3 rad/s (the element then acts as a fast-settling proportional term on the energy
     error), and the rate at 0.6 /s it is clean (airspeed excursion in the altitude step 0.15 m/s
     against 0.23 without the element); 2-6 /s at 3-10 rad/s gave 0.12 m/s with visibly more
-    throttle activity, left as margin for the MAVLink loop's extra latency."""
+    throttle activity, left as margin for the MAVLink loop's extra latency. (These were
+    measured with the energies on calibrated airspeed; on true airspeed, as now, the same gains
+    give 0.137 m/s over MAVLink.)"""
     from companion.control.energy import outer_gains_for
     from companion.control.energy.energy import design_outer_loop
     from companion.control.energy.pitch_sas import short_period_model
