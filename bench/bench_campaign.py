@@ -17,47 +17,13 @@ import textwrap
 import time
 from pathlib import Path
 
-from mission.scenario import DESIGNS
-
-BASE = f"""
-name = "bench_campaign"
-duration_s = 8.0
-[aircraft]
-name = "c172p"
-airspeed_mps = 50.0
-altitude_m = 1000.0
-heading_deg = 0.0
-[controller]
-file = "{(DESIGNS / 'c172p.toml').as_posix()}"
-law = "ir_mrac"
-longitudinal = true
-[metrics]
-fault_t_s = 4.0
-airspeed_step = [0.0, 8.0]
-altitude_step = [0.0, 8.0]
-[[command]]
-t_s = 0.0
-bank_deg = 0.0
-sideslip_deg = 0.0
-airspeed_mps = 50.0
-altitude_m = 1000.0
-[[command]]
-t_s = 2.0
-bank_deg = 20.0
-[[fault]]
-t_s = 4.0
-name = "SIM_AIL_LOSS"
-value = 0.4
-"""
-
 
 def write_spec(folder: Path, cases: int, transport: str) -> Path:
     delays = [round(0.005 * i, 3) for i in range(max(1, cases // 2))]
-    (folder / "base.toml").write_text(BASE)
     spec = folder / "spec.toml"
     spec.write_text(textwrap.dedent(f"""
         name = "bench"
-        scenario = "base.toml"
+        scenario = "short.toml"  # mission/scenarios/short.toml
         seed = 1
         transport = "{transport}"
         metrics = ["bank_rms_after_deg", "disengagements"]

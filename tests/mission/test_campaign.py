@@ -22,48 +22,16 @@ from companion.config import ConfigError
 from mission.campaign import add_campaign_parser, cases_of, load_spec, run_campaign
 
 ROOT = Path(__file__).resolve().parents[2]
-CONTROLLER = ROOT / "companion" / "designs" / "c172p.toml"
 
-BASE = f"""
-name = "campaign_short"
-duration_s = 8.0
-[aircraft]
-name = "c172p"
-airspeed_mps = 50.0
-altitude_m = 1000.0
-heading_deg = 0.0
-[controller]
-file = "{CONTROLLER.as_posix()}"
-law = "ir_mrac"
-longitudinal = true
-[metrics]
-fault_t_s = 4.0
-airspeed_step = [0.0, 8.0]
-altitude_step = [0.0, 8.0]
-[[command]]
-t_s = 0.0
-bank_deg = 0.0
-sideslip_deg = 0.0
-airspeed_mps = 50.0
-altitude_m = 1000.0
-[[command]]
-t_s = 2.0
-bank_deg = 20.0
-[[fault]]
-t_s = 4.0
-name = "SIM_AIL_LOSS"
-value = 0.4
-"""
 METRICS = ["bank_rms_before_deg", "bank_rms_after_deg", "disengagements"]
 
 
 def write_spec(folder: Path, sweep: str, name: str = "t", extra: str = "") -> Path:
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "base.toml").write_text(BASE)
     spec = folder / "spec.toml"
     spec.write_text(textwrap.dedent(f"""
         name = "{name}"
-        scenario = "base.toml"
+        scenario = "short.toml"  # mission/scenarios/short.toml
         seed = 5
         metrics = {METRICS!r}
         {extra}
