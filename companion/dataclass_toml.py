@@ -118,7 +118,8 @@ def _plain(value: Any) -> Any:
 
 
 def dumps(data: dict) -> str:
-    """A small TOML writer for nested dicts of numbers, strings, bools and lists."""
+    """A small TOML writer for nested dicts of numbers, strings, bools, lists and arrays of
+    tables (lists of dicts, ``[[name]]``)."""
     lines: list[str] = []
     _emit(data, [], lines)
     return "\n".join(lines).strip() + "\n"
@@ -140,12 +141,19 @@ def _scalar(v: Any) -> str:
     raise ValueError(f"cannot write {type(v).__name__} to TOML")
 
 
-def _emit(data: dict, path: list[str], lines: list[str]) -> None:
-    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
+def _emit(data: dict, path: list[str], lines: list[str], array_item: bool = False) -> None:
+    arrays = {k: v for k, v in data.items()
+              if isinstance(v, list) and v and all(isinstance(x, dict) for x in v)}
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict) and k not in arrays}
     tables = {k: v for k, v in data.items() if isinstance(v, dict)}
-    if path and scalars:
+    if array_item:
+        lines.append(f"\n[[{'.'.join(path)}]]")
+    elif path and scalars:
         lines.append(f"\n[{'.'.join(path)}]")
     for k, v in scalars.items():
         lines.append(f"{k} = {_scalar(v)}")
     for k, v in tables.items():
         _emit(v, [*path, k], lines)
+    for k, items in arrays.items():
+        for item in items:
+            _emit(item, [*path, k], lines, array_item=True)

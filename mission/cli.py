@@ -6,6 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from .commands import HelpFormatter
+
+DISTRIBUTION = "irmrac-companion"
+"""The distribution ``--version`` reports (pyproject.toml's name)."""
+
 
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import run_examples
@@ -14,10 +19,22 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(DISTRIBUTION)
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="mission", description=__doc__)
+    parser.add_argument("--version", action="version",
+                        version=f"%(prog)s {_version()} ({DISTRIBUTION})")
     sub = parser.add_subparsers(dest="command", required=True)
-    rep = sub.add_parser("reproduce", help="run the thesis's numerical examples")
+    rep = sub.add_parser("reproduce", help="run the thesis's numerical examples",
+                         formatter_class=HelpFormatter)
     rep.add_argument("--only", nargs="+", metavar="NAME", help="examples to run (default all)")
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.set_defaults(func=_reproduce)
@@ -40,10 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (ValueError, OSError) as exc:
-        print(f"mission: error: {exc}", file=sys.stderr)
+        print(f"mission {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("mission: interrupted", file=sys.stderr)
+        print(f"mission {args.command}: interrupted", file=sys.stderr)
         return 130
 
 

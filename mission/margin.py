@@ -30,14 +30,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from companion.config import ConfigError
+from companion.dataclass_toml import dumps
 
-from .campaign import CampaignError, Case, CaseRunner, _terminate, base_digest, dump_toml
+from .campaign import CampaignError, Case, CaseRunner, base_digest
+from .commands import HelpFormatter, run_command
 from .fly import FlyError
 
 BANK_STEPS = ((0.0, 0.0), (5.0, 30.0), (15.0, -30.0), (25.0, 0.0), (30.0, 30.0), (37.0, 0.0))
@@ -88,7 +89,7 @@ def margin_scenario(aircraft: str, out_dir: Path, duration_s: float = 40.0) -> P
            "command": commands}
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"margin_{aircraft}.toml"
-    text = dump_toml(doc)
+    text = dumps(doc)
     if not path.is_file() or path.read_text() != text:  # unchanged: case ids stay the same
         path.write_text(text)
     return path
@@ -220,40 +221,36 @@ def margin_table(report: dict[str, object]) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    previous = signal.signal(signal.SIGTERM, _terminate)
     out = Path(args.out) if args.out else Path("runs") / "margin" / args.aircraft
-    try:
-        find_margins(args.aircraft, args.law or ["ir_mrac"], out, lo=args.lo, hi=args.hi,
-                     tol_s=args.tol_s, duration_s=args.duration_s,
-                     rms_bound_deg=args.rms_bound_deg, workers=args.workers,
-                     scheduler=args.scheduler, match_input_delay=args.input_delay == "match")
-    except (ConfigError, CampaignError, FlyError) as exc:
-        print(f"mission margin: error: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    return 0
+    return run_command("margin", lambda: find_margins(
+        args.aircraft, args.law or ["ir_mrac"], out, lo=args.lo, hi=args.hi, tol_s=args.tol_s,
+        duration_s=args.duration_s, rms_bound_deg=args.rms_bound_deg, workers=args.workers,
+        scheduler=args.scheduler, match_input_delay=args.input_delay == "match"),
+        (ConfigError, CampaignError, FlyError))
 
 
 def add_margin_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """``mission margin --aircraft c172p --law ir_mrac [--law nominal ...] [--out DIR]``."""
     p = subparsers.add_parser(
         "margin", help="actuator-delay margin of each law on a JSBSim airframe (bisection)",
+        formatter_class=HelpFormatter,
         description="Bisect SIM_ACT_DELAY for each law: the largest delay with no "
                     "disengagement and bank RMS against the reference model <= the bound.")
-    p.add_argument("--aircraft", default="c172p", help="airframe with a shipped design")
+    p.add_argument("--aircraft", default="c172p",
+                   help="airframe with a shipped design (companion/designs/<name>.toml)")
     p.add_argument("--law", action="append", help="law (repeat for several; default ir_mrac)")
     p.add_argument("--out", help="output folder (default runs/margin/<aircraft>/)")
-    p.add_argument("--lo", type=float, default=0.0, help="delay that should hold, s (0)")
-    p.add_argument("--hi", type=float, default=0.4, help="delay that should not, s (0.4)")
+    p.add_argument("--lo", type=float, default=0.0, help="delay that should hold, s")
+    p.add_argument("--hi", type=float, default=0.4, help="delay that should not hold, s")
     p.add_argument("--tol-s", type=float, default=0.01, help="bracket width to stop at, s")
-    p.add_argument("--duration-s", type=float, default=40.0, help="flight length, s (40)")
+    p.add_argument("--duration-s", type=float, default=40.0, help="flight length, s")
     p.add_argument("--rms-bound-deg", type=float, default=5.0,
-                   help="bank RMS error bound of the criterion, deg (5)")
-    p.add_argument("--workers", type=int, default=2, help="parallel flights (default 2)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address")
+                   help="bank RMS error bound of the criterion, deg")
+    p.add_argument("--workers", type=int, default=2, help="parallel flights")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler (tcp://host:8786): run the flights on that cluster")
     p.add_argument("--input-delay", choices=("design", "match"), default="design",
-                   help="design: the controller file's input_delay_s (as shipped, 0); match: "
+                   help="design: the controller file's input_delay_s; match: "
                         "each flight's controller assumes the plant's delay")
     p.set_defaults(func=_run)
     return p

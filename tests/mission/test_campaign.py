@@ -272,3 +272,27 @@ def test_margin_flight_and_criterion(tmp_path: Path) -> None:
     assert not holds({**ok, "disengagements": "1"}, 5.0)  # divergence: envelope disengage
     assert not holds({**ok, "status": "error: companion exited"}, 5.0)
     assert not holds({**ok, "bank_rms_after_deg": ""}, 5.0)  # never engaged after 5 s
+
+
+def test_a_case_scenario_reads_back_as_written(tmp_path: Path) -> None:
+    """The case's scenario.toml (mission's one TOML writer, ``companion.dataclass_toml``):
+    the tables and both arrays of tables ([[command]], [[fault]]) read back as the document,
+    and the scenario loads."""
+    import tomllib
+
+    from companion.dataclass_toml import dumps
+    from mission.campaign.cases import case_scenario
+    from mission.scenario import load_scenario
+
+    spec = load_spec(write_spec(tmp_path, 'law = ["nominal"]\nact_delay_s = [0.03]\n'
+                                          'fault_value = [0.5]\nairspeed_mps = [52.0]\n'))
+    (case,) = cases_of(spec)
+    doc = case_scenario(spec.scenario, case)
+    path = tmp_path / "scenario.toml"
+    path.write_text(dumps(doc))
+    assert tomllib.loads(path.read_text()) == doc
+    assert [f["name"] for f in doc["fault"]] == ["SIM_ACT_DELAY", "SIM_AIL_LOSS"]
+    assert [f["value"] for f in doc["fault"]] == [0.03, 0.5]
+    assert doc["command"][0]["airspeed_mps"] == 52.0
+    scn = load_scenario(path)
+    assert scn.airspeed_mps == 52.0 and scn.law == "nominal"

@@ -16,8 +16,8 @@ from test_fly import needs_companion, write_scenario  # noqa: E402
 
 from companion.link import Link  # noqa: E402
 from mission.fly import FlyError  # noqa: E402
+from mission.fly.pipe_flight import PipeFlight  # noqa: E402
 from mission.pipe import MAX_QUEUED, pipe_pair  # noqa: E402
-from mission.pipe_flight import PipeFlight  # noqa: E402
 from mission.scenario import load_scenario  # noqa: E402
 
 

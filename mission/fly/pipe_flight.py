@@ -1,6 +1,6 @@
 """A flight with both sides in this process, over the in-memory byte pipe of ``mission.pipe``.
 
-``PipeFlight`` is ``mission.fly.Flight`` without sockets or child processes: the same
+``PipeFlight`` is ``mission.fly.udp.Flight`` without sockets or child processes: the same
 plant-bridge and companion, built from the same command lines (``make_bridge`` /
 ``make_companion`` on the arguments of ``bridge_args`` / ``companion_args``), each running its
 own loop in a thread, the MAVLink bytes between them going through memory. The companion frames
@@ -20,12 +20,14 @@ from __future__ import annotations
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import IO, Any
+from typing import IO, Any, ClassVar
 
 from companion.config import ConfigError
 
-from .fly import (
+from ..pipe import pipe_pair
+from .flight import (
     END_GRACE_S,
     STOP_GRACE_S,
     BaseFlight,
@@ -33,7 +35,6 @@ from .fly import (
     bridge_args,
     companion_args,
 )
-from .pipe import pipe_pair
 
 CONNECT_TIMEOUT_S = 30.0
 """How long the companion waits for the vehicle's heartbeat (as its command line's default)."""
@@ -55,6 +56,8 @@ class _Side:
 @dataclass
 class PipeFlight(BaseFlight):
     """The two sides of one flight in threads (``with PipeFlight(...) as f: f.wait()``)."""
+
+    transport: ClassVar[str] = "pipe"
 
     _bridge: Any = field(default=None, repr=False)
     _companion: Any = field(default=None, repr=False)
@@ -136,11 +139,15 @@ class PipeFlight(BaseFlight):
         self._logs[0].write(summary_text(summary, self._b_args))
         self._logs[0].flush()
 
-    def wait(self, timeout_s: float | None = None) -> None:
-        """Until both sides have ended; FlyError (the other stopped) if either fails."""
+    def wait(self, timeout_s: float | None = None,
+             tick: Callable[[], None] | None = None) -> None:
+        """Until both sides have ended; FlyError (the other stopped) if either fails.
+        ``tick`` is called at each look (every 50 ms)."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         try:
             while True:
+                if tick is not None:
+                    tick()
                 for side in self._sides.values():
                     if side.error is not None:
                         raise FlyError(f"{side.name} failed: {side.error}")
