@@ -72,6 +72,8 @@ def tlog_frames(data: bytes, start: int = 0) -> Iterator[tuple[int, int, int]]:
         j = i + 8
         magic = data[j]
         if magic == 0xFD:
+            if j + 10 > size:  # a header cut short
+                return
             length, incompat = data[j + 1], data[j + 2]
             msgid = data[j + 7] | data[j + 8] << 8 | data[j + 9] << 16
             end = j + 12 + length + (13 if incompat & 1 else 0)

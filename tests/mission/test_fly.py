@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import filecmp
+import io
 import json
 import math
 import os
@@ -17,7 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from mission.fly import Flight, FlyError, compare, fly, read_tlog, tlog_messages
+from mission.fly import Flight, FlyError, compare, fly, progress, read_tlog, tlog_messages
+from mission.fly.progress import FlightProgress, TlogClock
+from mission.fly.tlog import tlog_frames
 from mission.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -372,3 +375,124 @@ def test_bridge_holds_frame_zero_until_the_companion_answers(tmp_path):
          "--clock", "lockstep", "--lockstep-timeout-s", "0.01", "--duration-s", "1",
          "--wait-for-companion-s", "0.5"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0 and "50 frames" in proc.stderr and "no companion" in proc.stderr
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@needs_companion
+def test_tlog_clock_follows_a_growing_tlog_to_the_flight_s_last_frame(flown, tmp_path):
+    """The progress line's simulated time: read from a tlog written in pieces cut anywhere
+    (mid-record too), it only grows and ends at the flight's last vehicle frame."""
+    _, out, results = flown
+    data = (out / "companion.tlog").read_bytes()
+    growing = tmp_path / "growing.tlog"
+    clock = TlogClock(growing)
+    assert clock.read() == 0.0  # not written yet
+    seen = []
+    with growing.open("wb") as f:
+        for cut in range(0, len(data), 99_991):
+            f.write(data[cut:cut + 99_991])
+            f.flush()
+            seen.append(clock.read())
+    assert seen == sorted(seen) and len(set(seen)) > 3
+    assert seen[-1] == results["vehicle_time_s"]
+    # a log cut inside a frame's header (a killed writer) ends at the last whole frame
+    starts = [start for start, _, _ in tlog_frames(data)]
+    for cut in (3, 5, 9):
+        (tmp_path / "cut.tlog").write_bytes(data[:starts[100] + cut])
+        assert len(list(tlog_messages(tmp_path / "cut.tlog", wanted=None))) == 100
+
+
+def test_progress_line_on_a_terminal_only(tmp_path, monkeypatch):
+    monkeypatch.setattr(progress, "UPDATE_S", 0.0)
+    terminal, log = _Terminal(), io.StringIO()
+    for stream in (terminal, log):
+        line = FlightProgress("short / ir_mrac", 8.0, tmp_path / "none.tlog", stream)
+        line.tick()
+        line.close()
+    assert log.getvalue() == ""  # a redirected stderr stays clean
+    text = terminal.getvalue()
+    assert text.startswith("\rfly short / ir_mrac [") and text.endswith("\n")
+    assert "0.0/8.0 s simulated" in text and "real time" in text
+
+
+def test_version_is_the_distribution_s(capsys):
+    from importlib.metadata import version
+
+    from mission.cli import main
+
+    with pytest.raises(SystemExit) as end:
+        main(["--version"])
+    assert end.value.code == 0
+    assert capsys.readouterr().out.strip() == f"mission {version('irmrac-companion')} " \
+                                              "(irmrac-companion)"
+
+
+@pytest.mark.parametrize("command", ["fly", "campaign", "margin", "reproduce"])
+def test_every_option_has_help_and_shows_its_default(command):
+    import argparse
+
+    from mission.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    parser = sub.choices[command]
+    text = " ".join(parser.format_help().split())
+    for action in parser._actions:
+        if isinstance(action, argparse._HelpAction):
+            continue
+        assert action.help, f"mission {command} {action.dest}: no help"
+        if action.default is not None and action.default is not False:
+            assert f"(default: {action.default})" in text, (command, action.dest)
+
+
+def test_an_error_names_the_subcommand(tmp_path, capsys):
+    """An unwritable output folder (a file in its place): one line, ``mission fly: error:``."""
+    from mission.cli import main
+
+    blocker = tmp_path / "out"
+    blocker.write_text("a file, not a folder")
+    assert main(["fly", "--transport", "pipe", "--out", str(blocker / "run")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mission fly: error:"), err
+    assert str(blocker) in err[0]
+
+
+@needs_companion
+def test_mission_fly_on_a_terminal_shows_its_progress(tmp_path):
+    """``mission fly`` with stderr on a terminal (a pty): the progress line, updated in place,
+    reaches the scenario's end; the summary still goes to stdout."""
+    import pty
+    import threading
+
+    scn = write_scenario(tmp_path)
+    main_fd, term_fd = pty.openpty()
+    shown = bytearray()
+
+    def read_terminal() -> None:
+        while True:
+            try:
+                chunk = os.read(main_fd, 65536)
+            except OSError:  # the terminal's other end is closed: all read
+                return
+            if not chunk:
+                return
+            shown.extend(chunk)
+
+    reader = threading.Thread(target=read_terminal, daemon=True)
+    reader.start()
+    try:
+        proc = subprocess.run([sys.executable, "-m", "mission.cli", "fly", str(scn), "--out",
+                               str(tmp_path / "out")], stderr=term_fd, stdout=subprocess.PIPE,
+                              text=True, timeout=120, cwd=tmp_path)
+    finally:
+        os.close(term_fd)
+        reader.join(10)
+        os.close(main_fd)
+    assert proc.returncode == 0, bytes(shown)
+    updates = [u.strip() for u in shown.decode().replace("\n", "\r").split("\r") if u.strip()]
+    assert len(updates) > 2 and all(u.startswith("fly short / ir_mrac [") for u in updates)
+    assert "30.0/30.0 s simulated" in updates[-1] and "real time" in updates[-1], updates
+    assert "bank_rms_before_deg" in proc.stdout
