@@ -14,32 +14,15 @@ from pathlib import Path
 import pytest
 
 from companion.cli import controller_path
-from companion.controller_config import load_controller
-from companion.core import Commands, FlightController, Measurement
+from mission.bench.control import control_step
 
 LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
-
-
-def _step_fn(law: str):
-    config = load_controller(controller_path("c172p")).with_law(law)
-    fc = FlightController(config)
-    t = config.trim
-    m = Measurement(roll=0.1, pitch=0.05, p=0.01, q=0.0, r=0.0, airspeed=50.0, altitude=1000.0,
-                    climb=0.0, alpha=0.05, beta=0.01,
-                    applied={"aileron": t.aileron, "elevator": t.elevator, "rudder": t.rudder,
-                             "throttle": t.throttle})
-    c = Commands(bank_rad=0.2, airspeed_mps=50.0, altitude_m=1000.0)
-
-    def step():
-        fc.step(m, c)
-        fc.internals()  # published every frame too
-    return step
 
 
 @pytest.mark.parametrize("law", LAWS)
 def test_control_step(benchmark, law):
     """Lateral + longitudinal control step and the internals for publishing, per frame."""
-    benchmark(_step_fn(law))
+    benchmark(control_step(law, internals=True))
 
 
 def test_loop_latency_realtime(benchmark):

@@ -16,7 +16,6 @@ import os
 import socket
 import subprocess
 import sys
-import time
 
 os.environ["MAVLINK20"] = "1"
 
@@ -50,6 +49,7 @@ def _free_port() -> int:
 
 def measure(sim_seconds: float = 30.0) -> dict[str, float]:
     """Real-time factors: lockstep with a companion process, and JSBSim alone."""
+    from mission.bench.plant import jsbsim_alone_x
     from plant_bridge.autopilot_face import AutopilotFace
     from plant_bridge.bridge import Bridge
     from plant_bridge.clock import LockstepClock
@@ -70,15 +70,7 @@ def measure(sim_seconds: float = 30.0) -> dict[str, float]:
     finally:
         proc.wait(timeout=10)
 
-    alone = JsbsimAircraft("c172p", airspeed_mps=50.0, altitude_m=1000.0, dt_s=1 / 120)
-    steps = summary.integration_steps
-    t0 = time.perf_counter()
-    alone.set_controls(alone.trim)
-    for _ in range(steps // 12):
-        alone.step(12)
-    alone.step(steps % 12)
-    wall_alone = time.perf_counter() - t0
-    rtf_alone = sim_seconds / wall_alone
+    rtf_alone = jsbsim_alone_x(sim_seconds)
     return {
         "sim_s": summary.sim_time_s,
         "lockstep_rtf": summary.real_time_factor,

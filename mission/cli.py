@@ -38,6 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--only", nargs="+", metavar="NAME", help="examples to run (default all)")
     rep.add_argument("--out", default="runs/reproduce", help="output folder")
     rep.set_defaults(func=_reproduce)
+    from .bench import add_bench_parser
     from .campaign import add_campaign_parser
     from .design import add_design_parser
     from .fly import add_fly_parser
@@ -49,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_review_parser(sub)
     add_campaign_parser(sub)
     add_margin_parser(sub)
+    add_bench_parser(sub)
     return parser
 
 

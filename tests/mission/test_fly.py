@@ -431,7 +431,7 @@ def test_version_is_the_distribution_s(capsys):
                                               "(irmrac-companion)"
 
 
-@pytest.mark.parametrize("command", ["fly", "campaign", "margin", "reproduce"])
+@pytest.mark.parametrize("command", ["fly", "campaign", "margin", "reproduce", "bench"])
 def test_every_option_has_help_and_shows_its_default(command):
     import argparse
 

@@ -1,0 +1,57 @@
+"""One benchmark flight: ``mission fly`` of a scenario over a transport, in lockstep or in real
+time, and what it shows: the whole flight's real-time factor (start-up and frame-0 hold
+included), the bridge's own loop (its summary line: frames flown with the companion answering
+every frame, the hold excluded) and the companion's loop latency (telemetry receipt to override
+sent, ``timing.json``)."""
+
+from __future__ import annotations
+
+import json
+import re
+import tempfile
+import time
+from pathlib import Path
+
+BRIDGE_SUMMARY = re.compile(
+    r"(\d+) frames, ([\d.]+) s sim in ([\d.]+) s wall .*?held ([\d.]+) s")
+"""plant-bridge's last line: frames, sim s, wall s, frame-0 hold s."""
+
+
+class BenchError(RuntimeError):
+    """A benchmark flight that did not give its figures: ``str(err)`` is the one line."""
+
+
+def measure_flight(scenario: str | Path | None = None, law: str | None = None,
+                   transport: str = "udp", realtime: bool = False) -> dict[str, float]:
+    """Fly once into a temporary folder; the figures of the module docstring."""
+    from ..fly import fly
+    from ..scenario import load_scenario
+
+    scn = load_scenario(scenario)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "flight"
+        t0 = time.perf_counter()
+        results = fly(scn.path, law, out, realtime, echo=False, transport=transport)
+        wall_total = time.perf_counter() - t0
+        timing = json.loads((out / "timing.json").read_text())
+        bridge = (out / "bridge.log").read_text()
+    m = BRIDGE_SUMMARY.search(bridge)
+    if m is None:
+        raise BenchError(f"plant-bridge's summary line not found in its log: {bridge[-200:]!r}")
+    frames, sim_s, bridge_wall, held = (float(g) for g in m.groups())
+    return {"scenario": scn.name, "law": results["law"], "transport": transport,
+            "realtime": realtime, "sim_s": sim_s, "frames": frames,
+            "flight_wall_s": timing["wall_s"], "fly_call_wall_s": wall_total,
+            "flight_rtf": sim_s / timing["wall_s"],
+            "bridge_rtf": sim_s / max(1e-9, bridge_wall - held), "held_s": held,
+            "loop_us_median": timing["loop_us_median"], "loop_us_p99": timing["loop_us_p99"]}
+
+
+def report_flight(r: dict[str, float]) -> str:
+    clock = "real time" if r["realtime"] else "lockstep"
+    return (f"mission fly {r['scenario']}/{r['law']} over {r['transport']} in {clock}: "
+            f"{r['sim_s']:.0f} s sim in {r['flight_wall_s']:.1f} s wall (x{r['flight_rtf']:.1f} "
+            f"real time, start-up and {r['held_s']:.1f} s frame-0 hold included; fly() call "
+            f"{r['fly_call_wall_s']:.1f} s with the tlog analysis); bridge loop "
+            f"x{r['bridge_rtf']:.1f}; companion loop latency median "
+            f"{r['loop_us_median']:.0f} us, p99 {r['loop_us_p99']:.0f} us")
