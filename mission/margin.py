@@ -9,6 +9,9 @@ t = 0 (SIM_ACT_DELAY, a transport delay of all four commands in the plant).
 With ``--input-delay match`` each flight's controller assumes the plant's delay (the campaign
 axis ``input_delay_s`` set to SIM_ACT_DELAY: ``companion.input_delay`` feeds the laws the
 input the surfaces had); by default the controller file's own value (0 as shipped).
+``--link-latency-ms MS`` flies every flight on a link with that mean one-way latency
+(SIM_LINK_LAT_MS at t = 0, a plant parameter as the campaign's axes set them; refused in one
+line where the fake vehicle has no such parameter).
 
 Criterion (a delay *holds* when the flight): ends engaged throughout (no disengagement: the
 companion disengages on envelope exceedance or non-finite numbers, i.e. divergence) and tracks
@@ -38,6 +41,7 @@ from companion.config import ConfigError
 from companion.dataclass_toml import dumps
 
 from .campaign import CampaignError, Case, CaseRunner, base_digest
+from .campaign.spec import axis_order
 from .commands import HelpFormatter, run_command
 from .fly import FlyError
 
@@ -120,12 +124,15 @@ class Bracket:
 def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0.0,
                  hi: float = 0.4, tol_s: float = 0.01, duration_s: float = 40.0,
                  rms_bound_deg: float = 5.0, workers: int = 2, scheduler: str | None = None,
-                 echo: bool = True,
-                 match_input_delay: bool = False) -> dict[str, dict[str, object]]:
+                 echo: bool = True, match_input_delay: bool = False,
+                 plant_parameters: dict[str, float] | None = None) -> dict[str, dict[str, object]]:
     """Bisect each law's delay margin (module docstring); margin.json's content.
     ``match_input_delay``: each flight's controller assumes the delay the plant has
-    (``[actuators] input_delay_s`` = SIM_ACT_DELAY, the campaign axis ``input_delay_s``)."""
+    (``[actuators] input_delay_s`` = SIM_ACT_DELAY, the campaign axis ``input_delay_s``).
+    ``plant_parameters``: plant parameters set at t = 0 in every flight (``{"SIM_LINK_LAT_MS":
+    20.0}``: the margin on that link), as the campaign's plant-parameter axes."""
     from companion.lateral import LAWS
+    from plant_bridge.faults import check_fault
 
     bad = [law for law in laws if law not in LAWS]
     if bad or not laws:
@@ -133,8 +140,18 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     if not 0.0 <= lo < hi <= 1.0 or not tol_s > 0:
         raise ConfigError("--lo/--hi/--tol-s", "delay", "0 <= lo < hi <= 1 s and tol > 0",
                           [lo, hi, tol_s])
+    fixed: dict[str, float] = {}
+    for name, value in (plant_parameters or {}).items():
+        if name == "SIM_ACT_DELAY":
+            raise ConfigError("plant parameter", name, "a parameter other than the delay "
+                              "bisected", value)
+        try:
+            fixed[name] = check_fault(name, value)
+        except ValueError as exc:
+            raise ConfigError("plant parameter", name, f"a valid value ({exc})") from None
+    delays = ("act_delay_s", "input_delay_s") if match_input_delay else ("act_delay_s",)
+    axes = tuple(axis_order([*delays, *fixed]))
     # the base scenario is set below: the scheduler is reached before anything is written
-    axes = ("act_delay_s", "input_delay_s") if match_input_delay else ("act_delay_s",)
     runner = CaseRunner(Path(), out_dir, axes, METRICS, workers, scheduler, echo=echo)
     runner.connect()  # an unreachable scheduler stops here, nothing written
     base = margin_scenario(aircraft, out_dir, duration_s)
@@ -142,7 +159,8 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     digest = base_digest(base)
 
     def case(law: str, delay: float, index: int) -> Case:
-        return Case(index, law, tuple((a, round(delay, 6)) for a in axes), 0, digest)
+        return Case(index, law, tuple((a, round(delay, 6) if a in delays else fixed[a])
+                                      for a in axes), 0, digest)
 
     try:
         first = [case(law, d, 2 * i + j) for i, law in enumerate(laws)
@@ -182,6 +200,7 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
         runner.close()
     report: dict[str, object] = {
         "aircraft": aircraft, "scenario": str(base), "input_delay_matched": match_input_delay,
+        "plant_parameters": fixed,
         "criterion":
             f"no disengagement, engaged throughout and bank RMS against the reference model "
             f"(from {SETTLE_S:g} s) <= {rms_bound_deg:g} deg", "tol_s": tol_s,
@@ -210,7 +229,9 @@ def margin_table(report: dict[str, object]) -> str:
     wing = report.get("wing_rock_delay_margin_s", {}) or {}
     margins: dict = report["delay_margin_s"]  # type: ignore[assignment]
     notes: dict = report["notes"]  # type: ignore[assignment]
-    lines = [f"delay margin ({report['aircraft']}, {report['criterion']})",
+    plant = report.get("plant_parameters") or {}
+    on = "".join(f", {k} = {v:g}" for k, v in plant.items())  # type: ignore[union-attr]
+    lines = [f"delay margin ({report['aircraft']}{on}, {report['criterion']})",
              f"{'law':10s}{report['aircraft'] + ' s':>14s}{'wing rock s':>14s}"]
     for law in sorted(set(margins) | set(wing)):
         m = margins.get(law)
@@ -225,7 +246,9 @@ def _run(args: argparse.Namespace) -> int:
     return run_command("margin", lambda: find_margins(
         args.aircraft, args.law or ["ir_mrac"], out, lo=args.lo, hi=args.hi, tol_s=args.tol_s,
         duration_s=args.duration_s, rms_bound_deg=args.rms_bound_deg, workers=args.workers,
-        scheduler=args.scheduler, match_input_delay=args.input_delay == "match"),
+        scheduler=args.scheduler, match_input_delay=args.input_delay == "match",
+        plant_parameters=None if args.link_latency_ms is None
+        else {"SIM_LINK_LAT_MS": args.link_latency_ms}),
         (ConfigError, CampaignError, FlyError))
 
 
@@ -252,5 +275,8 @@ def add_margin_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--input-delay", choices=("design", "match"), default="design",
                    help="design: the controller file's input_delay_s; match: "
                         "each flight's controller assumes the plant's delay")
+    p.add_argument("--link-latency-ms", type=float, metavar="MS",
+                   help="mean one-way link latency of the fake vehicle in every flight "
+                        "(SIM_LINK_LAT_MS at t = 0; default: the plant's, none)")
     p.set_defaults(func=_run)
     return p

@@ -31,13 +31,17 @@ controller file with it set, ``<case id>/controller.toml``), ``wind_mps`` / ``wi
 ``seed`` (the plant's ``--seed``: turbulence and sensor noise), ``airspeed_mps`` (the [aircraft]
 trim airspeed; every [[command]] airspeed_mps is shifted by the same amount, so the aircraft is
 asked to hold the speed it was trimmed at. The controller file is designed at one airspeed: away
-from it the laws fly an off-design aircraft, which is the point of this axis), ``duration_s``.
-An unknown axis is an error.
+from it the laws fly an off-design aircraft, which is the point of this axis), ``duration_s``;
+and any plant parameter a scenario's [[fault]] can set, by its name (``plant_bridge.faults``:
+``SIM_GYR_NOISE = [0.0, 0.01]``, the link impairments ``SIM_LINK_LAT_MS`` ... where the fake
+vehicle has them), set at t = 0 in each case (one axis per parameter: ``act_delay_s`` and
+``SIM_ACT_DELAY`` together are an error). An unknown axis is an error.
 
 Cases, deterministic (from the spec only): the grid of the swept axes other than ``law``, times
 the ``count`` draws of the sampled ones (``numpy.random.default_rng(seed)``, axes in the order
-of :data:`AXES`), times the laws. Each grid-and-draw point has one plant seed,
-``default_rng([seed, point index])`` (unless ``seed`` is an axis), shared by its laws so that
+of :data:`AXES`, then the plant parameters by name), times the laws. Each grid-and-draw point
+has one plant seed, ``default_rng([seed, point index])`` (unless ``seed`` is an axis), shared
+by its laws so that
 the laws meet the same gusts. A case's id is a hash of its law, its axis values, its plant
 seed, the base scenario's text, its controller file's text and ``fault_entry``: the same case
 in any campaign (or margin search) over the same base has the same id.

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from .spec import AT_START_FAULTS, AXES, INTEGER_AXES, SEED_LIMIT, CampaignSpec
+from .spec import SEED_LIMIT, CampaignSpec, at_start_parameter, axis_order, is_integer_axis
 
 
 @dataclass(frozen=True)
@@ -46,16 +46,16 @@ def cases_of(spec: CampaignSpec) -> list[Case]:
     """The campaign's cases, in order (module docstring): deterministic from the spec."""
     import numpy as np
 
-    swept = [a for a in AXES if a in spec.sweep]
+    swept = axis_order(spec.sweep)
     grid = [dict(zip(swept, combo, strict=True))
             for combo in itertools.product(*(spec.sweep[a] for a in swept))]
     rng = np.random.default_rng(spec.seed)
     draws: list[dict[str, float]] = []
     for _ in range(spec.count):
         draw: dict[str, float] = {}
-        for axis in (a for a in AXES if a in spec.sample):
+        for axis in axis_order(spec.sample):
             lo, hi = spec.sample[axis]
-            draw[axis] = (int(rng.integers(lo, hi, endpoint=True)) if axis in INTEGER_AXES
+            draw[axis] = (int(rng.integers(lo, hi, endpoint=True)) if is_integer_axis(axis)
                           else round(float(rng.uniform(lo, hi)), 6))
         draws.append(draw)
     digest = f"{base_digest(spec.scenario)}:{spec.fault_entry}"
@@ -64,7 +64,7 @@ def cases_of(spec: CampaignSpec) -> list[Case]:
         point = {**g, **d}
         seed = int(point.pop("seed")) if "seed" in point else \
             int(np.random.default_rng([spec.seed, p]).integers(0, SEED_LIMIT))
-        values = tuple((a, point[a]) for a in AXES if a in point)
+        values = tuple((a, point[a]) for a in axis_order(point))
         for law in spec.laws:
             cases.append(Case(len(cases), law, values, seed, digest))
     return cases
@@ -86,8 +86,8 @@ def case_scenario(base_path: Path, case: Case, fault_entry: int = 0) -> dict[str
     if "fault_t_s" in values:  # the metrics' before/after split follows the onset
         faults[fault_entry]["t_s"] = values["fault_t_s"]
         doc["metrics"]["fault_t_s"] = values["fault_t_s"]
-    at_start = [{"t_s": 0.0, "name": AT_START_FAULTS[a], "value": values[a]}
-                for a in AT_START_FAULTS if a in values]
+    at_start = [{"t_s": 0.0, "name": at_start_parameter(a), "value": values[a]}
+                for a in axis_order(values) if at_start_parameter(a)]
     if "airspeed_mps" in values:
         shift = values["airspeed_mps"] - doc["aircraft"]["airspeed_mps"]
         doc["aircraft"]["airspeed_mps"] = values["airspeed_mps"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Callable, Iterable
@@ -25,6 +26,32 @@ AT_START_FAULTS = {"act_delay_s": "SIM_ACT_DELAY", "wind_mps": "SIM_WIND_SPD",
 SEED_LIMIT = 2**31 - 1
 
 
+def is_plant_parameter(axis: str) -> bool:
+    """An axis named as a plant parameter: any a scenario's ``[[fault]]`` sets
+    (``plant_bridge.faults.FAULTS``), set at t = 0 in each case."""
+    from plant_bridge.faults import FAULTS
+
+    return axis in FAULTS
+
+
+def at_start_parameter(axis: str) -> str | None:
+    """The plant parameter an axis sets at t = 0 (a named axis's or the axis itself), if any."""
+    return AT_START_FAULTS.get(axis) or (axis if is_plant_parameter(axis) else None)
+
+
+def is_integer_axis(axis: str) -> bool:
+    from plant_bridge.faults import INTEGER_FAULTS
+
+    return axis in INTEGER_AXES or axis in INTEGER_FAULTS
+
+
+def axis_order(axes: Iterable[str]) -> list[str]:
+    """The named axes in :data:`AXES` order, then the plant parameters by name: the order the
+    grid, the draws and a case's values use."""
+    axes = set(axes)
+    return [a for a in AXES if a in axes] + sorted(axes - set(AXES))
+
+
 class CampaignError(RuntimeError):
     """A campaign that cannot go on: ``str(err)`` is the one line to show."""
 
@@ -45,8 +72,8 @@ class CampaignSpec:
 
     @property
     def axes(self) -> tuple[str, ...]:
-        """The axes varied (not ``law``), in :data:`AXES` order."""
-        return tuple(a for a in AXES if a != "law" and (a in self.sweep or a in self.sample))
+        """The axes varied (not ``law``), in ``axis_order``."""
+        return tuple(a for a in axis_order([*self.sweep, *self.sample]) if a != "law")
 
 
 def _scenario_path(spec_path: Path, name: str | None) -> Path:
@@ -70,13 +97,13 @@ def _check_axis_value(spec_path: Path, key: str, axis: str, value: Any, laws: It
         return value
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
         raise ConfigError(spec_path, key, "finite numbers", value)
-    if axis in INTEGER_AXES and value != int(value):
+    if is_integer_axis(axis) and value != int(value):
         raise ConfigError(spec_path, key, "whole numbers", value)
     from plant_bridge.faults import check_fault
 
     try:
-        if axis in AT_START_FAULTS:
-            check_fault(AT_START_FAULTS[axis], value)
+        if param := at_start_parameter(axis):
+            check_fault(param, value)
         elif axis == "fault_value":
             check_fault(fault_name, value)
     except ValueError as exc:
@@ -92,7 +119,7 @@ def _check_axis_value(spec_path: Path, key: str, axis: str, value: Any, laws: It
         raise ConfigError(spec_path, key, limits[axis][1], value)
     if axis == "duration_s" and (why := duration_ok(float(value))):
         raise ConfigError(spec_path, key, why, value)
-    return int(value) if axis in INTEGER_AXES else float(value)
+    return int(value) if is_integer_axis(axis) else float(value)
 
 
 def load_spec(path: str | Path) -> CampaignSpec:
@@ -125,8 +152,14 @@ def load_spec(path: str | Path) -> CampaignSpec:
                 f"(> {lo:g} s)") if d <= lo else None
 
     def axis_key(table: Table, axis: str) -> str:
-        if axis not in AXES:
-            raise ConfigError(path, table.key(axis), f"an axis, one of {', '.join(AXES)}")
+        if axis not in AXES and not is_plant_parameter(axis):
+            from plant_bridge.faults import FAULTS
+
+            close = difflib.get_close_matches(axis, [*AXES, *FAULTS], n=1)
+            raise ConfigError(path, table.key(axis),
+                              f"an axis, one of {', '.join(AXES)}, or a plant parameter "
+                              f"(plant_bridge.faults, e.g. SIM_GYR_NOISE)"
+                              + (f"; did you mean {close[0]}?" if close else ""))
         if axis.startswith("fault_") and fault_name is None:
             raise ConfigError(path, table.key(axis),
                               f"a [[fault]] entry {entry} in the base scenario {scenario}")
@@ -161,6 +194,15 @@ def load_spec(path: str | Path) -> CampaignSpec:
         sample[axis] = (lo, hi)
     if sample and not count:
         raise ConfigError(path, sample_t.key("count"), "the number of random draws (>= 1)")
+    setters: dict[str, str] = {}
+    for axis in axis_order([*sweep, *sample]):
+        param = at_start_parameter(axis)
+        if param in setters:
+            table = sweep_t if axis in sweep else sample_t
+            raise ConfigError(path, table.key(axis), f"one axis per plant parameter ({param} "
+                                                     f"is set by {setters[param]} already)")
+        if param:
+            setters[param] = axis
     laws = tuple(sweep.pop("law", [base.law]))
     return CampaignSpec(path, name, scenario, seed, tuple(metrics), entry, sweep, sample,
                         count, laws, transport)

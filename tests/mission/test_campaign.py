@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import os
 import signal
@@ -14,12 +15,14 @@ import subprocess
 import sys
 import textwrap
 import time
+import tomllib
 from pathlib import Path
 
 import pytest
 
 from companion.config import ConfigError
 from mission.campaign import add_campaign_parser, cases_of, load_spec, run_campaign
+from plant_bridge.faults import FAULTS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -212,6 +215,11 @@ def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, list
     ("act_delay_s = [0.0, 2.0]\n", "", "sweep.act_delay_s"),
     ("law = [\"nominal\", \"pid\"]\n", "", "sweep.law"),
     ("law = [\"nominal\"]\n", "[sample]\nlaw = [0, 1]\ncount = 2\n", "sample.law"),
+    ("SIM_GYR_NOIS = [0.0]\n", "", "did you mean SIM_GYR_NOISE?"),  # a misspelt parameter
+    ("SIM_GYR_NOISE = [0.0, 5.0]\n", "", "sweep.SIM_GYR_NOISE"),  # out of its range
+    ("SIM_TURB = [1.5]\n", "", "sweep.SIM_TURB"),  # an integer parameter
+    ("act_delay_s = [0.0]\n", "[sample]\ncount = 1\nSIM_ACT_DELAY = [0.0, 0.1]\n",
+     "sample.SIM_ACT_DELAY"),  # one parameter set by two axes
 ])
 def test_bad_spec_is_one_line_naming_the_key(tmp_path: Path, capsys, sweep: str, extra: str,
                                              key: str) -> None:
@@ -296,3 +304,87 @@ def test_a_case_scenario_reads_back_as_written(tmp_path: Path) -> None:
     assert doc["command"][0]["airspeed_mps"] == 52.0
     scn = load_scenario(path)
     assert scn.airspeed_mps == 52.0 and scn.law == "nominal"
+
+
+def test_any_plant_parameter_is_an_axis_set_at_the_start(tmp_path: Path) -> None:
+    """``SIM_GYR_NOISE = [0.0, 0.02]`` (a parameter no named axis sets): each case's scenario
+    sets it at t = 0 before the base's fault, cases.csv has its column, and the noise reaches
+    the plant: the flight with it tracks differently from the one without."""
+    spec = write_spec(tmp_path, 'law = ["ir_mrac"]\nSIM_GYR_NOISE = [0.0, 0.02]\n')
+    loaded = load_spec(spec)
+    assert loaded.axes == ("SIM_GYR_NOISE",)
+    cases = cases_of(loaded)
+    assert [c.value("SIM_GYR_NOISE") for c in cases] == [0.0, 0.02]
+    result = run_campaign(spec, tmp_path / "out", workers=1, echo=False, plots=False)
+    assert [r["status"] for r in result.rows] == ["ok", "ok"]
+    assert [r["SIM_GYR_NOISE"] for r in result.rows] == ["0.0", "0.02"]
+    for case in cases:
+        faults = tomllib.loads((tmp_path / "out" / case.case_id / "scenario.toml").read_text())[
+            "fault"]
+        assert faults[0] == {"t_s": 0.0, "name": "SIM_GYR_NOISE",
+                             "value": case.value("SIM_GYR_NOISE")}
+        assert faults[1]["name"] == "SIM_AIL_LOSS"  # the base scenario's fault, kept
+    quiet, noisy = (float(r["bank_rms_before_deg"]) for r in result.rows)
+    assert quiet != noisy
+
+
+def test_plant_parameter_axes_leave_the_named_axes_cases_as_they_were(tmp_path: Path) -> None:
+    """Adding a plant-parameter axis keeps the named axes' order and draws: the draws of
+    ``act_delay_s`` are the same with and without ``SIM_GYR_NOISE`` beside it."""
+    base = write_spec(tmp_path / "a", 'law = ["nominal"]\n')
+    base.write_text(base.read_text() + "[sample]\ncount = 3\nact_delay_s = [0.0, 0.1]\n")
+    more = write_spec(tmp_path / "b", 'law = ["nominal"]\nSIM_GYR_NOISE = [0.01]\n')
+    more.write_text(more.read_text() + "[sample]\ncount = 3\nact_delay_s = [0.0, 0.1]\n")
+    a, b = cases_of(load_spec(base)), cases_of(load_spec(more))
+    assert [c.value("act_delay_s") for c in a] == [c.value("act_delay_s") for c in b]
+    assert [c.values[:1] for c in b] == [c.values for c in a]  # named axes first
+
+
+def test_margin_flies_every_flight_with_the_plant_parameters(tmp_path: Path) -> None:
+    """The generic path behind ``--link-latency-ms``: a parameter fixed in every flight of the
+    search (one batch: lo and hi), in cases.csv, each flight's scenario and margin.json."""
+    from mission.margin import find_margins
+
+    report = find_margins("c172p", ["nominal"], tmp_path, hi=0.3, tol_s=0.5, duration_s=11.0,
+                          workers=1, echo=False, plant_parameters={"SIM_GYR_NOISE": 0.001})
+    assert report["plant_parameters"] == {"SIM_GYR_NOISE": 0.001}
+    with (tmp_path / "cases.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["act_delay_s"], r["SIM_GYR_NOISE"]) for r in rows] == [("0.0", "0.001"),
+                                                                       ("0.3", "0.001")]
+    for r in rows:
+        faults = tomllib.loads((tmp_path / r["case_id"] / "scenario.toml").read_text())["fault"]
+        assert {"t_s": 0.0, "name": "SIM_GYR_NOISE", "value": 0.001} in faults
+    with pytest.raises(ConfigError, match="SIM_ACT_DELAY"):
+        find_margins("c172p", ["nominal"], tmp_path / "x",
+                     plant_parameters={"SIM_ACT_DELAY": 0.1})
+
+
+def _margin_cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, list[str]]:
+    from mission.margin import add_margin_parser
+
+    p = argparse.ArgumentParser()
+    add_margin_parser(p.add_subparsers())
+    args = p.parse_args(argv)
+    return args.func(args), capsys.readouterr().err.strip().splitlines()
+
+
+@pytest.mark.skipif("SIM_LINK_LAT_MS" in FAULTS, reason="the fake vehicle has link latency")
+def test_link_latency_without_the_plant_parameter_is_one_line(tmp_path: Path, capsys) -> None:
+    code, lines = _margin_cli(["margin", "--link-latency-ms", "20", "--out",
+                               str(tmp_path / "o")], capsys)
+    assert code == 2 and len(lines) == 1 and "SIM_LINK_LAT_MS" in lines[0], lines
+    assert lines[0].startswith("mission margin: error:") and not (tmp_path / "o").exists()
+
+
+@pytest.mark.skipif("SIM_LINK_LAT_MS" not in FAULTS,
+                    reason="the fake vehicle has no SIM_LINK_LAT_MS yet (issue 12 item 5)")
+def test_link_latency_is_set_in_every_margin_flight(tmp_path: Path, capsys) -> None:
+    code, lines = _margin_cli(["margin", "--law", "nominal", "--link-latency-ms", "20",
+                               "--hi", "0.3", "--tol-s", "0.5", "--duration-s", "11",
+                               "--workers", "1", "--out", str(tmp_path)], capsys)
+    assert code == 0, lines
+    with (tmp_path / "cases.csv").open(newline="") as f:
+        assert {r["SIM_LINK_LAT_MS"] for r in csv.DictReader(f)} == {"20.0"}
+    report = json.loads((tmp_path / "margin.json").read_text())
+    assert report["plant_parameters"] == {"SIM_LINK_LAT_MS": 20.0}
