@@ -3,9 +3,12 @@ command-line arguments built from the scenario, the output files, and ``FlyError
 
 from __future__ import annotations
 
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, ClassVar, Self
 
 if TYPE_CHECKING:  # the scenario imports scipy: loaded when flying, so that ``mission --help``
     from ..scenario import Scenario  # stays fast
@@ -20,6 +23,8 @@ STOP_GRACE_S = 10.0
 """Wall seconds a process gets to exit after SIGINT before its group is killed."""
 END_GRACE_S = 5.0
 """Wall seconds one process may outlive the other's normal end before it is stopped."""
+POLL_S = 0.05
+"""Wall seconds between two looks at the sides of a flight under way."""
 VEHICLE_SYSID = 1
 COMPANION_SYSID = 255
 COMPANION_COMPID = 191
@@ -57,7 +62,7 @@ def companion_args(scn: Scenario, law: str, tlog: Path) -> list[str]:
 
 
 @dataclass
-class BaseFlight:
+class BaseFlight(ABC):
     """What a flight is (scenario, law, output folder, clock, the plant's seed) and where it
     writes: the companion's tlog, the truth log, the two sides' own output."""
 
@@ -92,3 +97,42 @@ class BaseFlight:
         for stale in (self.tlog, self.truth_log):  # the tlog writer appends
             stale.unlink(missing_ok=True)
 
+    @abstractmethod
+    def start(self) -> None:
+        """Start both sides (each transport its own way)."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Stop both sides; idempotent."""
+
+    @abstractmethod
+    def _ended(self) -> bool:
+        """Whether both sides have ended; FlyError (the other stopped) if either failed."""
+
+    @abstractmethod
+    def _pause(self, wall_s: float) -> None:
+        """Wait up to ``wall_s`` before the next look."""
+
+    def wait(self, timeout_s: float | None = None,
+             tick: Callable[[], None] | None = None) -> None:
+        """Until both sides have ended; FlyError (the other stopped) if either fails or dies,
+        or the flight outlasts ``timeout_s`` of wall time. ``tick`` is called at each look
+        (every ``POLL_S``)."""
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        try:
+            while not self._ended():
+                if tick is not None:
+                    tick()
+                if deadline is not None and time.monotonic() > deadline:
+                    raise FlyError(f"flight {self.scenario.name}/{self.law} did not end within "
+                                   f"{timeout_s:.0f} s of wall time")
+                self._pause(POLL_S)
+        finally:
+            self.wall_s = time.monotonic() - self._t0
+
+    def __enter__(self) -> Self:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

@@ -20,7 +20,6 @@ from __future__ import annotations
 import threading
 import time
 import traceback
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any, ClassVar
 
@@ -139,37 +138,27 @@ class PipeFlight(BaseFlight):
         self._logs[0].write(summary_text(summary, self._b_args))
         self._logs[0].flush()
 
-    def wait(self, timeout_s: float | None = None,
-             tick: Callable[[], None] | None = None) -> None:
-        """Until both sides have ended; FlyError (the other stopped) if either fails.
-        ``tick`` is called at each look (every 50 ms)."""
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        try:
-            while True:
-                if tick is not None:
-                    tick()
-                for side in self._sides.values():
-                    if side.error is not None:
-                        raise FlyError(f"{side.name} failed: {side.error}")
-                ended = [s for s in self._sides.values() if s.done]
-                if len(ended) == len(self._sides):
-                    return
-                if ended:
-                    # one ended at the scenario's end: the other follows within a frame; one
-                    # that does not is stopped, as the flight is over
-                    other = next(s for s in self._sides.values() if not s.done)
-                    other.thread.join(END_GRACE_S)
-                    if not other.done:
-                        self.stop()
-                    if other.error is not None:
-                        raise FlyError(f"{other.name} failed: {other.error}")
-                    return
-                if deadline is not None and time.monotonic() > deadline:
-                    raise FlyError(f"flight {self.scenario.name}/{self.law} did not end within "
-                                   f"{timeout_s:.0f} s of wall time")
-                next(iter(self._sides.values())).thread.join(0.05)
-        finally:
-            self.wall_s = time.monotonic() - self._t0
+    def _ended(self) -> bool:
+        for side in self._sides.values():
+            if side.error is not None:
+                raise FlyError(f"{side.name} failed: {side.error}")
+        ended = [s for s in self._sides.values() if s.done]
+        if len(ended) == len(self._sides):
+            return True
+        if ended:
+            # one ended at the scenario's end: the other follows within a frame; one that
+            # does not is stopped, as the flight is over
+            other = next(s for s in self._sides.values() if not s.done)
+            other.thread.join(END_GRACE_S)
+            if not other.done:
+                self.stop()
+            if other.error is not None:
+                raise FlyError(f"{other.name} failed: {other.error}")
+            return True
+        return False
+
+    def _pause(self, wall_s: float) -> None:
+        next(iter(self._sides.values())).thread.join(wall_s)
 
     def stop(self) -> None:
         """Ask both sides to stop and wait for them; idempotent."""
@@ -188,10 +177,3 @@ class PipeFlight(BaseFlight):
         for log in self._logs:
             if not log.closed:
                 log.close()
-
-    def __enter__(self) -> PipeFlight:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()

@@ -11,7 +11,6 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
@@ -123,42 +122,31 @@ class Flight(BaseFlight):
                                     stderr=subprocess.STDOUT, start_new_session=True,
                                     env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
-    def wait(self, timeout_s: float | None = None,
-             tick: Callable[[], None] | None = None) -> None:
-        """Until both have ended; FlyError (the other stopped) if either fails or dies.
-        ``tick`` is called at each look (every 50 ms)."""
-        deadline = None if timeout_s is None else time.monotonic() + timeout_s
-        try:
-            while True:
-                if tick is not None:
-                    tick()
-                b, c = self.bridge.poll(), self.companion.poll()
-                if b is not None and b != 0:
-                    raise FlyError(self._died("plant-bridge", b, self.bridge_log))
-                if c is not None and c != 0:
-                    raise FlyError(self._died("companion", c, self.companion_log))
-                if b == 0 and c == 0:
-                    return
-                if b == 0 or c == 0:
-                    # one ended at the scenario's end: the other follows within a frame (the
-                    # companion stops at the vehicle time of the bridge's last frame); one
-                    # that does not is stopped, as the flight is over
-                    name, proc, log = (("companion", self.companion, self.companion_log)
-                                       if b == 0 else
-                                       ("plant-bridge", self.bridge, self.bridge_log))
-                    try:
-                        proc.wait(END_GRACE_S)
-                    except subprocess.TimeoutExpired:
-                        stop_process(proc)
-                    if proc.returncode != 0:
-                        raise FlyError(self._died(name, proc.returncode, log))
-                    return
-                if deadline is not None and time.monotonic() > deadline:
-                    raise FlyError(f"flight {self.scenario.name}/{self.law} did not end within "
-                                   f"{timeout_s:.0f} s of wall time")
-                time.sleep(0.05)
-        finally:
-            self.wall_s = time.monotonic() - self._t0
+    def _ended(self) -> bool:
+        b, c = self.bridge.poll(), self.companion.poll()
+        if b is not None and b != 0:
+            raise FlyError(self._died("plant-bridge", b, self.bridge_log))
+        if c is not None and c != 0:
+            raise FlyError(self._died("companion", c, self.companion_log))
+        if b == 0 and c == 0:
+            return True
+        if b == 0 or c == 0:
+            # one ended at the scenario's end: the other follows within a frame (the
+            # companion stops at the vehicle time of the bridge's last frame); one that does
+            # not is stopped, as the flight is over
+            name, proc, log = (("companion", self.companion, self.companion_log) if b == 0
+                               else ("plant-bridge", self.bridge, self.bridge_log))
+            try:
+                proc.wait(END_GRACE_S)
+            except subprocess.TimeoutExpired:
+                stop_process(proc)
+            if proc.returncode != 0:
+                raise FlyError(self._died(name, proc.returncode, log))
+            return True
+        return False
+
+    def _pause(self, wall_s: float) -> None:
+        time.sleep(wall_s)
 
     def _died(self, name: str, code: int, log: Path) -> str:
         how = f"signal {-code}" if code < 0 else f"code {code}"
@@ -169,11 +157,3 @@ class Flight(BaseFlight):
         """Stop both (SIGINT, then kill); idempotent."""
         stop_process(self.companion)
         stop_process(self.bridge)
-
-    def __enter__(self) -> Flight:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
