@@ -35,6 +35,7 @@ from scipy import signal
 from mission.metrics import flight_metrics, rms
 
 from .logs import SURFACES, FlightLog, Series, ServoChannel
+from .run import RunInfo
 from .segments import Segment, fault_changes
 from .truth import TruthLog
 
@@ -76,6 +77,7 @@ class Review:
     flight: dict
     spectra: dict[int, list[Spectrum]] = field(default_factory=dict)
     truth: TruthLog | None = None
+    run: RunInfo | None = None
 
 
 def normalized(pwm: np.ndarray, ch: ServoChannel, surface: str) -> np.ndarray:
@@ -344,7 +346,8 @@ def _oscillation(log: FlightLog, seg: Segment, surfaces: dict[str, Series]
     return {"signals": summary, "named_peaks": named}, spectra
 
 
-def review(log: FlightLog, segments: list[Segment], truth: TruthLog | None = None) -> Review:
+def review(log: FlightLog, segments: list[Segment], truth: TruthLog | None = None,
+           run: RunInfo | None = None) -> Review:
     """Metrics for every segment and the flight summary (see the module docstring)."""
     surfaces = surface_series(log)
     rows, spectra = [], {}
@@ -364,37 +367,84 @@ def review(log: FlightLog, segments: list[Segment], truth: TruthLog | None = Non
         if truth is not None:
             row["truth"] = _truth(log, seg, truth, adaptive)
         rows.append(row)
-    return Review(log, segments, rows, flight_summary(log, segments), spectra, truth)
+    run = run or RunInfo(log.path.name)
+    return Review(log, segments, rows, flight_summary(log, segments, run, truth), spectra,
+                  truth, run)
 
 
-def flight_summary(log: FlightLog, segments: list[Segment]) -> dict:
-    """``mission.metrics.flight_metrics`` over the engaged frames: fault time from the plant's
-    first "SIM fault" text, step windows from the commands (NaN where the log has none)."""
+def fault_onset(log: FlightLog, run: RunInfo, truth: TruthLog | None) -> float:
+    """The fault time the flight is judged on: the run's scenario, else the first non-zero
+    fault of the plant's truth log, else the plant's first "SIM fault" text (inf: none)."""
+    if run.fault_t_s is not None:
+        return run.fault_t_s
+    if truth is not None:
+        onsets = [float(s.t[np.flatnonzero(s.v != 0.0)[0]]) for s in truth.faults.values()
+                  if np.any(s.v != 0.0)]
+        if onsets:
+            return min(onsets)
+    faults = fault_changes(log)
+    return faults[0][0] if faults else math.inf
+
+
+def _as_mission_fly(log: FlightLog, fault_t: float, airspeed_step: tuple[float, float],
+                    altitude_step: tuple[float, float]) -> dict[str, float] | None:
+    """``mission fly``'s own reading of a companion tlog (``mission.fly.read_tlog``) through
+    ``flight_metrics``: None for a log that is not one (no companion reference bank)."""
+    if log.kind != "tlog" or not log.has("nv.lat_phi_r"):
+        return None
+    from mission.fly import FlyError, read_tlog
+
+    try:
+        rec = read_tlog(log.path, vehicle_sysid=log.sysid or 1)
+    except FlyError:
+        return None
+    if rec.t_s.size == 0:
+        return None
+    return flight_metrics(rec.t_s, rec.bank_deg, rec.bank_ref_deg, rec.sideslip_deg,
+                          rec.airspeed_mps, rec.altitude_m, rec.engaged, fault_t,
+                          airspeed_step, altitude_step)
+
+
+def flight_summary(log: FlightLog, segments: list[Segment], run: RunInfo,
+                   truth: TruthLog | None = None) -> dict:
+    """``mission.metrics.flight_metrics`` over the engaged frames. A companion tlog is read
+    as ``mission fly`` reads it; the fault time from ``fault_onset``; the step windows from
+    the run's scenario, else found in the commands (NaN where the log has none)."""
     roll = log.get("roll")
     t = roll.t
     engaged = np.zeros(t.shape, bool)
     for seg in segments:
         if seg.engaged:
             engaged |= seg.mask(t)
-    faults = fault_changes(log)
-    fault_t = faults[0][0] if faults else math.inf
+    fault_t = fault_onset(log, run, truth)
     windows = command_windows(log)
-    nan = np.full(t.shape, math.nan)
+    none = (math.inf, math.inf)
+    airspeed_step = run.airspeed_step or (windows["airspeed"][0] if windows["airspeed"]
+                                          else none)
+    altitude_step = run.altitude_step or (windows["altitude"][0] if windows["altitude"]
+                                          else none)
+    m = _as_mission_fly(log, fault_t, airspeed_step, altitude_step)
+    source = "mission fly's tlog reading"
+    if m is None:
+        source = "the review's series"
+        nan = np.full(t.shape, math.nan)
 
-    def on_frames(name: str) -> np.ndarray:
-        s = log.get(name)
-        return s.at(t) if s is not None else nan
+        def on_frames(name: str) -> np.ndarray:
+            s = log.get(name)
+            return s.at(t) if s is not None else nan
 
-    ref_name = next((n for n in ("bank_ref", "bank_cmd", "nav_roll") if log.has(n)), "")
-    ref = on_frames(ref_name) if ref_name else nan
-    m = flight_metrics(t, np.degrees(roll.v), np.degrees(ref), np.degrees(on_frames("beta")),
-                       on_frames("airspeed"), on_frames("altitude"),
-                       engaged & np.isfinite(ref), fault_t,
-                       windows["airspeed"][0] if windows["airspeed"] else (math.inf, math.inf),
-                       windows["altitude"][0] if windows["altitude"] else (math.inf, math.inf))
+        ref_name = next((n for n in ("bank_ref", "bank_cmd", "nav_roll") if log.has(n)), "")
+        ref = on_frames(ref_name) if ref_name else nan
+        m = flight_metrics(t, np.degrees(roll.v), np.degrees(ref),
+                           np.degrees(on_frames("beta")), on_frames("airspeed"),
+                           on_frames("altitude"), engaged & np.isfinite(ref), fault_t,
+                           airspeed_step, altitude_step)
     out = {k: _f(v) for k, v in m.items()}
     out.update(duration_s=_f(log.t_end - log.t_start), engaged_s=_f(
         sum(s.duration_s for s in segments if s.engaged)),
-        fault_t_s=_f(fault_t), airspeed_step=windows["airspeed"][:1],
-        altitude_step=windows["altitude"][:1])
+        fault_t_s=_f(fault_t),
+        airspeed_step=[list(airspeed_step)] if math.isfinite(airspeed_step[0]) else [],
+        altitude_step=[list(altitude_step)] if math.isfinite(altitude_step[0]) else [],
+        windows_from="scenario " + run.scenario if run.airspeed_step else "the commands",
+        metrics_from=source)
     return out

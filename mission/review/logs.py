@@ -6,7 +6,8 @@ DataFlash .bin (other message names: ATT, IMU, AOA, CTUN, TECS, ARSP, BARO, POS,
 ARM, EV, PARM). Before pymavlink sees a file its framing is walked here, so that an empty file, a
 file that is not a log and a log whose last frame is cut off each give one clear line
 (``ReviewError``) instead of a silent half-review. A truncated log (a crash, a pulled battery)
-is reviewed up to its last complete frame only when asked (``allow_truncated``).
+is reviewed up to its last complete frame, with a warning saying how many bytes were cut
+(refused with ``refuse_truncated``).
 
 Time axis: the vehicle's boot clock, seconds. In a tlog, messages carrying ``time_boot_ms`` from
 the vehicle (ATTITUDE, GLOBAL_POSITION_INT) and the companion's NAMED_VALUE_FLOAT (stamped with
@@ -28,13 +29,15 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import ReviewError
+from .dataflash import DataFlash, read_dataflash
+from .decimate import BROWSER_POINTS, decimate
 
 SURFACES = ("aileron", "elevator", "throttle", "rudder")
 # ArduPilot SERVOn_FUNCTION numbers of the four surfaces
@@ -43,6 +46,7 @@ DEFAULT_FUNCTIONS = {1: 4, 2: 19, 3: 70, 4: 21}
 MAV_AUTOPILOT_INVALID = 8
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 UNCHANGED = 65535
+BROWSER_STRIDE_RESYNC = 20  # a resynchronised tlog keeps every 20th message for the browser
 
 
 @dataclass(frozen=True)
@@ -87,7 +91,11 @@ class FlightLog:
     servos: dict[str, ServoChannel]
     counts: dict[str, int]
     vehicle: str = ""
+    sysid: int | None = None  # the vehicle's MAVLink system id (tlog)
     warnings: list[str] = field(default_factory=list)
+    params: dict[str, float] = field(default_factory=dict)  # PARM / PARAM_VALUE, last value
+    param_defaults: dict[str, float] = field(default_factory=dict)  # where the log says
+    messages: dict[str, dict[str, Series]] = field(default_factory=dict)  # browser fields
 
     @property
     def t_start(self) -> float:
@@ -107,7 +115,7 @@ class FlightLog:
 
 # --- framing checks -----------------------------------------------------------------------
 
-def _tlog_frames(path: Path, data: bytes, allow_truncated: bool
+def _tlog_frames(path: Path, data: bytes, refuse_truncated: bool
                  ) -> tuple[list[tuple[float, int, bytes]], list[str], bool]:
     """Walk the tlog records (8-byte big-endian stamp in us, then a MAVLink 1 (0xFE) or 2 (0xFD)
     frame): (stamp s, msgid, frame) each, the warnings, and whether the whole file was clean."""
@@ -115,7 +123,7 @@ def _tlog_frames(path: Path, data: bytes, allow_truncated: bool
     frames: list[tuple[float, int, bytes]] = []
     while o < size:
         if size - o < 11:
-            return frames, _truncated(path, o, len(frames), allow_truncated), True
+            return frames, _truncated(path, o, len(frames), refuse_truncated, size), True
         magic = data[o + 8]
         if magic == 0xFD:
             length = 12 + data[o + 9] + (13 if data[o + 10] & 1 else 0)
@@ -130,92 +138,69 @@ def _tlog_frames(path: Path, data: bytes, allow_truncated: bool
             return frames, [f"unexpected bytes at offset {o} after {len(frames)} frames: the "
                             "log was read by pymavlink's resynchronizing parser"], False
         if o + 8 + length > size:
-            return frames, _truncated(path, o, len(frames), allow_truncated), True
+            return frames, _truncated(path, o, len(frames), refuse_truncated, size), True
         stamp = int.from_bytes(data[o:o + 8], "big") / 1e6
         frames.append((stamp, msgid, data[o + 8:o + 8 + length]))
         o += 8 + length
     return frames, [], True
 
 
-def _check_bin_framing(path: Path, data: bytes, allow_truncated: bool) -> list[str]:
-    """Walk DataFlash records: 0xA3 0x95, type, body; lengths come from the FMT records."""
-    size = len(data)
-    if size < 3 or data[0] != 0xA3 or data[1] != 0x95 or data[2] != 0x80:
-        raise ReviewError(f"{path}: not a DataFlash log (it does not start with an FMT record)")
-    lengths = {0x80: 89}
-    o, n = 0, 0
-    while o + 3 <= size:
-        if data[o] != 0xA3 or data[o + 1] != 0x95:
-            rest = data[o:]
-            if rest.strip(b"\x00") == b"" or rest.strip(b"\xff") == b"":
-                return []  # block-log padding
-            return [f"unexpected bytes at offset {o} after {n} records: the rest was "
-                    "resynchronized by pymavlink"]
-        mtype = data[o + 2]
-        length = lengths.get(mtype)
-        if length is None:
-            return [f"record of undeclared type {mtype} at offset {o}: the rest was skipped"]
-        if o + length > size:
-            return _truncated(path, o, n, allow_truncated)
-        if mtype == 0x80:
-            lengths[data[o + 3]] = data[o + 4]
-        o += length
-        n += 1
-    if o < size:
-        return _truncated(path, o, n, allow_truncated)
-    return []
+def _truncated(path: Path, offset: int, n: int, refuse: bool, size: int) -> list[str]:
+    what = (f"the log ends inside a frame at byte {offset} of {size}: the last "
+            f"{size - offset} bytes were cut")
+    if refuse:
+        raise ReviewError(f"{path}: truncated: {what} (without --refuse-truncated the "
+                          f"{n} complete frames are reviewed)")
+    return [f"truncated: {what}; the {n} complete frames before them are reviewed"]
 
 
-def _truncated(path: Path, offset: int, n: int, allow: bool) -> list[str]:
-    what = f"the log ends inside a frame at byte {offset} (after {n} complete frames)"
-    if not allow:
-        raise ReviewError(f"{path}: truncated: {what}; pass --allow-truncated to review the "
-                          "complete part")
-    return [f"truncated: {what}; reviewed up to the last complete frame"]
-
-
-def _kind(path: Path, data: bytes) -> str:
+def _kind(path: Path, head: bytes) -> str:
+    """"bin", "ulog" or "tlog": by the file's suffix, else by its first bytes."""
     suffix = path.suffix.lower()
-    if suffix == ".bin":
+    by_suffix = {".bin": "bin", ".ulg": "ulog", ".ulog": "ulog", ".tlog": "tlog"}
+    if suffix in by_suffix:
+        return by_suffix[suffix]
+    if head[:3] == b"\xa3\x95\x80":
         return "bin"
-    if suffix == ".tlog":
-        return "tlog"
-    if data[:3] == b"\xa3\x95\x80":
-        return "bin"
+    if head[:7] == b"ULog\x01\x12\x35":
+        return "ulog"
     return "tlog"
 
 
 # --- reading ------------------------------------------------------------------------------
 
-def read_log(path: str | Path, allow_truncated: bool = False) -> FlightLog:
+def read_log(path: str | Path, refuse_truncated: bool = False) -> FlightLog:
     """Read and check one log (``ReviewError`` naming the file if it cannot be reviewed)."""
     path = Path(path)
+    if not path.exists() or path.is_dir():
+        raise ReviewError(f"{path}: {'a folder' if path.is_dir() else 'no such file'}, not a log")
     try:
-        data = path.read_bytes()
+        with open(path, "rb") as fh:
+            head = fh.read(16)
     except OSError as exc:
         raise ReviewError(f"{path}: {exc.strerror or exc}") from None
-    if not data:
+    if not head:
         raise ReviewError(f"{path}: empty file, not a log")
-    kind = _kind(path, data)
+    kind = _kind(path, head)
     if kind == "bin":
-        warnings, frames, clean = _check_bin_framing(path, data, allow_truncated), [], True
-    else:
-        frames, warnings, clean = _tlog_frames(path, data, allow_truncated)
-    from pymavlink import DFReader, mavutil
+        return _bin_log(read_dataflash(path, refuse_truncated))
+    if kind == "ulog":
+        from .ulog import read_ulog
+
+        return read_ulog(path, refuse_truncated)
+    data = path.read_bytes()
+    frames, warnings, clean = _tlog_frames(path, data, refuse_truncated)
+    from pymavlink import mavutil
 
     sink = io.StringIO()  # pymavlink prints its own complaints; they go into the warnings
     try:
         with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-            if kind == "bin":
-                conn = DFReader.DFReader_binary(str(path))
-                log = _BinReader(path).read(conn)
+            reader = _TlogReader(path)
+            if clean:
+                log = reader.read_frames(frames)
             else:
-                reader = _TlogReader(path)
-                if clean:
-                    log = reader.read_frames(frames)
-                else:
-                    log = reader.read(mavutil.mavlink_connection(
-                        str(path), dialect="ardupilotmega", notimestamps=False))
+                log = reader.read(mavutil.mavlink_connection(
+                    str(path), dialect="ardupilotmega", notimestamps=False))
     except ReviewError:
         raise
     except Exception as exc:  # noqa: BLE001 - pymavlink's failures on bad bytes vary
@@ -229,17 +214,28 @@ class _Collector:
 
     def __init__(self) -> None:
         self.data: dict[str, list[tuple[float, float]]] = defaultdict(list)
+        self.arrays: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
 
     def add(self, name: str, t: float, v: float) -> None:
         if v is not None and math.isfinite(v):
             self.data[name].append((t, float(v)))
 
+    def add_array(self, name: str, t: np.ndarray, v: np.ndarray) -> None:
+        t, v = np.asarray(t, float), np.asarray(v, float)
+        ok = np.isfinite(v)
+        self.arrays[name].append((t[ok], v[ok]))
+
     def series(self) -> dict[str, Series]:
         out = {}
-        for name, pairs in self.data.items():
-            a = np.asarray(pairs, float)
-            order = np.argsort(a[:, 0], kind="stable")
-            t, v = a[order, 0], a[order, 1]
+        for name in set(self.data) | set(self.arrays):
+            a = np.asarray(self.data.get(name, []), float).reshape(-1, 2)
+            chunks = self.arrays.get(name, [])
+            t = np.concatenate([a[:, 0]] + [ct for ct, _ in chunks])
+            v = np.concatenate([a[:, 1]] + [cv for _, cv in chunks])
+            if t.size == 0:
+                continue
+            order = np.argsort(t, kind="stable")
+            t, v = t[order], v[order]
             keep = np.append(t[1:] != t[:-1], True)  # one value per instant: the last
             out[name] = Series(t[keep], v[keep])
         return out
@@ -285,6 +281,7 @@ class _TlogReader:
         self.any_override = False
         self.weights: dict[int, dict[int, float]] = defaultdict(dict)
         self.vehicle = ""
+        self.browse: dict[str, list[tuple[float, dict]]] = defaultdict(list)
 
     def read(self, conn) -> FlightLog:
         """Through pymavlink's file reader (resynchronizes after garbage; slower)."""
@@ -296,6 +293,8 @@ class _TlogReader:
             if mtype == "BAD_DATA":
                 continue
             self.counts[mtype] += 1
+            if self.counts[mtype] % BROWSER_STRIDE_RESYNC == 1:
+                self.browse[mtype].append((float(msg._timestamp), msg.to_dict()))
             handler = getattr(self, f"_on_{mtype}", None)
             if handler is not None:
                 handler(msg, float(msg._timestamp))
@@ -311,9 +310,15 @@ class _TlogReader:
         for msgid, cls in dialect.mavlink_map.items():
             handler = getattr(self, f"_on_{cls.msgname}", None)
             handlers[msgid] = (cls.msgname, handler)
+        per_id = Counter(msgid for _, msgid, _ in frames)
+        stride = {i: max(1, -(-n // BROWSER_POINTS)) for i, n in per_id.items()}
+        seen: dict[int, int] = defaultdict(int)
         for stamp, msgid, frame in frames:
             name, handler = handlers.get(msgid, (f"MSGID_{msgid}", None))
-            if handler is None:
+            k = seen[msgid]
+            seen[msgid] = k + 1
+            browse = k % stride[msgid] == 0 and msgid in dialect.mavlink_map
+            if handler is None and not browse:
                 self.counts[name] += 1
                 continue
             try:
@@ -322,7 +327,10 @@ class _TlogReader:
                 self.counts["BAD_DATA"] += 1
                 continue
             self.counts[name] += 1
-            handler(msg, stamp)
+            if browse:
+                self.browse[name].append((stamp, msg.to_dict()))
+            if handler is not None:
+                handler(msg, stamp)
         self.counts.pop("BAD_DATA", None)
         return self._checked()
 
@@ -470,8 +478,18 @@ class _TlogReader:
                 series[f"pwm_{surface}"] = s
         _commands_from_companion(series)
         answered = np.asarray(self.answered, bool) if self.any_override else None
+        messages = {}
+        for name, rows in self.browse.items():
+            t = np.asarray([place(st) for st, _ in rows])
+            fields = {k for k, v in rows[0][1].items() if isinstance(v, int | float)
+                      and not isinstance(v, bool)}
+            messages[name] = {
+                f: Series(t, np.asarray([float(r.get(f, math.nan)) for _, r in rows]))
+                for f in sorted(fields)}
         return FlightLog(self.path, "tlog", series, sorted(events, key=lambda e: e.t_s), modes,
-                         armed, frames, answered, servos, dict(self.counts), self.vehicle)
+                         armed, frames, answered, servos, dict(self.counts), self.vehicle,
+                         self.vehicle_id[0] if self.vehicle_id else None,
+                         params=dict(self.params), messages=messages)
 
 
 def _commands_from_companion(series: dict[str, Series]) -> None:
@@ -490,113 +508,141 @@ def _commands_from_companion(series: dict[str, Series]) -> None:
         series["altitude"] = series["altitude_gpi"]
 
 
-class _BinReader:
-    """ArduPilot DataFlash: names as in ArduPlane's LogStructure (degrees where it logs them)."""
+def _browser_fields(t: np.ndarray, columns: dict[str, np.ndarray]) -> dict[str, Series]:
+    """Every numeric column of one message type on its time axis, decimated for the
+    browser."""
+    out = {}
+    for name, col in columns.items():
+        if name == "TimeUS" or col.dtype == object:
+            continue
+        tt, vv = decimate(t, col.astype(float), BROWSER_POINTS)
+        out[name] = Series(tt, vv)
+    return out
 
-    def __init__(self, path: Path) -> None:
-        self.path = path
 
-    def read(self, conn) -> FlightLog:
-        c = _Collector()
-        counts: dict[str, int] = defaultdict(int)
-        params: dict[str, float] = {}
-        texts: list[tuple[float, str]] = []
-        mode_nums: list[tuple[float, int]] = []
-        armed: list[tuple[float, bool]] = []
-        frames: list[float] = []
-        vehicle = ""
-        tecs = False
-        while True:
-            m = conn.recv_match()
-            if m is None:
-                break
-            mtype = m.get_type()
-            counts[mtype] += 1
-            if mtype in ("FMT", "FMTU", "UNIT", "MULT"):
-                continue
-            t_us = getattr(m, "TimeUS", None)
-            if t_us is None:
-                continue
-            t = t_us / 1e6
-            g = m.to_dict().get
-            if mtype == "ATT":
-                frames.append(t)
-                c.add("roll", t, math.radians(g("Roll")))
-                c.add("pitch", t, math.radians(g("Pitch")))
-                if g("DesRoll") is not None:
-                    c.add("att_des_roll", t, math.radians(g("DesRoll")))
-            elif mtype == "IMU" and g("I", 0) == 0:
-                for name, key in (("p", "GyrX"), ("q", "GyrY"), ("r", "GyrZ")):
-                    c.add(name, t, g(key))
-            elif mtype == "AOA":
-                c.add("alpha", t, math.radians(g("AOA")))
-                c.add("beta", t, math.radians(g("SSA")))
-            elif mtype == "CTUN":
-                if g("NavRoll") is not None:
-                    c.add("nav_roll", t, math.radians(g("NavRoll")))
-                if g("As") is not None:
-                    c.add("airspeed_ctun", t, g("As"))
-            elif mtype == "ARSP" and g("I", 0) == 0:
-                c.add("airspeed_arsp", t, g("Airspeed"))
-            elif mtype == "TECS":
-                tecs = True
-                for name, key in (("altitude_tecs", "h"), ("hdem", "hdem"), ("spdem", "spdem")):
-                    if g(key) is not None:
-                        c.add(name, t, g(key))
-            elif mtype == "BARO" and g("I", 0) == 0:
-                c.add("altitude_baro", t, g("Alt"))
-            elif mtype == "POS":
-                c.add("altitude_pos", t, g("Alt"))
-            elif mtype == "RCOU":
-                for n in range(1, 17):
-                    pwm = g(f"C{n}")
-                    if pwm:
-                        c.add(f"servo{n}", t, float(pwm))
-            elif mtype == "MODE":
-                mode_nums.append((t, int(g("ModeNum", g("Mode")))))
-            elif mtype == "MSG":
-                text = str(g("Message", ""))
-                texts.append((t, text))
-                if not vehicle and text.startswith(("ArduPlane", "ArduCopter", "ArduRover")):
-                    vehicle = text.split()[0]
-            elif mtype == "ARM":
-                armed.append((t, bool(g("ArmState"))))
-            elif mtype == "EV" and g("Id") in (10, 11):
-                armed.append((t, g("Id") == 10))
-            elif mtype == "PARM":
-                params[str(g("Name"))] = float(g("Value"))
-        if not counts:
-            raise ReviewError(f"{self.path}: no DataFlash records (empty or not a log)")
-        if not frames:
-            raise ReviewError(f"{self.path}: no ATT records: nothing to review")
-        series = c.series()
-        for target, names in (("airspeed", ("airspeed_ctun", "airspeed_arsp")),
-                              ("altitude", (("altitude_tecs",) if tecs else ())
-                               + ("altitude_pos", "altitude_baro")),
-                              ("nav_roll", ("att_des_roll",))):
-            for name in names:
-                if name in series and target not in series:
-                    series[target] = series[name]
-        if "hdem" in series and series.get("altitude") is not series.get("altitude_tecs"):
-            del series["hdem"]  # a height demand is only comparable with TECS's own height
-        servos = _servos_from_params(params)
-        for surface, ch in servos.items():
-            s = series.pop(f"servo{ch.channel}", None)
-            if s is not None:
-                series[f"pwm_{surface}"] = s
-        _commands_from_companion(series)
-        events = [Event(t, "text", text) for t, text in texts]
-        modes: list[tuple[float, str]] = []
-        for t, num in mode_nums:
-            name = _mode_name(num, vehicle)
-            if not modes or modes[-1][1] != name:
-                modes.append((t, name))
-                events.append(Event(t, "mode", f"mode {name}"))
-        arm_changes: list[tuple[float, bool]] = []
-        for t, a in sorted(armed):
-            if not arm_changes or arm_changes[-1][1] != a:
-                arm_changes.append((t, a))
-                events.append(Event(t, "armed", "armed" if a else "disarmed"))
-        frame_t = np.unique(np.asarray(frames, float))
-        return FlightLog(self.path, "bin", series, sorted(events, key=lambda e: e.t_s), modes,
-                         arm_changes, frame_t, None, servos, dict(counts), vehicle)
+def _instance0(table: dict[str, np.ndarray]) -> np.ndarray:
+    inst = table.get("I", table.get("C"))
+    n = len(table["TimeUS"])
+    return np.ones(n, bool) if inst is None else np.asarray(inst) == 0
+
+
+def _bin_log(df: DataFlash) -> FlightLog:
+    """ArduPilot DataFlash: names as in ArduPlane's LogStructure (degrees where it logs them).
+    """
+    path = df.path
+    c = _Collector()
+    tab = df.tables
+    counts = dict(df.counts)
+    if not any(k != "FMT" for k in counts):
+        raise ReviewError(f"{path}: no DataFlash records (empty or not a log)")
+    if not len(tab.get("ATT", {}).get("TimeUS", ())):
+        raise ReviewError(f"{path}: no ATT records: nothing to review")
+
+    def cols(name: str, *wanted: str, instance0: bool = False):
+        table = tab.get(name)
+        if table is None or "TimeUS" not in table or any(w not in table for w in wanted):
+            return None
+        sel = _instance0(table) if instance0 else slice(None)
+        return table["TimeUS"][sel] / 1e6, [np.asarray(table[w][sel], float) for w in wanted]
+
+    def add(series: str, got, k: int = 0, scale: float = 1.0) -> None:
+        if got is not None:
+            c.add_array(series, got[0], got[1][k] * scale)
+
+    rad = math.radians(1.0)
+    att = cols("ATT", "Roll", "Pitch")
+    add("roll", att, 0, rad)
+    add("pitch", att, 1, rad)
+    add("att_des_roll", cols("ATT", "DesRoll"), 0, rad)
+    imu = cols("IMU", "GyrX", "GyrY", "GyrZ", instance0=True)
+    for k, name in enumerate(("p", "q", "r")):
+        add(name, imu, k)
+    aoa = cols("AOA", "AOA", "SSA")
+    add("alpha", aoa, 0, rad)
+    add("beta", aoa, 1, rad)
+    add("nav_roll", cols("CTUN", "NavRoll"), 0, rad)
+    add("airspeed_ctun", cols("CTUN", "As"))
+    add("airspeed_arsp", cols("ARSP", "Airspeed", instance0=True))
+    for name, key in (("altitude_tecs", "h"), ("hdem", "hdem"), ("spdem", "spdem")):
+        add(name, cols("TECS", key))
+    add("altitude_baro", cols("BARO", "Alt", instance0=True))
+    add("altitude_pos", cols("POS", "Alt"))
+    gps = cols("GPS", "Lat", "Lng", "Status", instance0=True)
+    if gps is not None:
+        fix = gps[1][2] >= 3
+        c.add_array("lat", gps[0][fix], gps[1][0][fix])
+        c.add_array("lon", gps[0][fix], gps[1][1][fix])
+    elif (pos := cols("POS", "Lat", "Lng")) is not None:
+        c.add_array("lat", pos[0], pos[1][0])
+        c.add_array("lon", pos[0], pos[1][1])
+    rcou = tab.get("RCOU", {})
+    for n in range(1, 17):
+        got = cols("RCOU", f"C{n}") if f"C{n}" in rcou else None
+        if got is not None:  # 0: a channel without output
+            c.add_array(f"servo{n}", got[0], np.where(got[1][0] > 0, got[1][0], np.nan))
+    params: dict[str, float] = {}
+    defaults: dict[str, float] = {}
+    parm = tab.get("PARM")
+    if parm is not None:
+        for k, name in enumerate(parm["Name"]):
+            params[str(name)] = float(parm["Value"][k])
+            if "Default" in parm and math.isfinite(float(parm["Default"][k])):
+                defaults[str(name)] = float(parm["Default"][k])
+    texts = []
+    vehicle = ""
+    msg = tab.get("MSG")
+    if msg is not None:
+        for t_us, text in zip(msg["TimeUS"], msg["Message"], strict=True):
+            texts.append((t_us / 1e6, str(text)))
+            if not vehicle and str(text).startswith(("ArduPlane", "ArduCopter", "ArduRover")):
+                vehicle = str(text).split()[0]
+    mode_nums: list[tuple[float, int]] = []
+    mode = tab.get("MODE")
+    if mode is not None:
+        nums = mode.get("ModeNum", mode.get("Mode"))
+        mode_nums = [(t / 1e6, int(m)) for t, m in zip(mode["TimeUS"], nums, strict=True)]
+    armed: list[tuple[float, bool]] = []
+    arm = tab.get("ARM")
+    if arm is not None and "ArmState" in arm:
+        armed += [(t / 1e6, bool(a)) for t, a in zip(arm["TimeUS"], arm["ArmState"],
+                                                     strict=True)]
+    ev = tab.get("EV")
+    if ev is not None:
+        armed += [(t / 1e6, int(i) == 10) for t, i in zip(ev["TimeUS"], ev["Id"], strict=True)
+                  if int(i) in (10, 11)]
+    series = c.series()
+    tecs = "TECS" in tab
+    for target, names in (("airspeed", ("airspeed_ctun", "airspeed_arsp")),
+                          ("altitude", (("altitude_tecs",) if tecs else ())
+                           + ("altitude_pos", "altitude_baro")),
+                          ("nav_roll", ("att_des_roll",))):
+        for name in names:
+            if name in series and target not in series:
+                series[target] = series[name]
+    if "hdem" in series and series.get("altitude") is not series.get("altitude_tecs"):
+        del series["hdem"]  # a height demand is only comparable with TECS's own height
+    servos = _servos_from_params(params)
+    for surface, ch in servos.items():
+        s = series.pop(f"servo{ch.channel}", None)
+        if s is not None:
+            series[f"pwm_{surface}"] = s
+    _commands_from_companion(series)
+    events = [Event(t, "text", text) for t, text in texts]
+    modes: list[tuple[float, str]] = []
+    for t, num in mode_nums:
+        name = _mode_name(num, vehicle)
+        if not modes or modes[-1][1] != name:
+            modes.append((t, name))
+            events.append(Event(t, "mode", f"mode {name}"))
+    arm_changes: list[tuple[float, bool]] = []
+    for t, a in sorted(armed):
+        if not arm_changes or arm_changes[-1][1] != a:
+            arm_changes.append((t, a))
+            events.append(Event(t, "armed", "armed" if a else "disarmed"))
+    frame_t = np.unique(att[0])
+    messages = {name: _browser_fields(table["TimeUS"] / 1e6, table)
+                for name, table in tab.items() if "TimeUS" in table}
+    return FlightLog(path, "bin", series, sorted(events, key=lambda e: e.t_s), modes,
+                     arm_changes, frame_t, None, servos, counts, vehicle,
+                     warnings=list(df.warnings), params=params, param_defaults=defaults,
+                     messages=messages)

@@ -14,6 +14,9 @@ import numpy as np
 from . import ReviewError
 from .logs import Series
 
+REQUIRED = ("t_s", "roll_rad", "beta_rad", "airspeed_cas_mps")
+"""The columns the truth comparison reads (``plant-bridge --truth-log`` writes them all)."""
+
 
 @dataclass
 class TruthLog:
@@ -48,8 +51,11 @@ def read_truth(path: str | Path) -> TruthLog:
         raise ReviewError(f"{path}: {exc.strerror or exc}") from None
     except (csv.Error, UnicodeDecodeError) as exc:
         raise ReviewError(f"{path}: not a CSV truth log ({exc})") from None
-    if "t_s" not in fields:
-        raise ReviewError(f"{path}: not a plant-bridge truth log (no t_s column)")
+    missing = [c for c in REQUIRED if c not in fields]
+    if missing:
+        shown = ", ".join(fields[:8]) + (", ..." if len(fields) > 8 else "") or "none"
+        raise ReviewError(f"{path}: not a plant-bridge truth log: no {', '.join(missing)} "
+                          f"column (it has {shown})")
     rows = [r for r in rows if all(r.get(f) not in (None, "") for f in fields)]  # cut last row
     if not rows:
         raise ReviewError(f"{path}: truth log has no complete rows")
