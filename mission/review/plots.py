@@ -1,318 +1,352 @@
-"""The report's figures (matplotlib, Agg), returned as base64 PNG so the page is one file.
+"""The report's figures as plotly.js figure specifications (``{"data": ..., "layout": ...}``),
+drawn in the page by the plotly.js inlined there.
 
-Every time plot shades the flight segments (engaged in green, autopilot in grey, a new hue per
-mode) and marks the plant's faults, as PX4 Flight Review and MAVExplorer do.
+Time figures share one x axis per figure (stacked panels) and are linked across figures by the
+page's script; each has a range slider and unified hover. Every time figure shades the flight
+segments (engaged in green, autopilot in one hue per mode) and draws the plant's faults as red
+dashed lines; segment and fault names are in the segment timeline's hover, never written over
+a plot, so that no label can overlap another. Lines hold at most ``PLOT_POINTS`` points
+(``decimate``: min/max per bucket).
 """
 
 from __future__ import annotations
 
-import base64
-import io
 import math
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .analysis import SIGNAL_LABEL, Review, surface_series
+from .decimate import PLOT_POINTS, decimate
+from .logs import FlightLog, Series
+from .segments import disagreements, engagement_sources, fault_changes
 
-from .analysis import SIGNAL_LABEL, Review, surface_series  # noqa: E402
-from .logs import FlightLog, Series  # noqa: E402
-from .segments import fault_changes  # noqa: E402
-
-WIDTH_IN, DPI = 12.0, 100  # 1200 px: fits a 1366 px laptop screen beside the page margins
-PANEL_IN = 2.2
-MODE_HUES = ("#d9d9d9", "#c6dbef", "#fdd0a2", "#dadaeb", "#fcbba1", "#c7e9c0")
-ENGAGED_HUE = "#a1d99b"
-LOG_COLORS = ("C0", "C3", "C2", "C1", "C4", "C5", "C6", "C7")
+MODE_HUES = ("#bdbdbd", "#9ecae1", "#fdae6b", "#bcbddc", "#fc9272", "#a1d99b", "#fdd0a2")
+ENGAGED_HUE = "#31a354"
+LOG_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
+PANEL_PX = 170
+EARTH_RADIUS_M = 6371008.8
+DEG = math.degrees(1.0)
 
 
-def png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
-    return base64.b64encode(buf.getvalue()).decode("ascii")
+def _round(a: np.ndarray, digits: int = 6) -> list:
+    """JSON-ready values: 7 significant digits, NaN as null (a gap in the line)."""
+    out = np.asarray(a, float)
+    return [None if not math.isfinite(x) else float(f"{x:.{digits}g}") for x in out.tolist()]
 
 
-def _shade(ax, review: Review, label: bool = False) -> None:
-    modes = {m: i for i, m in enumerate(dict.fromkeys(s.mode for s in review.segments))}
-    for seg in review.segments:
-        hue = ENGAGED_HUE if seg.engaged else MODE_HUES[modes[seg.mode] % len(MODE_HUES)]
-        ax.axvspan(seg.t0, seg.t1, color=hue, alpha=0.35, lw=0, zorder=0)
-        if label:
-            ax.text(seg.t0, 1.0, f" {seg.index}: {seg.label}", transform=ax.get_xaxis_transform(),
-                    fontsize=7, va="bottom", ha="left", clip_on=False)
-    for t, name, value in fault_changes(review.log):
-        ax.axvline(t, color="red", ls="--", lw=1.0, zorder=1)
-        if label:
-            ax.text(t, 0.02, f" {name}={value:g}", color="red", fontsize=7,
-                    transform=ax.get_xaxis_transform())
-
-
-def _line(ax, s: Series | None, label: str, scale: float = 1.0, **kw) -> bool:
+def line(s: Series | None, name: str, scale: float = 1.0, **style) -> dict | None:
     if s is None or s.t.size == 0:
-        return False
-    ax.plot(s.t, s.v * scale, label=label, lw=kw.pop("lw", 1.0), **kw)
-    return True
-
-
-def _panels(review: Review, panels: list) -> str | None:
-    """``panels``: (ylabel, draw(ax) -> bool) each; panels that draw nothing are left out."""
-    drawn = [(y, d) for y, d in panels if d is not None]
-    if not drawn:
         return None
-    fig, axes = plt.subplots(len(drawn), 1, sharex=True,
-                             figsize=(WIDTH_IN, PANEL_IN * len(drawn) + 0.4), squeeze=False)
-    used = 0
-    for i, (ylabel, draw) in enumerate(drawn):
-        ax = axes[i, 0]
-        if draw(ax):
-            used += 1
-        _shade(ax, review, label=(i == 0))
-        ax.set_ylabel(ylabel, fontsize=9)
-        ax.grid(alpha=0.3)
-        ax.ticklabel_format(axis="y", useOffset=False, style="plain")
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8, loc="upper right", ncol=4)
-    axes[-1, 0].set_xlabel("vehicle time (s)")
-    axes[0, 0].set_xlim(review.log.t_start, review.log.t_end)
-    if not used:
-        plt.close(fig)
+    t, v = decimate(s.t, s.v * scale, PLOT_POINTS)
+    trace = {"type": "scatter", "mode": "lines", "name": name, "x": _round(t, 9),
+             "y": _round(v), "line": {"width": 1.2, **style}}
+    return trace
+
+
+def mode_hues(review: Review) -> dict[str, str]:
+    modes = dict.fromkeys(s.mode for s in review.segments)
+    return {m: MODE_HUES[i % len(MODE_HUES)] for i, m in enumerate(modes)}
+
+
+def _shapes(review: Review) -> list[dict]:
+    hues = mode_hues(review)
+    shapes = [{"type": "rect", "xref": "x", "yref": "paper", "x0": s.t0, "x1": s.t1, "y0": 0,
+               "y1": 1, "fillcolor": ENGAGED_HUE if s.engaged else hues[s.mode],
+               "opacity": 0.15, "line": {"width": 0}, "layer": "below"}
+              for s in review.segments]
+    shapes += [{"type": "line", "xref": "x", "yref": "paper", "x0": t, "x1": t, "y0": 0,
+                "y1": 1, "line": {"color": "red", "dash": "dash", "width": 1}}
+               for t, _, _ in fault_changes(review.log)]
+    return shapes
+
+
+def time_figure(review: Review | None, panels: list[tuple[str, list[dict | None]]],
+                x_range: tuple[float, float] | None = None) -> dict | None:
+    """Stacked panels on one time axis; panels without a trace are left out."""
+    panels = [(y, [t for t in traces if t is not None]) for y, traces in panels]
+    panels = [(y, traces) for y, traces in panels if traces]
+    if not panels:
         return None
-    return png(fig)
+    n = len(panels)
+    gap = 0.04
+    height = (1.0 - gap * (n - 1)) / n
+    layout: dict = {"height": PANEL_PX * n + 120, "margin": {"l": 70, "r": 20, "t": 10,
+                                                             "b": 40},
+                    "hovermode": "x unified", "showlegend": True,
+                    "legend": {"orientation": "v", "x": 1.01, "y": 1, "font": {"size": 11}},
+                    "xaxis": {"title": {"text": "vehicle time (s)"}, "rangeslider":
+                              {"visible": True, "thickness": 0.06}, "anchor": "y"}}
+    if x_range is not None:
+        layout["xaxis"]["range"] = list(x_range)
+    data = []
+    for i, (ylabel, traces) in enumerate(panels):
+        top = 1.0 - i * (height + gap)
+        key = "yaxis" if i == 0 else f"yaxis{i + 1}"
+        ref = "y" if i == 0 else f"y{i + 1}"
+        layout[key] = {"title": {"text": ylabel, "font": {"size": 11}},
+                       "domain": [max(top - height, 0.0), top], "anchor": "x"}
+        for tr in traces:
+            tr["yaxis"] = ref
+            tr["xaxis"] = "x"
+            tr.setdefault("legendgroup", ylabel)
+            data.append(tr)
+    if review is not None:
+        layout["shapes"] = _shapes(review)
+    return {"data": data, "layout": layout}
 
 
-def tracking_figures(review: Review) -> dict[str, str]:
+def timeline_figure(review: Review) -> dict:
+    """One row per source of truth: HEARTBEAT / MODE modes, the per-frame engaged flag, the
+    STATUSTEXT announcements, the review's segments, the disagreements and the faults; every
+    bar's name is in its hover."""
     log = review.log
-    g = log.get
-    deg = math.degrees(1.0)
+    hues = mode_hues(review)
+    data: list[dict] = []
 
-    def bank(ax):
-        ok = _line(ax, g("roll"), "bank", deg, color="k")
-        _line(ax, g("bank_ref"), "reference model", deg, color="C0", ls="--")
-        _line(ax, g("bank_cmd"), "command", deg, color="C1", ls=":")
-        if not log.has("bank_cmd"):
-            _line(ax, g("nav_roll"), "autopilot demand", deg, color="C1", ls=":")
-        return ok
+    def bars(row: str, spans: list[tuple[float, float, str, str]]) -> None:
+        if not spans:
+            return
+        data.append({"type": "bar", "orientation": "h", "name": row, "showlegend": False,
+                     "y": [row] * len(spans), "base": [a for a, _, _, _ in spans],
+                     "x": [max(b - a, 1e-3) for a, b, _, _ in spans],
+                     "marker": {"color": [c for _, _, _, c in spans]},
+                     "hovertext": [f"{row}: {text} ({a:.2f}-{b:.2f} s)"
+                                   for a, b, text, _ in spans], "hoverinfo": "text"})
 
-    def slip(ax):
-        ok = _line(ax, g("beta"), "sideslip", deg, color="k")
-        _line(ax, g("beta_ref"), "reference model", deg, color="C0", ls="--")
-        _line(ax, g("beta_cmd"), "command", deg, color="C1", ls=":")
-        return ok
+    modes = log.modes or [(log.t_start, "unknown")]
+    ends = [t for t, _ in modes[1:]] + [log.t_end]
+    source = {"tlog": "HEARTBEAT mode", "bin": "MODE record", "ulog": "vehicle_status"}
+    bars(source.get(log.kind, "mode"), [(t, e, m, hues.get(m, MODE_HUES[0]))
+                                        for (t, m), e in zip(modes, ends, strict=True)])
+    names = {"flag": "engaged flag (per frame)", "text": "STATUSTEXT"}
+    for key, intervals in engagement_sources(log).items():
+        bars(names[key], [(a, b, "engaged", ENGAGED_HUE) for a, b in intervals])
+    bars("segments", [(s.t0, s.t1, f"{s.index}: {s.label}",
+                       ENGAGED_HUE if s.engaged else hues[s.mode]) for s in review.segments])
+    bars("disagreement", [(d["t0_s"], d["t1_s"], d["text"], "#d62728")
+                          for d in disagreements(log)])
+    faults = fault_changes(log)
+    if faults:
+        data.append({"type": "scatter", "mode": "markers", "name": "faults",
+                     "showlegend": False, "y": ["faults"] * len(faults),
+                     "x": [t for t, _, _ in faults],
+                     "marker": {"symbol": "triangle-down", "size": 11, "color": "red"},
+                     "hovertext": [f"{n}={v:g} at {t:.2f} s" for t, n, v in faults],
+                     "hoverinfo": "text"})
+    rows = len({d["y"][0] for d in data})
+    layout = {"height": 60 + 28 * rows, "barmode": "overlay", "hovermode": "closest",
+              "margin": {"l": 170, "r": 20, "t": 10, "b": 30},
+              "xaxis": {"range": [log.t_start, log.t_end], "title": {"text": ""}},
+              "yaxis": {"autorange": "reversed", "type": "category"}}
+    return {"data": data, "layout": layout}
 
-    def airspeed(ax):
-        ok = _line(ax, g("airspeed"), "airspeed", color="k")
-        _line(ax, g("airspeed_cmd"), "command", color="C1", ls=":")
-        return ok
 
-    def altitude(ax):
-        ok = _line(ax, g("altitude"), "altitude", color="k")
-        _line(ax, g("altitude_cmd"), "command", color="C1", ls=":")
-        return ok
-
-    out = {}
-    fig = _panels(review, [("bank (deg)", bank), ("sideslip (deg)", slip)])
-    if fig:
-        out["Bank and sideslip tracking"] = fig
-    fig = _panels(review, [("airspeed (m/s)", airspeed), ("altitude (m)", altitude)])
-    if fig:
-        out["Airspeed and altitude tracking"] = fig
-    return out
+def tracking_figure(review: Review) -> dict | None:
+    log, g = review.log, review.log.get
+    bank = [line(g("roll"), "bank", DEG, color="black"),
+            line(g("bank_ref"), "bank reference model", DEG, dash="dash"),
+            line(g("bank_cmd"), "bank command", DEG, dash="dot")]
+    if not log.has("bank_cmd"):
+        bank.append(line(g("nav_roll"), "autopilot bank demand", DEG, dash="dot"))
+    slip = [line(g("beta"), "sideslip", DEG, color="black"),
+            line(g("beta_ref"), "sideslip reference model", DEG, dash="dash"),
+            line(g("beta_cmd"), "sideslip command", DEG, dash="dot")]
+    speed = [line(g("airspeed"), "airspeed", color="black"),
+             line(g("airspeed_cmd"), "airspeed command", dash="dot")]
+    return time_figure(review, [("bank (deg)", bank), ("sideslip (deg)", slip),
+                                ("airspeed (m/s)", speed)])
 
 
-def actuator_figures(review: Review) -> dict[str, str]:
+def altitude_figure(review: Review) -> dict | None:
+    """The altitude profile, one colour per mode (and the companion's command)."""
+    alt = review.log.get("altitude")
+    if alt is None:
+        return None
+    hues = mode_hues(review)
+    traces: list[dict | None] = []
+    for seg in review.segments:
+        m = seg.mask(alt.t)
+        if m.any():
+            tr = line(Series(alt.t[m], alt.v[m]), seg.mode, color=hues[seg.mode], width=2)
+            tr["legendgroup"] = tr["name"]
+            tr["showlegend"] = seg.mode not in {s.mode for s in review.segments[:seg.index]}
+            traces.append(tr)
+    traces.append(line(review.log.get("altitude_cmd"), "altitude command", color="black",
+                       dash="dot"))
+    return time_figure(review, [("altitude (m)", traces)])
+
+
+def actuator_figure(review: Review) -> dict | None:
     log = review.log
     surfaces = surface_series(log)
-    deg = math.degrees(1.0)
-
-    def lateral(ax):
-        ok = False
-        for name in ("aileron", "rudder", "elevator"):
-            ok |= _line(ax, surfaces.get(name), name)
-        ax.set_ylim(-1.05, 1.05)
-        return ok
-
-    def throttle(ax):
-        ok = _line(ax, surfaces.get("throttle"), "throttle", color="C3")
-        ax.set_ylim(-0.05, 1.05)
-        return ok
-
-    def rates(ax):
-        ok = False
-        for name in ("p", "q", "r"):
-            ok |= _line(ax, log.get(name), SIGNAL_LABEL[name], deg)
-        return ok
-
-    out = {}
-    fig = _panels(review, [("surface (norm.)", lateral), ("throttle", throttle),
-                           ("body rate (deg/s)", rates)])
-    if fig:
-        out["Surfaces and body rates"] = fig
-    return out
+    lateral = [line(surfaces.get(n), n) for n in ("aileron", "elevator", "rudder")]
+    throttle = [line(surfaces.get("throttle"), "throttle")]
+    rates = [line(log.get(n), SIGNAL_LABEL[n], DEG) for n in ("p", "q", "r")]
+    return time_figure(review, [("surface (norm.)", lateral), ("throttle (norm.)", throttle),
+                                ("body rate (deg/s)", rates)])
 
 
-def loop_figure(review: Review) -> dict[str, str]:
+def loop_figure(review: Review) -> dict | None:
     log = review.log
-    if not log.has("nv.loop_us") and log.frame_answered is None:
-        return {}
-
-    def latency(ax):
-        ok = _line(ax, log.get("nv.loop_us"), "loop latency", 1e-3, color="C4")
-        ax.set_ylim(bottom=0.0)
-        return ok
-
-    def frames(ax):
-        t = log.frame_t
-        if t.size < 2:
-            return False
-        dt_ms = np.diff(t) * 1e3
-        ax.plot(t[1:], dt_ms, lw=0.8, color="k", label="ATTITUDE interval")
-        ax.set_ylim(-0.1 * np.median(dt_ms), max(2.0 * np.median(dt_ms), 1.1 * dt_ms.max()))
-        if log.frame_answered is not None:
-            engaged = np.zeros(t.shape, bool)
-            for seg in review.segments:
-                if seg.engaged:
-                    engaged |= seg.mask(t)
-            dropped = engaged & ~log.frame_answered
-            if dropped.any():
-                ax.plot(t[dropped], np.full(dropped.sum(), 0.0), "rv", ms=5,
-                        label="frame without override")
-        return True
-
-    fig = _panels(review, [("latency (ms)", latency if log.has("nv.loop_us") else None),
-                           ("frame interval (ms)", frames)])
-    return {"Loop latency and frames": fig} if fig else {}
+    t = log.frame_t
+    interval = (line(Series(t[1:], np.diff(t) * 1e3), "ATTITUDE interval (ms)", color="black")
+                if t.size > 1 else None)
+    drops = None
+    if log.frame_answered is not None:
+        engaged = np.zeros(t.shape, bool)
+        for seg in review.segments:
+            if seg.engaged:
+                engaged |= seg.mask(t)
+        dropped = engaged & ~log.frame_answered
+        if dropped.any():
+            drops = {"type": "scatter", "mode": "markers", "name": "frame without override",
+                     "x": _round(t[dropped][:PLOT_POINTS], 9),
+                     "y": [0.0] * int(min(dropped.sum(), PLOT_POINTS)),
+                     "marker": {"color": "red", "symbol": "triangle-down", "size": 7}}
+    return time_figure(review, [("latency (ms)", [line(log.get("nv.loop_us"),
+                                                        "loop latency (ms)", 1e-3)]),
+                                ("frame interval (ms)", [interval, drops])])
 
 
-def adaptation_figure(review: Review) -> dict[str, str]:
-    log = review.log
-    g = log.get
-    truth = review.truth
-
-    def weights(ax):
-        return _line(ax, g("W_norm"), "||W||", color="C2")
-
-    def unc(axis: str):
-        def draw(ax):
-            ok = _line(ax, g(f"nv.lat_u{axis}_ad"), "estimate", color="C0")
-            _line(ax, g(f"nv.lat_df_{axis}"), "filtered uncertainty", color="C3", ls="--")
-            return ok
-        return draw if log.has(f"nv.lat_u{axis}_ad") else None
-
-    def effectiveness(ax):
-        ok = _line(ax, g("nv.lat_lam_a"), "aileron (estimated)", color="C0")
-        ok |= _line(ax, g("nv.lat_lam_r"), "rudder (estimated)", color="C1")
-        if truth is not None:
-            for name, fault, color in (("aileron", "SIM_AIL_LOSS", "C0"),
-                                       ("rudder", "SIM_RUD_LOSS", "C1")):
-                s = truth.get(fault)
-                if s is not None and (ok or np.any(s.v != 0)):
-                    ax.plot(s.t, 1.0 - s.v, color=color, ls=":", lw=1.5, label=f"{name} (true)")
-                    ok = True
-        return ok
-
-    has_lambda = log.has("nv.lat_lam_a") or log.has("nv.lat_lam_r") or truth is not None
-    fig = _panels(review, [("weight norm", weights if log.has("W_norm") else None),
-                           ("aileron uncertainty", unc("a")), ("rudder uncertainty", unc("r")),
-                           ("effectiveness", effectiveness if has_lambda else None)])
-    return {"Adaptation": fig} if fig else {}
+def adaptation_figure(review: Review) -> dict | None:
+    g, truth = review.log.get, review.truth
+    eff = [line(g("nv.lat_lam_a"), "aileron effectiveness (estimated)"),
+           line(g("nv.lat_lam_r"), "rudder effectiveness (estimated)")]
+    if truth is not None:
+        for name, fault in (("aileron", "SIM_AIL_LOSS"), ("rudder", "SIM_RUD_LOSS")):
+            s = truth.get(fault)
+            if s is not None and np.any(s.v != 0):
+                eff.append(line(Series(s.t, 1.0 - s.v), f"{name} effectiveness (true)",
+                                dash="dot"))
+    return time_figure(review, [
+        ("weight norm", [line(g("W_norm"), "||W||")]),
+        ("aileron uncertainty", [line(g("nv.lat_ua_ad"), "aileron estimate"),
+                                 line(g("nv.lat_df_a"), "aileron filtered", dash="dash")]),
+        ("rudder uncertainty", [line(g("nv.lat_ur_ad"), "rudder estimate"),
+                                line(g("nv.lat_df_r"), "rudder filtered", dash="dash")]),
+        ("effectiveness", eff)])
 
 
-def truth_figure(review: Review) -> dict[str, str]:
+def truth_figure(review: Review) -> dict | None:
     truth = review.truth
     if truth is None:
-        return {}
-    log = review.log
-    deg = math.degrees(1.0)
-
-    def slip(ax):
-        ok = _line(ax, log.get("beta"), "measured (AOA_SSA)", deg, color="k")
-        _line(ax, truth.get("beta_rad"), "true", deg, color="C3", ls="--")
-        return ok
-
-    def faults(ax):
-        ok = False
-        for name, s in truth.faults.items():
-            if np.any(s.v != 0):
-                ok |= _line(ax, s, name)
-        return ok
-
-    fig = _panels(review, [("sideslip (deg)", slip), ("fault value", faults)])
-    return {"Truth: measured against true, faults in force": fig} if fig else {}
+        return None
+    faults = [line(s, name) for name, s in truth.faults.items() if np.any(s.v != 0)]
+    return time_figure(review, [
+        ("sideslip (deg)", [line(review.log.get("beta"), "sideslip measured", DEG,
+                                 color="black"),
+                            line(truth.get("beta_rad"), "sideslip true", DEG, dash="dash")]),
+        ("fault value", faults)])
 
 
-def spectrum_figure(review: Review, max_segments: int = 6) -> dict[str, str]:
-    items = [(seg, review.spectra.get(seg.index, [])) for seg in review.segments]
-    items = [(seg, sp) for seg, sp in items if sp][:max_segments]
-    if not items:
-        return {}
-    cols = 2 if len(items) > 1 else 1
-    rows = math.ceil(len(items) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(WIDTH_IN, 3.0 * rows), squeeze=False)
-    for ax in axes.ravel()[len(items):]:
-        ax.set_visible(False)
-    for ax, (seg, spectra) in zip(axes.ravel(), items, strict=False):
-        named = 0
-        for sp in spectra:
+def local_track(log: FlightLog) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(t, north m, east m) from the first fix (equirectangular about it: metres-exact over a
+    flight's few km)."""
+    lat, lon = log.get("lat"), log.get("lon")
+    if lat is None or lon is None:
+        return None
+    ok = (np.abs(lat.v) > 1e-9) | (np.abs(lon.at(lat.t)) > 1e-9)  # no fix: 0, 0
+    t, la = lat.t[ok], lat.v[ok]
+    lo = lon.at(t)
+    if t.size < 2:
+        return None
+    k = math.radians(1.0) * EARTH_RADIUS_M
+    north = (la - la[0]) * k
+    east = (lo - lo[0]) * k * math.cos(math.radians(la[0]))
+    return t, north, east
+
+
+def track_figure(review: Review) -> dict | None:
+    track = local_track(review.log)
+    if track is None:
+        return None
+    t, north, east = track
+    hues = mode_hues(review)
+    data, shown = [], set()
+    for seg in review.segments:
+        m = seg.mask(t)
+        if not m.any():
+            continue
+        tt, n = decimate(t[m], north[m], PLOT_POINTS)
+        e = np.interp(tt, t[m], east[m])
+        data.append({"type": "scatter", "mode": "lines", "name": seg.mode,
+                     "legendgroup": seg.mode, "showlegend": seg.mode not in shown,
+                     "x": _round(e), "y": _round(n), "text": [f"{x:.1f} s" for x in tt],
+                     "hovertemplate": "east %{x:.1f} m, north %{y:.1f} m, t %{text}",
+                     "line": {"color": hues[seg.mode], "width": 2.5}})
+        shown.add(seg.mode)
+    data.append({"type": "scatter", "mode": "markers", "name": "first fix", "x": [0.0],
+                 "y": [0.0], "marker": {"symbol": "circle-open", "size": 10,
+                                        "color": "black"}})
+    layout = {"height": 520, "margin": {"l": 70, "r": 20, "t": 10, "b": 50},
+              "xaxis": {"title": {"text": "east (m)"}, "scaleanchor": "y"},
+              "yaxis": {"title": {"text": "north (m)"}}, "hovermode": "closest"}
+    return {"data": data, "layout": layout}
+
+
+def spectrum_figure(review: Review, max_segments: int = 6) -> dict | None:
+    data = []
+    for seg in review.segments[:max_segments]:
+        for sp in review.spectra.get(seg.index, []):
             top = float(np.max(sp.psd)) or 1.0
-            line, = ax.semilogy(sp.f_hz, sp.psd / top, lw=0.9,
-                                label=SIGNAL_LABEL.get(sp.name, sp.name))
-            if sp.oscillating:
-                ax.annotate(f"{SIGNAL_LABEL.get(sp.name, sp.name)} {sp.peak_hz:.1f} Hz",
-                            (sp.peak_hz, 1.0), color=line.get_color(), fontsize=8,
-                            xytext=(4, -12 - 11 * named), textcoords="offset points")
-                named += 1
-        ax.set_ylim(1e-8, 3.0)  # eight decades below each signal's own peak
-        ax.set_title(f"segment {seg.index}: {seg.label}", fontsize=9)
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("PSD / max")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, ncol=3, loc="lower left")
-    fig.tight_layout()
-    return {"Spectra of surfaces and body rates (per segment)": png(fig)}
+            keep = sp.f_hz > 0
+            data.append({"type": "scatter", "mode": "lines", "x": _round(sp.f_hz[keep]),
+                         "y": _round(sp.psd[keep] / top),
+                         "name": f"{seg.index}: {SIGNAL_LABEL.get(sp.name, sp.name)}"
+                                 + (f" ({sp.peak_hz:.1f} Hz)" if sp.oscillating else ""),
+                         "legendgroup": str(seg.index), "line": {"width": 1}})
+    if not data:
+        return None
+    layout = {"height": 420, "margin": {"l": 70, "r": 20, "t": 10, "b": 50},
+              "xaxis": {"title": {"text": "frequency (Hz)"}},
+              "yaxis": {"title": {"text": "PSD / max"}, "type": "log",
+                        "range": [-8, 0.5]}, "hovermode": "closest"}
+    return {"data": data, "layout": layout}
 
 
-def review_figures(review: Review) -> dict[str, str]:
-    out: dict[str, str] = {}
-    for make in (tracking_figures, actuator_figures, loop_figure, adaptation_figure,
-                 truth_figure, spectrum_figure):
-        out.update(make(review))
+def review_figures(review: Review) -> list[tuple[str, dict, bool]]:
+    """(title, figure, on the linked time axis) of one log, in page order."""
+    out = [("Segments and sources of truth", timeline_figure(review), True)]
+    for title, make, linked in (("Tracking", tracking_figure, True),
+                                ("Altitude profile", altitude_figure, True),
+                                ("Surfaces and body rates", actuator_figure, True),
+                                ("Loop latency and frames", loop_figure, True),
+                                ("Adaptation", adaptation_figure, True),
+                                ("Truth: measured against true, faults in force",
+                                 truth_figure, True),
+                                ("Track (north/east from the first fix)", track_figure, False),
+                                ("Spectra of surfaces and body rates (per segment)",
+                                 spectrum_figure, False)):
+        fig = make(review)
+        if fig is not None:
+            out.append((title, fig, linked))
     return out
 
 
-# --- several logs ---------------------------------------------------------------------------
-
-def comparison_figure(reviews: list[Review], names: list[str]) -> dict[str, str]:
+def comparison_figure(reviews: list[Review], names: list[str]) -> dict | None:
     """Overlaid bank error, bank, airspeed, altitude and aileron of every log."""
-    deg = math.degrees(1.0)
-    panels = []
 
     def bank_error(log: FlightLog) -> Series | None:
         roll = log.get("roll")
         ref = log.get("bank_ref") or log.get("bank_cmd") or log.get("nav_roll")
-        return None if ref is None else Series(roll.t, (roll.v - ref.at(roll.t)) * deg)
+        return None if ref is None else Series(roll.t, (roll.v - ref.at(roll.t)) * DEG)
 
-    panels = [("bank error (deg)", bank_error),
-              ("bank (deg)", lambda log: _scaled(log.get("roll"), deg)),
-              ("airspeed (m/s)", lambda log: log.get("airspeed")),
-              ("altitude (m)", lambda log: log.get("altitude")),
-              ("aileron (norm.)", lambda log: surface_series(log).get("aileron"))]
-    fig, axes = plt.subplots(len(panels), 1, sharex=True,
-                             figsize=(WIDTH_IN, PANEL_IN * len(panels) + 0.4), squeeze=False)
-    for ax, (ylabel, pick) in zip(axes[:, 0], panels, strict=True):
+    picks = [("bank error (deg)", bank_error),
+             ("bank (deg)", lambda log: _scaled(log.get("roll"), DEG)),
+             ("airspeed (m/s)", lambda log: log.get("airspeed")),
+             ("altitude (m)", lambda log: log.get("altitude")),
+             ("aileron (norm.)", lambda log: surface_series(log).get("aileron"))]
+    panels = []
+    for ylabel, pick in picks:
+        traces = []
         for i, (review, name) in enumerate(zip(reviews, names, strict=True)):
-            s = pick(review.log)
-            if s is not None:
-                ax.plot(s.t, s.v, lw=1.0, color=LOG_COLORS[i % len(LOG_COLORS)], label=name)
-            for t, _, _ in fault_changes(review.log):
-                ax.axvline(t, color=LOG_COLORS[i % len(LOG_COLORS)], ls="--", lw=0.8)
-        ax.set_ylabel(ylabel, fontsize=9)
-        ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8, loc="upper right")
-    axes[-1, 0].set_xlabel("vehicle time (s)")
-    return {"Overlay of all logs": png(fig)}
+            tr = line(pick(review.log), f"{name}", color=LOG_COLORS[i % len(LOG_COLORS)])
+            if tr is not None:
+                tr["legendgroup"] = name
+                tr["showlegend"] = not panels
+            traces.append(tr)
+        panels.append((ylabel, traces))
+    return time_figure(None, panels)
 
 
 def _scaled(s: Series | None, k: float) -> Series | None:

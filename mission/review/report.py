@@ -1,17 +1,27 @@
-"""One self-contained HTML page (inline CSS, figures as base64 PNG, no network resource) and
-``results.json``; both written under temporary names and renamed at the very end, so a failed
-review never leaves a half-written report or destroys the previous one."""
+"""One self-contained HTML page and ``results.json``; both written under temporary names and
+renamed at the very end, so a failed review never leaves a half-written report or destroys the
+previous one.
+
+The page holds plotly.js itself (inlined, ~4.7 MB: it works offline and loads nothing from the
+network), the figures as JSON, the parameter table and the message browser (both filtered by a
+search box; a click on a field plots it), and a script linking the time axes of every time
+figure of one log: a zoom or pan on one sets the same range on the others.
+"""
 
 from __future__ import annotations
 
 import html
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
 
 from .analysis import Review
-from .plots import comparison_figure, review_figures
+from .decimate import BROWSER_POINTS, PLOT_POINTS
+from .flags import segment_flags
+from .plots import _round, comparison_figure, review_figures
+from .segments import disagreements
 
 CSS = """
 body{font:14px/1.4 system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1300px;
@@ -26,6 +36,62 @@ img{max-width:100%;height:auto;display:block;margin:6px 0 16px;border:1px solid 
 .warn{color:#a40000}.note{color:#555;font-size:12.5px}
 .sw{display:inline-block;width:12px;height:12px;border:1px solid #999;vertical-align:middle}
 nav a{margin-right:12px}
+.plot{width:100%;margin:4px 0 14px}
+input.search{font-size:13px;padding:3px 6px;width:320px;margin:4px 0}
+.scroll{max-height:420px;overflow-y:auto;border:1px solid #eee}
+button.field{font-size:11px;margin:1px;padding:0 4px;cursor:pointer}
+button.field.on{background:#1f77b4;color:#fff}
+tr.differs td{background:#fff3cd}
+"""
+
+SCRIPT = """
+(function(){
+function figs(){return Array.from(document.querySelectorAll('div.plot[data-fig]'));}
+figs().forEach(function(div){
+  var spec=JSON.parse(document.getElementById(div.dataset.fig).textContent);
+  Plotly.newPlot(div,spec.data,spec.layout,{responsive:true,displaylogo:false});
+});
+var busy=false;
+function linked(div){return figs().filter(function(d){
+  return d!==div&&d.dataset.group&&d.dataset.group===div.dataset.group;});}
+figs().forEach(function(div){
+  if(!div.dataset.group)return;
+  div.on('plotly_relayout',function(ev){
+    if(busy)return;
+    var upd=null;
+    if(ev['xaxis.range[0]']!==undefined)upd={'xaxis.range':[ev['xaxis.range[0]'],ev['xaxis.range[1]']]};
+    else if(ev['xaxis.range'])upd={'xaxis.range':ev['xaxis.range'].slice()};
+    else if(ev['xaxis.autorange'])upd={'xaxis.autorange':true};
+    if(!upd)return;
+    busy=true;
+    Promise.all(linked(div).map(function(d){return Plotly.relayout(d,upd);}))
+      .then(function(){busy=false;},function(){busy=false;});
+  });
+});
+document.querySelectorAll('input.search').forEach(function(box){
+  box.addEventListener('input',function(){
+    var q=box.value.toLowerCase();
+    document.querySelectorAll('#'+box.dataset.table+' tr.row').forEach(function(tr){
+      tr.style.display=tr.textContent.toLowerCase().indexOf(q)>=0?'':'none';});
+  });
+});
+document.querySelectorAll('button.field').forEach(function(b){
+  b.addEventListener('click',function(){
+    var div=document.getElementById(b.dataset.plot);
+    var data=JSON.parse(document.getElementById(b.dataset.src).textContent);
+    var name=b.dataset.msg+'.'+b.dataset.field;
+    var xy=data[b.dataset.msg][b.dataset.field];
+    var idx=(div.data||[]).findIndex(function(t){return t.name===name;});
+    if(idx>=0){Plotly.deleteTraces(div,idx);b.classList.remove('on');return;}
+    b.classList.add('on');
+    var tr={type:'scatter',mode:'lines',name:name,x:xy[0],y:xy[1],line:{width:1.2}};
+    if(!div.data){Plotly.newPlot(div,[tr],{height:360,hovermode:'x unified',
+      margin:{l:70,r:20,t:10,b:40},xaxis:{title:{text:'vehicle time (s)'}}},
+      {responsive:true,displaylogo:false});}
+    else{Plotly.addTraces(div,tr);}
+  });
+});
+})();
 """
 
 
@@ -142,36 +208,127 @@ def _segment_tables(review: Review) -> str:
 
 
 def _legend() -> str:
-    return ("<p class='note'>Shading: <span class='sw' style='background:#a1d99b'></span> "
-            "companion engaged, <span class='sw' style='background:#d9d9d9'></span> "
-            "<span class='sw' style='background:#c6dbef'></span> autopilot (one hue per mode); "
-            "red dashed lines: faults injected by the plant.</p>")
+    return ("<p class='note'>Shading: <span class='sw' style='background:#31a354;opacity:.4'>"
+            "</span> companion engaged, other hues: autopilot, one per mode; red dashed "
+            "lines: faults injected by the plant. Drag to zoom, double-click to reset: the "
+            "time axes of this log's figures follow each other. Lines show at most "
+            f"{PLOT_POINTS} points (minimum and maximum per bucket); the metrics use every "
+            "sample.</p>")
 
 
-def log_section(review: Review, anchor: str, figures: dict[str, str]) -> str:
+class _Figures:
+    """Figure JSON blocks and their divs, numbered across the page."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def div(self, fig: dict, group: str | None) -> str:
+        self.n += 1
+        fid = f"fig{self.n}"
+        data = json.dumps(fig, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+        grp = f" data-group='{group}'" if group else ""
+        return (f"<div class='plot' id='{fid}-div' data-fig='{fid}'{grp}></div>"
+                f"<script type='application/json' id='{fid}'>{data}</script>")
+
+
+def _search(table_id: str, what: str) -> str:
+    return (f"<input class='search' type='search' data-table='{table_id}' "
+            f"placeholder='search {what}' aria-label='search {what}'>")
+
+
+def parameter_section(review: Review, anchor: str) -> str:
+    log = review.log
+    if not log.params:
+        return "<h3>Parameters</h3><p class='note'>The log holds no parameters.</p>"
+    defaults = log.param_defaults
+    rows = []
+    differ = 0
+    for name in sorted(log.params):
+        value = log.params[name]
+        default = defaults.get(name)
+        d = default is not None and not math.isclose(value, default, rel_tol=1e-6,
+                                                     abs_tol=1e-9)
+        differ += d
+        rows.append(f"<tr class='row{' differs' if d else ''}'><td class='l'>"
+                    f"{html.escape(name)}</td><td>{value:.7g}</td><td>"
+                    f"{'–' if default is None else f'{default:.7g}'}</td>"
+                    f"<td class='l'>{'differs' if d else ''}</td></tr>")
+    note = (f"{differ} of {len(defaults)} parameters with a logged default differ from it "
+            "(highlighted)." if defaults else
+            "This log holds no defaults (ArduPilot logs PARM.Default from 4.3; PX4 when "
+            "SDLOG_PROFILE asks for them): differences cannot be shown.")
+    tid = f"{anchor}-params"
+    return (f"<h3>Parameters ({len(log.params)})</h3><p class='note'>{note}</p>"
+            + _search(tid, "parameters") + f"<div class='scroll'><table id='{tid}'>"
+            "<tr><th class='l'>name</th><th>value</th><th>default</th><th class='l'></th>"
+            "</tr>" + "".join(rows) + "</table></div>")
+
+
+def browser_section(review: Review, anchor: str) -> str:
+    """Every message type with its count and rate; its numeric fields as buttons plotting
+    them (from at most BROWSER_POINTS kept samples per field)."""
+    log = review.log
+    duration = max(log.t_end - log.t_start, 1e-9)
+    tid, pid, sid = f"{anchor}-msgs", f"{anchor}-msgplot", f"{anchor}-msgdata"
+    data = {}
+    rows = []
+    for name in sorted(log.counts):
+        count = log.counts[name]
+        fields = log.messages.get(name, {})
+        data[name] = {f: [_round(s.t, 9), _round(s.v)] for f, s in fields.items()}
+        buttons = "".join(
+            f"<button class='field' data-plot='{pid}' data-src='{sid}' "
+            f"data-msg='{html.escape(name)}' data-field='{html.escape(f)}'>"
+            f"{html.escape(f)}</button>" for f in fields)
+        rows.append(f"<tr class='row'><td class='l'>{html.escape(name)}</td><td>{count}</td>"
+                    f"<td>{count / duration:.3g}</td><td class='l'>{buttons}</td></tr>")
+    blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    return (f"<h3>Messages ({len(log.counts)} types)</h3><p class='note'>Click a field to "
+            f"plot it below (again to remove it); each field keeps at most {BROWSER_POINTS} "
+            "samples, evenly spread, for this view.</p>" + _search(tid, "messages and fields")
+            + f"<div class='scroll'><table id='{tid}'><tr><th class='l'>message</th>"
+            "<th>count</th><th>rate (Hz)</th><th class='l'>fields</th></tr>" + "".join(rows)
+            + f"</table></div><div class='plot' id='{pid}'></div>"
+            f"<script type='application/json' id='{sid}'>{blob}</script>")
+
+
+def all_warnings(review: Review) -> list[str]:
+    """The log's own warnings (cut, garbage), the disagreements between the sources of truth
+    and the segments out of the design's bounds."""
+    out = list(review.log.warnings)
+    out += [f"{d['t0_s']:.2f}-{d['t1_s']:.2f} s: {d['text']}"
+            for d in disagreements(review.log)]
+    return out + segment_flags(review.metrics)
+
+
+def log_section(review: Review, anchor: str, name: str, figures: _Figures) -> str:
     log = review.log
     f = review.flight
-    parts = [f"<h2 id='{anchor}'>{html.escape(log.path.name)}</h2>",
+    parts = [f"<h2 id='{anchor}'>{html.escape(name)}</h2>",
              f"<p class='note'>{html.escape(str(log.path))} — {log.kind}"
              f"{', ' + html.escape(log.vehicle) if log.vehicle else ''}, "
              f"{f['duration_s']:.1f} s of vehicle time, {sum(log.counts.values())} messages, "
              f"{len(review.segments)} segments, engaged {f['engaged_s']:.1f} s"
              f"{', truth ' + html.escape(str(review.truth.path)) if review.truth else ''}</p>"]
-    parts += [f"<p class='warn'>{html.escape(w)}</p>" for w in log.warnings]
+    parts += [f"<p class='warn'>{html.escape(w)}</p>" for w in all_warnings(review)]
     parts.append("<h3>Flight (mission.metrics)</h3>" + _table(
         ["bank RMS before fault (deg)", "after fault (deg)", "sideslip peak (deg)",
          "alt. excursion in airspeed step (m)", "airspeed excursion in altitude step (m/s)",
-         "fault at (s)"],
+         "fault at (s)", "windows from"],
         [[f["bank_rms_before_deg"], f["bank_rms_after_deg"], f["sideslip_peak_deg"],
-          f["alt_excursion_m"], f["airspeed_excursion_mps"], f["fault_t_s"]]], left=0))
-    events = [[f"{e.t_s:.2f}", e.kind, e.text] for e in log.events][:60]
-    if events:
-        parts.append("<h3>Events</h3>" + _table(["t (s)", "kind", "text"], events, left=3))
-    parts.append(_segment_tables(review))
+          f["alt_excursion_m"], f["airspeed_excursion_mps"], f["fault_t_s"],
+          f["windows_from"]]], left=0))
     parts.append(_legend())
-    for title, data in figures.items():
-        parts.append(f"<h3>{html.escape(title)}</h3><img alt='{html.escape(title)}' "
-                     f"src='data:image/png;base64,{data}'>")
+    for title, fig, linked in review_figures(review):
+        parts.append(f"<h3>{html.escape(title)}</h3>" + figures.div(fig, anchor if linked
+                                                                     else None))
+    events = [[f"{e.t_s:.2f}", e.kind, e.text] for e in log.events][:200]
+    if events:
+        parts.append("<h3>Events</h3><div class='scroll'>"
+                     + _table(["t (s)", "kind", "text"], events, left=3) + "</div>")
+    parts.append(_segment_tables(review))
+    parts.append(parameter_section(review, anchor))
+    parts.append(browser_section(review, anchor))
     return "\n".join(parts)
 
 
@@ -185,11 +342,8 @@ COMPARE_ROWS = [
 ]
 
 
-def _compare_value(summary: dict, path: str):
-    return _get(summary, path)
-
-
-def comparison_section(reviews: list[Review], names: list[str], summaries: list[dict]) -> str:
+def comparison_section(reviews: list[Review], names: list[str], summaries: list[dict],
+                       figures: _Figures) -> str:
     rows = [[label] + [_get(s, path) for s in summaries] for label, path in COMPARE_ROWS]
     for scope in ("all", "engaged"):
         for label, key in (("bank RMS (deg)", "bank_rms_deg"),
@@ -210,9 +364,9 @@ def comparison_section(reviews: list[Review], names: list[str], summaries: list[
              "<p class='note'>RMS values over several segments are combined as the RMS over "
              "their time; a dash: the log holds no such data.</p>",
              _table(["metric"] + names, rows)]
-    for title, data in comparison_figure(reviews, names).items():
-        parts.append(f"<h3>{html.escape(title)}</h3><img alt='{html.escape(title)}' "
-                     f"src='data:image/png;base64,{data}'>")
+    fig = comparison_figure(reviews, names)
+    if fig is not None:
+        parts.append("<h3>Overlay of all logs</h3>" + figures.div(fig, "compare"))
     return "\n".join(parts)
 
 
@@ -252,7 +406,9 @@ def scope_summary(review: Review, engaged_only: bool) -> dict:
 
 
 def _names(reviews: list[Review]) -> list[str]:
-    names = [r.log.path.name for r in reviews]
+    """The run's label (folder / law from its results.json, else the file name), numbered
+    when two are the same."""
+    names = [r.run.label if r.run else r.log.path.name for r in reviews]
     if len(set(names)) < len(names):
         names = [f"{i + 1}: {n}" for i, n in enumerate(names)]
     return names
@@ -260,33 +416,40 @@ def _names(reviews: list[Review]) -> list[str]:
 
 def render(reviews: list[Review]) -> tuple[str, dict]:
     """The page and the JSON document for one or several reviewed logs."""
+    from plotly.offline import get_plotlyjs
+
     names = _names(reviews)
-    results = {"logs": []}
+    figures = _Figures()
+    results: dict = {"logs": []}
     sections = []
     for i, (review, name) in enumerate(zip(reviews, names, strict=True)):
-        figures = review_figures(review)
-        sections.append(log_section(review, f"log{i}", figures))
+        sections.append(log_section(review, f"log{i}", name, figures))
         results["logs"].append({
             "name": name, "path": str(review.log.path), "kind": review.log.kind,
-            "vehicle": review.log.vehicle, "truth": str(review.truth.path) if review.truth
-            else None, "warnings": review.log.warnings, "messages": review.log.counts,
+            "vehicle": review.log.vehicle, "law": review.run.law if review.run else None,
+            "truth": str(review.truth.path) if review.truth else None,
+            "warnings": all_warnings(review), "messages": review.log.counts,
             "flight": review.flight,
+            "disagreements": disagreements(review.log),
+            "parameters": len(review.log.params),
             "summary": {"all": scope_summary(review, False),
                         "engaged": scope_summary(review, True)},
             "events": [{"t_s": round(e.t_s, 6), "kind": e.kind, "text": e.text}
                        for e in review.log.events],
-            "segments": review.metrics, "figures": list(figures)})
+            "segments": review.metrics,
+            "figures": [title for title, _, _ in review_figures(review)]})
     nav = "".join(f"<a href='#log{i}'>{html.escape(n)}</a>" for i, n in enumerate(names))
     if len(reviews) > 1:
-        sections.insert(0, comparison_section(reviews, names, results["logs"]))
+        sections.insert(0, comparison_section(reviews, names, results["logs"], figures))
         nav = "<a href='#compare'>comparison</a>" + nav
         results["comparison"] = {"names": names}
     title = "Flight review: " + ", ".join(names)
     page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             f"<meta name='viewport' content='width=device-width,initial-scale=1'>"
-            f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>"
+            f"<title>{html.escape(title)}</title><style>{CSS}</style>"
+            f"<script>{get_plotlyjs()}</script></head><body>"
             f"<h1>{html.escape(title)}</h1><nav>{nav}</nav>" + "\n".join(sections)
-            + "</body></html>")
+            + f"<script>{SCRIPT}</script></body></html>")
     return page, results
 
 

@@ -1,11 +1,15 @@
 """The flight cut into segments, as PX4 Flight Review and MAVExplorer shade them.
 
 A new segment starts at every flight-mode change (HEARTBEAT custom_mode or DataFlash MODE, by
-ArduPilot's mode names), arming change, companion engage or disengage (STATUSTEXT
-"companion: ENGAGED" / "companion: DISENGAGED: <reason>"; without those texts, the runs of the
-companion's ``engaged`` NAMED_VALUE_FLOAT) and fault injection announced by the plant
-(STATUSTEXT "SIM fault NAME=VALUE"). Cutting at faults is a decision of this review: it puts the
-before and after of a fault in two rows of the table, which is what an adaptive law is judged by.
+ArduPilot's mode names), arming change, companion engage or disengage and fault injection
+announced by the plant (STATUSTEXT "SIM fault NAME=VALUE"). Cutting at faults is a decision of
+this review: it puts the before and after of a fault in two rows of the table, which is what an
+adaptive law is judged by.
+
+Engagement has two sources of truth: the companion's per-frame ``engaged`` NAMED_VALUE_FLOAT
+(what it did, frame by frame) and its STATUSTEXT "companion: ENGAGED" / "companion: DISENGAGED:
+<reason>" (what it announced; a text can be lost on a link). Segments follow the flag where the
+log has it, the texts otherwise, and every stretch where the two disagree is reported.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ from .logs import FlightLog
 ENGAGED_TEXT = "companion: ENGAGED"
 DISENGAGED_PREFIX = "companion: DISENGAGED"
 FAULT_RE = re.compile(r"SIM fault (\w+)=([-+0-9.eE]+|nan|inf)")
-ENGAGED_GAP_S = 0.5  # without STATUSTEXT: a pause this long in `engaged` ends an engagement
+ENGAGED_GAP_S = 0.5  # a pause this long in the published `engaged` ends an engagement
+DISAGREE_MIN_S = 0.2  # shorter differences between sources are the frame a text lands in
 
 
 @dataclass
@@ -60,22 +65,97 @@ def _state_at(changes: list[tuple[float, object]], t: float, default: object) ->
     return value
 
 
-def engagement_changes(log: FlightLog) -> tuple[list[tuple[float, bool]], list[tuple[float, str]]]:
-    """(t, engaged) at each change and (t, text) of the announcements."""
-    texts = [(e.t_s, e.text) for e in log.events if e.kind == "text"
-             and (e.text == ENGAGED_TEXT or e.text.startswith(DISENGAGED_PREFIX))]
-    if texts:
-        return [(t, text == ENGAGED_TEXT) for t, text in texts], texts
+def _flag_intervals(log: FlightLog) -> list[tuple[float, float]] | None:
+    """Runs of the companion's per-frame ``engaged`` > 0.5; a pause of ENGAGED_GAP_S in its
+    publication ends a run (it publishes only while running). None without the flag."""
     flag = log.get("nv.engaged")
     if flag is None:
-        return [], []
+        return None
+    t, on = flag.t, flag.v > 0.5
+    out: list[tuple[float, float]] = []
+    start = None
+    for i in range(t.size):
+        if on[i] and start is None:
+            start = float(t[i])
+        gap = i + 1 < t.size and t[i + 1] - t[i] > ENGAGED_GAP_S
+        if start is not None and (not on[i] or gap or i + 1 == t.size):
+            end = float(t[i]) if not on[i] else float(t[i]) + 1e-3
+            out.append((start, end))
+            start = None
+    return out
+
+
+def _text_intervals(log: FlightLog) -> list[tuple[float, float]] | None:
+    """ENGAGED .. DISENGAGED announcements (STATUSTEXT); None without any."""
+    texts = [(e.t_s, e.text == ENGAGED_TEXT) for e in log.events if e.kind == "text"
+             and (e.text == ENGAGED_TEXT or e.text.startswith(DISENGAGED_PREFIX))]
+    if not texts:
+        return None
+    out: list[tuple[float, float]] = []
+    start = None
+    for t, on in texts:
+        if on and start is None:
+            start = t
+        elif not on and start is not None:
+            out.append((start, t))
+            start = None
+    if start is not None:
+        out.append((start, log.t_end + 1e-3))
+    return out
+
+
+def engagement_sources(log: FlightLog) -> dict[str, list[tuple[float, float]]]:
+    """Engaged intervals by each source of truth the log holds: "flag" (the per-frame
+    ``engaged``) and "text" (STATUSTEXT)."""
+    out = {}
+    for name, intervals in (("flag", _flag_intervals(log)), ("text", _text_intervals(log))):
+        if intervals is not None:
+            out[name] = intervals
+    return out
+
+
+def _covered(intervals: list[tuple[float, float]], t: np.ndarray) -> np.ndarray:
+    on = np.zeros(t.shape, bool)
+    for t0, t1 in intervals:
+        on |= (t >= t0) & (t < t1)
+    return on
+
+
+def disagreements(log: FlightLog, min_s: float = DISAGREE_MIN_S) -> list[dict]:
+    """Where the engagement sources disagree for at least ``min_s`` (on the frames)."""
+    src = engagement_sources(log)
+    if len(src) < 2:
+        return []
+    t = log.frame_t
+    flag, text = _covered(src["flag"], t), _covered(src["text"], t)
+    diff = flag != text
+    out = []
+    i = 0
+    while i < t.size:
+        if not diff[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < t.size and diff[j + 1] and flag[j + 1] == flag[i]:
+            j += 1
+        t0, t1 = float(t[i]), float(t[j + 1]) if j + 1 < t.size else float(t[j])
+        if t1 - t0 >= min_s:
+            says = ("STATUSTEXT says engaged, the per-frame engaged flag says not" if text[i]
+                    else "the per-frame engaged flag says engaged, STATUSTEXT says not")
+            out.append({"t0_s": round(t0, 3), "t1_s": round(t1, 3), "text": says})
+        i = j + 1
+    return out
+
+
+def engagement_changes(log: FlightLog) -> list[tuple[float, bool]]:
+    """(t, engaged) at each change: the per-frame flag where the log has it (what the
+    companion did), else the STATUSTEXT announcements."""
+    src = engagement_sources(log)
+    intervals = src.get("flag", src.get("text", []))
     changes: list[tuple[float, bool]] = []
-    t = flag.t
-    starts = np.flatnonzero(np.append(True, np.diff(t) > ENGAGED_GAP_S))
-    for i, s in enumerate(starts):
-        end = starts[i + 1] - 1 if i + 1 < len(starts) else t.size - 1
-        changes += [(float(t[s]), True), (float(t[end]) + 1e-3, False)]
-    return changes, [(tc, "engaged" if on else "disengaged") for tc, on in changes]
+    for t0, t1 in intervals:
+        changes += [(t0, True), (t1, False)]
+    return changes
 
 
 def fault_changes(log: FlightLog) -> list[tuple[float, str, float]]:
@@ -90,7 +170,7 @@ def fault_changes(log: FlightLog) -> list[tuple[float, str, float]]:
 def segment_flight(log: FlightLog) -> list[Segment]:
     """Segments covering [first frame, last frame], in time order."""
     t_start, t_end = log.t_start, log.t_end
-    engaged, _ = engagement_changes(log)
+    engaged = engagement_changes(log)
     faults = fault_changes(log)
     cuts: dict[float, str] = {}
     for t, name in log.modes[1:]:
