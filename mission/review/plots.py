@@ -24,6 +24,9 @@ MODE_HUES = ("#bdbdbd", "#9ecae1", "#fdae6b", "#bcbddc", "#fc9272", "#a1d99b", "
 ENGAGED_HUE = "#31a354"
 LOG_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2")
 PANEL_PX = 170
+MARGIN = {"l": 170, "r": 210, "t": 10, "b": 40}
+"""One plot area width for every time figure (legend in the right margin), so that linked
+figures line up."""
 EARTH_RADIUS_M = 6371008.8
 DEG = math.degrees(1.0)
 
@@ -70,12 +73,13 @@ def time_figure(review: Review | None, panels: list[tuple[str, list[dict | None]
     n = len(panels)
     gap = 0.04
     height = (1.0 - gap * (n - 1)) / n
-    layout: dict = {"height": PANEL_PX * n + 120, "margin": {"l": 70, "r": 20, "t": 10,
-                                                             "b": 40},
+    layout: dict = {"height": PANEL_PX * n + 120, "margin": MARGIN,
                     "hovermode": "x unified", "showlegend": True,
-                    "legend": {"orientation": "v", "x": 1.01, "y": 1, "font": {"size": 11}},
+                    "legend": {"orientation": "v", "x": 1.01, "xanchor": "left", "y": 1,
+                               "font": {"size": 11}},
                     "xaxis": {"title": {"text": "vehicle time (s)"}, "rangeslider":
-                              {"visible": True, "thickness": 0.06}, "anchor": "y"}}
+                              {"visible": True, "thickness": 0.06},
+                              "anchor": "y" if n == 1 else f"y{n}"}}
     if x_range is not None:
         layout["xaxis"]["range"] = list(x_range)
     data = []
@@ -135,7 +139,7 @@ def timeline_figure(review: Review) -> dict:
                      "hoverinfo": "text"})
     rows = len({d["y"][0] for d in data})
     layout = {"height": 60 + 28 * rows, "barmode": "overlay", "hovermode": "closest",
-              "margin": {"l": 170, "r": 20, "t": 10, "b": 30},
+              "margin": {**MARGIN, "b": 30}, "showlegend": False,
               "xaxis": {"range": [log.t_start, log.t_end], "title": {"text": ""}},
               "yaxis": {"autorange": "reversed", "type": "category"}}
     return {"data": data, "layout": layout}

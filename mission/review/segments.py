@@ -72,6 +72,13 @@ def _flag_intervals(log: FlightLog) -> list[tuple[float, float]] | None:
     if flag is None:
         return None
     t, on = flag.t, flag.v > 0.5
+    frames = log.frame_t
+
+    def after(x: float) -> float:
+        """The frame after an engaged one: where that engagement ends."""
+        i = int(np.searchsorted(frames, x, side="right"))
+        return float(frames[i]) if i < frames.size else x + 1e-3
+
     out: list[tuple[float, float]] = []
     start = None
     for i in range(t.size):
@@ -79,8 +86,7 @@ def _flag_intervals(log: FlightLog) -> list[tuple[float, float]] | None:
             start = float(t[i])
         gap = i + 1 < t.size and t[i + 1] - t[i] > ENGAGED_GAP_S
         if start is not None and (not on[i] or gap or i + 1 == t.size):
-            end = float(t[i]) if not on[i] else float(t[i]) + 1e-3
-            out.append((start, end))
+            out.append((start, float(t[i]) if not on[i] else after(float(t[i]))))
             start = None
     return out
 

@@ -14,8 +14,9 @@ import numpy as np
 from . import ReviewError
 from .logs import Series
 
-REQUIRED = ("t_s", "roll_rad", "beta_rad", "airspeed_cas_mps")
-"""The columns the truth comparison reads (``plant-bridge --truth-log`` writes them all)."""
+COMPARED = ("roll_rad", "beta_rad", "airspeed_cas_mps")
+"""The true states the comparison reads (``plant-bridge --truth-log`` writes them all); a
+truth log needs ``t_s`` and at least one of them or a fault column (``SIM_*``)."""
 
 
 @dataclass
@@ -51,11 +52,11 @@ def read_truth(path: str | Path) -> TruthLog:
         raise ReviewError(f"{path}: {exc.strerror or exc}") from None
     except (csv.Error, UnicodeDecodeError) as exc:
         raise ReviewError(f"{path}: not a CSV truth log ({exc})") from None
-    missing = [c for c in REQUIRED if c not in fields]
-    if missing:
+    usable = [c for c in fields if c in COMPARED or c.startswith("SIM_")]
+    if "t_s" not in fields or not usable:
         shown = ", ".join(fields[:8]) + (", ..." if len(fields) > 8 else "") or "none"
-        raise ReviewError(f"{path}: not a plant-bridge truth log: no {', '.join(missing)} "
-                          f"column (it has {shown})")
+        raise ReviewError(f"{path}: not a plant-bridge truth log: it needs t_s and one of "
+                          f"{', '.join(COMPARED)} or SIM_* (it has {shown})")
     rows = [r for r in rows if all(r.get(f) not in (None, "") for f in fields)]  # cut last row
     if not rows:
         raise ReviewError(f"{path}: truth log has no complete rows")

@@ -7,8 +7,8 @@ import argparse
 import os
 import shutil
 import struct
-import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -47,18 +47,6 @@ def need_chromium() -> str:
     if os.environ.get("CI"):
         pytest.fail(f"{CHROMIUM} missing in CI: scripts/install-chromium.sh should install it")
     pytest.skip(f"{CHROMIUM} not installed (scripts/install-chromium.sh installs it)")
-
-
-def chromium(page: Path, profile: Path, *, screenshot: Path | None = None,
-             width: int = 1366, height: int = 3000) -> str:
-    """Load a page in headless Chromium: the DOM after load, or a screenshot."""
-    args = [need_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-            "--no-first-run", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", f"--user-data-dir={profile}", f"--window-size={width},{height}"]
-    args += [f"--screenshot={screenshot}"] if screenshot else ["--dump-dom"]
-    proc = subprocess.run(args + [page.as_uri()], capture_output=True, text=True, timeout=90)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return proc.stdout
 
 
 def which_mavproxy() -> str:
@@ -114,3 +102,41 @@ class DataFlashWriter:
     def save(self, path: Path) -> Path:
         path.write_bytes(bytes(self.data))
         return path
+
+
+# --- a real browser ------------------------------------------------------------------------
+
+BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@contextmanager
+def browser_page(page: Path, width: int = 1366, height: int = 900):
+    """The report opened in the installed Chromium driven by playwright (no browser
+    download): (page, console errors and page errors, requested URLs)."""
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed "
+                                     "(pip install -e '.[test]')")
+    errors: list[str] = []
+    requests: list[str] = []
+    with playwright.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=need_chromium(), args=BROWSER_ARGS)
+        try:
+            tab = browser.new_page(viewport={"width": width, "height": height})
+            tab.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            tab.on("pageerror", lambda e: errors.append(str(e)))
+            tab.on("request", lambda r: requests.append(r.url))
+            tab.goto(page.as_uri(), wait_until="load")
+            tab.wait_for_function("document.querySelectorAll('div.plot .main-svg').length > 0")
+            yield tab, errors, requests
+        finally:
+            browser.close()
+
+
+def real_log(name: str) -> Path:
+    """A real log of ../shared/reallogs (beside the clone in CI; beside the worktrees here),
+    skipped with the reason when absent: real data, never copied into the project."""
+    root = Path(__file__).resolve().parents[2]
+    for shared in (root.parent / "shared", root.parent.parent / "shared"):
+        if (shared / "reallogs" / name).is_file():
+            return shared / "reallogs" / name
+    pytest.skip(f"../shared/reallogs/{name} absent (real flight data kept beside the clone)")

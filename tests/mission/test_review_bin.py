@@ -6,6 +6,7 @@ its stop for a quarter of FBWA."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -13,16 +14,19 @@ import pytest
 from review_helpers import DataFlashWriter, mission_main
 
 from mission.review.analysis import review
+from mission.review.dataflash import read_dataflash
 from mission.review.logs import read_log
+from mission.review.plots import local_track
 from mission.review.segments import segment_flight
 
 RATE_HZ, T_FBWA, T_END = 50.0, 8.0, 20.0
 OSC_HZ = 1.9
+LAT0, LON0, GROUND_MPS, EARTH_R = 47.3977, 8.5456, 25.0, 6371008.8
 
 
 def write_bin(path):
     w = DataFlashWriter()
-    w.fmt("PARM", "QNf", "TimeUS,Name,Value")
+    w.fmt("PARM", "QNff", "TimeUS,Name,Value,Default")
     w.fmt("MSG", "QZ", "TimeUS,Message")
     w.fmt("MODE", "QMBB", "TimeUS,Mode,ModeNum,Rsn")
     w.fmt("ARM", "QB", "TimeUS,ArmState")
@@ -32,13 +36,14 @@ def write_bin(path):
     w.fmt("CTUN", "Qccccfff", "TimeUS,NavRoll,Roll,NavPitch,Pitch,ThO,RdrOut,As")
     w.fmt("TECS", "Qffff", "TimeUS,h,hdem,sp,spdem")
     w.fmt("RCOU", "QHHHH", "TimeUS,C1,C2,C3,C4")
+    w.fmt("GPS", "QBBLLf", "TimeUS,I,Status,Lat,Lng,Alt")
     w.write("MSG", TimeUS=1000, Message="ArduPlane V4.5.0 (synthetic)")
     for n, (fn, lo, hi) in enumerate(((4, 1000, 2000), (19, 1100, 1900), (70, 1000, 2000),
                                       (21, 1100, 1900)), start=1):
-        w.write("PARM", TimeUS=2000, Name=f"SERVO{n}_FUNCTION", Value=fn)
-        w.write("PARM", TimeUS=2000, Name=f"SERVO{n}_MIN", Value=lo)
-        w.write("PARM", TimeUS=2000, Name=f"SERVO{n}_MAX", Value=hi)
-        w.write("PARM", TimeUS=2000, Name=f"SERVO{n}_TRIM", Value=lo if fn == 70 else 1500)
+        for name, value, default in ((f"SERVO{n}_FUNCTION", fn, fn), (f"SERVO{n}_MIN", lo, 1100),
+                                     (f"SERVO{n}_MAX", hi, 1900),
+                                     (f"SERVO{n}_TRIM", lo if fn == 70 else 1500, 1500)):
+            w.write("PARM", TimeUS=2000, Name=name, Value=value, Default=default)
     w.write("MODE", TimeUS=3000, Mode=0, ModeNum=0, Rsn=1)
     w.write("ARM", TimeUS=4000, ArmState=1)
     rng = np.random.default_rng(7)
@@ -61,6 +66,10 @@ def write_bin(path):
                 GyrY=0.002 * rng.standard_normal(), GyrZ=0.002 * rng.standard_normal(),
                 AccX=0.0, AccY=0.0, AccZ=-9.81)
         w.write("AOA", TimeUS=us, AOA=3.0, SSA=0.5 * math.sin(0.3 * t))
+        if k % 10 == 0:  # 5 Hz GPS flying east at GROUND_MPS
+            w.write("GPS", TimeUS=us, I=0, Status=3, Lat=LAT0, Alt=100.0,
+                    Lng=LON0 + math.degrees(GROUND_MPS * t / (EARTH_R * math.cos(
+                        math.radians(LAT0)))))
         w.write("CTUN", TimeUS=us, NavRoll=des, Roll=roll, NavPitch=2.0, Pitch=2.0, ThO=60.0,
                 RdrOut=0.0, As=25.0 + 0.2 * math.sin(0.5 * t))
         w.write("TECS", TimeUS=us, h=100.0 + 0.5 * math.sin(0.2 * t), hdem=100.0, sp=25.0,
@@ -109,12 +118,57 @@ def test_bin_metrics_name_the_oscillation_and_the_saturation(binlog):
     assert "adaptation" not in fbwa and "loop_us" not in fbwa["frames"]
 
 
-def test_truncated_bin(binlog, tmp_path, capsys):
+def test_truncated_bin_reviewed_by_default(binlog, tmp_path, capsys):
     cut = tmp_path / "cut.bin"
     cut.write_bytes(binlog.read_bytes()[:-7])
-    assert mission_main(["review", str(cut), "--out", str(tmp_path / "o")]) == 2
+    assert mission_main(["review", str(cut), "--out", str(tmp_path / "o")]) == 0
+    res = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert any("the last" in w and "bytes were cut" in w for w in res["logs"][0]["warnings"])
+    log = read_log(cut)
+    assert log.t_end == pytest.approx(T_END - 0.01 + 0.01 - 1 / RATE_HZ, abs=0.05)
+    capsys.readouterr()
+    assert mission_main(["review", str(cut), "--refuse-truncated", "--out",
+                         str(tmp_path / "p")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cut.bin" in err[0] and "truncated" in err[0]
-    assert not (tmp_path / "o").exists()
-    log = read_log(cut, allow_truncated=True)
-    assert log.t_end == pytest.approx(T_END - 0.01 + 0.01 - 1 / RATE_HZ, abs=0.05)
+    assert err[0].startswith("mission review: ")
+    assert not (tmp_path / "p").exists()
+
+
+def test_vectorised_reader_equals_pymavlink(binlog):
+    """Every field of every record as pymavlink's DFReader decodes it."""
+    from pymavlink import DFReader
+
+    df = read_dataflash(binlog)
+    conn = DFReader.DFReader_binary(str(binlog))
+    seen: dict[str, int] = {}
+    while (m := conn.recv_match()) is not None:
+        name = m.get_type()
+        if name == "FMT":
+            continue
+        i = seen.get(name, 0)
+        seen[name] = i + 1
+        for col, v in m.to_dict().items():
+            if col != "mavpackettype":
+                assert df.tables[name][col][i] == v, (name, col, i)
+    assert {k: v for k, v in df.counts.items() if k != "FMT"} == seen
+
+
+def test_saturation_parameters_and_track(binlog, tmp_path):
+    out = tmp_path / "o"
+    assert mission_main(["review", str(binlog), "--out", str(out)]) == 0
+    res = json.loads((out / "results.json").read_text())["logs"][0]
+    # the rudder on its stop for a quarter of FBWA: above the 10 % bound, named
+    assert any("segment 1" in w and "rudder saturated 25%" in w for w in res["warnings"])
+    assert not any("segment 0" in w and "saturated" in w for w in res["warnings"])
+    log = read_log(binlog)
+    # SERVO1_MIN 1000 and SERVO1_MAX 2000 and SERVO3_MIN 1000 differ from the logged defaults
+    differ = {k for k, v in log.params.items() if log.param_defaults.get(k) != v}
+    assert differ == {"SERVO1_MIN", "SERVO1_MAX", "SERVO3_MIN", "SERVO3_MAX", "SERVO3_TRIM"}
+    t, north, east = local_track(log)
+    assert np.max(np.abs(north)) < 0.05  # due east: no northing
+    assert east[-1] == pytest.approx(GROUND_MPS * (t[-1] - t[0]), rel=1e-4)
+    page = (out / "report.html").read_text()
+    assert "Track (north/east from the first fix)" in page and "differs" in page
+
+

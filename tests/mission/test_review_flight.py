@@ -5,14 +5,13 @@ Chromium as a person would open it; bad inputs leave the previous report intact.
 from __future__ import annotations
 
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from conftest import free_udp_port
-from review_helpers import chromium, mission_main, need_chromium
+from review_helpers import browser_page, mission_main
 
 from mission.review.logs import read_log
 
@@ -124,22 +123,21 @@ def test_loop_frames_adaptation_and_truth(reviewed):
     assert t1["sideslip_measured_minus_true_rms_deg"] < 0.01
 
 
-def test_report_in_headless_chromium(reviewed, tmp_path):
-    need_chromium()
+def test_report_in_headless_chromium(reviewed):
     page = reviewed["out"] / "report.html"
-    text = page.read_text()
-    # self-contained: no script, stylesheet or image fetched from anywhere
-    assert not re.search(r"""(src|href)\s*=\s*['"](https?:|//)""", text)
-    dom = chromium(page, tmp_path / "profile")
     figures = reviewed["results"]["logs"][0]["figures"]
-    images = re.findall(r"<img [^>]*src=\"data:image/png;base64,[A-Za-z0-9+/=]{1000,}", dom)
-    assert len(figures) >= 6 and len(images) == len(figures), figures
+    with browser_page(page) as (tab, errors, requests):
+        # self-contained: nothing fetched from anywhere, nothing failing
+        assert errors == [] and [u for u in requests if not u.startswith("file:")] == []
+        drawn = tab.evaluate("() => document.querySelectorAll('div.plot[data-fig] .main-svg')"
+                             ".length > 0 && Array.from(document.querySelectorAll("
+                             "'div.plot[data-fig]')).filter(d => d._fullLayout).length")
+        assert len(figures) >= 7 and drawn == len(figures), figures
+        body = tab.inner_text("body")
     for needle in ("Segments", "Tracking and coupling", "Surfaces and oscillation",
-                   "Loop and frames", "Adaptation", "Against the plant"):
-        assert needle in dom
-    shot = tmp_path / "report.png"
-    chromium(page, tmp_path / "profile", screenshot=shot)
-    assert shot.stat().st_size > 50_000  # a page of tables and plots, not a blank one
+                   "Loop and frames", "Adaptation", "Against the plant", "Parameters",
+                   "Messages"):
+        assert needle in body
 
 
 def _one_error_line(capsys, *needles: str) -> None:
@@ -153,10 +151,8 @@ def test_bad_logs_exit_2_and_keep_the_previous_report(flight, tmp_path, capsys):
     out.mkdir()
     (out / "report.html").write_text("previous report")
     (out / "results.json").write_text("{}")
-    data = flight["tlog"].read_bytes()
     cases = {"empty.tlog": (b"", "empty"),
              "notes.tlog": (b"this is a text file, not a log\n" * 20, "not a telemetry log"),
-             "cut.tlog": (data[: len(data) // 2 + 5], "truncated"),
              "cut.bin": (b"\xa3\x95\x80" + bytes(40), "truncated"),
              "photo.bin": (b"\x89PNG\r\n\x1a\n" + bytes(100), "not a DataFlash log")}
     for name, (content, needle) in cases.items():
@@ -172,11 +168,36 @@ def test_bad_logs_exit_2_and_keep_the_previous_report(flight, tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["report.html", "results.json"]
 
 
-def test_truncated_log_reviewed_when_asked(flight, tmp_path):
+def test_truncated_log_reviewed_by_default(flight, tmp_path, capsys):
     data = flight["tlog"].read_bytes()
     cut = tmp_path / "crash.tlog"
     cut.write_bytes(data[: len(data) // 2 + 5])
-    full, part = read_log(flight["tlog"]), read_log(cut, allow_truncated=True)
-    assert any("truncated" in w for w in part.warnings)
+    full, part = read_log(flight["tlog"]), read_log(cut)
+    assert any("truncated" in w and "bytes were cut" in w for w in part.warnings)
     # about half the flight survives, on the same clock
     assert 0.3 < part.t_end / full.t_end < 0.7 and part.t_start == full.t_start
+    assert mission_main(["review", str(cut), "--out", str(tmp_path / "o")]) == 0
+    res = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert any("bytes were cut" in w for w in res["logs"][0]["warnings"])
+    capsys.readouterr()
+    assert mission_main(["review", str(cut), "--refuse-truncated", "--out",
+                         str(tmp_path / "p")]) == 2
+    _one_error_line(capsys, "mission review:", "crash.tlog", "truncated")
+    assert not (tmp_path / "p").exists()
+
+
+def test_truth_of_the_wrong_columns_is_one_line_exit_2(flight, tmp_path, capsys):
+    wrong = tmp_path / "wrong.csv"
+    wrong.write_text("time,x,y\n0.0,1,2\n0.02,1,2\n")
+    assert mission_main(["review", str(flight["tlog"]), "--truth", str(wrong), "--out",
+                         str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, "mission review:", "wrong.csv", "t_s", "roll_rad")
+    assert not (tmp_path / "o").exists()
+
+
+def test_help_shows_every_default(capsys):
+    with pytest.raises(SystemExit):
+        mission_main(["review", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: runs/review)" in text and "(default: False)" in text
+    assert "default: the scenario named in the results.json" in text

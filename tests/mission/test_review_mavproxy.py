@@ -5,7 +5,6 @@ a side-by-side comparison of that log with a DataFlash log, checked in headless 
 from __future__ import annotations
 
 import json
-import re
 import signal
 import subprocess
 import sys
@@ -14,7 +13,7 @@ import time
 import pytest
 from conftest import free_udp_port
 from pymavlink import mavutil
-from review_helpers import chromium, mission_main, need_chromium, which_mavproxy
+from review_helpers import browser_page, mission_main, which_mavproxy
 from test_review_bin import write_bin
 
 from mission.review.logs import read_log
@@ -88,7 +87,6 @@ def test_mavproxy_tlog_is_reviewed_as_a_flight(mavproxy_tlog):
 
 
 def test_comparison_of_two_logs_in_chromium(mavproxy_tlog, tmp_path):
-    need_chromium()
     binlog = write_bin(tmp_path / "synthetic.bin")
     out = tmp_path / "cmp"
     assert mission_main(["review", str(mavproxy_tlog), str(binlog), "--out", str(out)]) == 0
@@ -99,12 +97,13 @@ def test_comparison_of_two_logs_in_chromium(mavproxy_tlog, tmp_path):
     tlog_all, bin_all = (lg["summary"]["all"] for lg in res["logs"])
     assert "aileron 1.9 Hz" in bin_all["oscillations"] and tlog_all["oscillations"] == "none"
     assert all(lg["summary"]["engaged"] == {} for lg in res["logs"])
-    dom = chromium(out / "report.html", tmp_path / "profile")
+    with browser_page(out / "report.html") as (tab, errors, requests):
+        assert errors == [] and [u for u in requests if not u.startswith("file:")] == []
+        drawn = tab.evaluate("() => Array.from(document.querySelectorAll('div.plot[data-fig]'))"
+                             ".filter(d => d._fullLayout).length")
+        body = tab.inner_text("body")
+        table = tab.inner_text("#compare + p + div table")
     n_figures = sum(len(lg["figures"]) for lg in res["logs"]) + 1  # + the overlay
-    images = re.findall(r"<img [^>]*src=\"data:image/png;base64,", dom)
-    assert len(images) == n_figures
-    assert "Comparison" in dom and "Overlay of all logs" in dom
-    table = dom.split("<h2 id=\"compare\">", 1)[1].split("</table>", 1)[0]
+    assert drawn == n_figures
+    assert "Comparison" in body and "Overlay of all logs" in body
     assert "mavproxy.tlog" in table and "synthetic.bin" in table
-    chromium(out / "report.html", tmp_path / "profile", screenshot=tmp_path / "compare.png")
-    assert (tmp_path / "compare.png").stat().st_size > 50_000
