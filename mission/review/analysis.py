@@ -15,7 +15,8 @@
   manoeuvres do not count); the dominant peak of each signal is named ("aileron 1.9 Hz") and called
   an oscillation when it stands PROMINENCE times above the spectrum around it and holds at least
   PEAK_SHARE of the band's power.
-- Loop: ``loop_us`` quantiles; dropped frames = engaged ATTITUDE frames with no control override
+- Loop: frame rate (median interval) and the slowest rate over any RATE_WINDOW_S window;
+  ``loop_us`` quantiles; dropped frames = engaged ATTITUDE frames with no control override
   before the next frame; gaps = ATTITUDE intervals above 1.5 times the median.
 - Adaptation: weight norm ||W|| (DEBUG_FLOAT_ARRAY lat_W), the uncertainty estimate against its
   filtered value (lat_ua_ad vs lat_df_a, lat_ur_ad vs lat_df_r: RMS difference, correlation),
@@ -39,6 +40,7 @@ from .run import RunInfo
 from .segments import Segment, fault_changes
 from .truth import TruthLog
 
+RATE_WINDOW_S = 2.0  # the slowest telemetry of a segment: frames in any window this long
 SATURATION_BAND = 0.005  # fraction of the PWM range counted as "at the stop"
 MIN_SPECTRUM_S = 4.0  # shorter segments give no spectrum (resolution would be > 0.25 Hz)
 BAND_LO_HZ = 0.2
@@ -256,7 +258,15 @@ def _frames(log: FlightLog, seg: Segment) -> dict:
         dt = np.diff(t)
         nominal = float(np.median(dt))
         gaps = dt > 1.5 * nominal
-        out.update(rate_hz=_f(1.0 / nominal), gaps=int(gaps.sum()),
+        ends = np.searchsorted(t, t + RATE_WINDOW_S, side="left")
+        full = t + RATE_WINDOW_S <= t[-1] + nominal
+        first = np.arange(t.size)[full]
+        last = ends[full] - 1  # the last frame inside each window
+        span = t[last] - t[first]
+        ok = span > 0
+        slowest = (float(np.min((last[ok] - first[ok]) / span[ok])) if ok.any()
+                   else 1.0 / nominal)
+        out.update(rate_hz=_f(1.0 / nominal), min_rate_hz=_f(slowest), gaps=int(gaps.sum()),
                    missing_frames=int(np.sum(np.round(dt[gaps] / nominal) - 1)),
                    longest_gap_s=_f(float(dt.max())))
     if seg.engaged and log.frame_answered is not None:

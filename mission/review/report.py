@@ -298,7 +298,7 @@ def all_warnings(review: Review) -> list[str]:
     out = list(review.log.warnings)
     out += [f"{d['t0_s']:.2f}-{d['t1_s']:.2f} s: {d['text']}"
             for d in disagreements(review.log)]
-    return out + segment_flags(review.metrics)
+    return out + segment_flags(review.metrics, review.log.has("nv.engaged"))
 
 
 def log_section(review: Review, anchor: str, name: str, figures: _Figures) -> str:
