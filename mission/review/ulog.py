@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import mmap
+import os
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +37,26 @@ def _euler(q0, q1, q2, q3) -> tuple[np.ndarray, np.ndarray]:
     return roll, pitch
 
 
+def complete_end(path: Path) -> tuple[int, int]:
+    """(end of the last complete message, file size): ULog messages are (uint16 size, uint8
+    type, payload) after the 16-byte header."""
+    with open(path, "rb") as fh:
+        size = os.fstat(fh.fileno()).st_size
+        if size < 16:
+            return 0, size
+        buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        try:
+            o = 16
+            while o + 3 <= size:
+                n = buf[o] | buf[o + 1] << 8
+                if o + 3 + n > size:
+                    break
+                o += 3 + n
+        finally:
+            buf.close()
+    return o, size
+
+
 def read_ulog(path: Path, refuse_truncated: bool = False) -> FlightLog:
     """One .ulg (``ReviewError`` naming it when pyulog cannot read it or it has no
     attitude)."""
@@ -47,6 +69,14 @@ def read_ulog(path: Path, refuse_truncated: bool = False) -> FlightLog:
     except Exception as exc:  # noqa: BLE001 - pyulog raises plain exceptions on bad bytes
         raise ReviewError(f"{path}: cannot be read as a ULog ({exc})") from None
     warnings = [w for w in sink.getvalue().splitlines() if w.strip()][:5]
+    end, size = complete_end(path)
+    if end < size:
+        what = (f"the log ends inside a message at byte {end} of {size}: the last "
+                f"{size - end} bytes were cut")
+        if refuse_truncated:
+            raise ReviewError(f"{path}: truncated: {what} (without --refuse-truncated the "
+                              "complete part is reviewed)")
+        warnings.append(f"truncated: {what}; the complete messages before them are reviewed")
     if ulog.file_corruption:
         if refuse_truncated:
             raise ReviewError(f"{path}: truncated or corrupt (pyulog: file corruption "

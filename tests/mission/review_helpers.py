@@ -140,3 +140,59 @@ def real_log(name: str) -> Path:
         if (shared / "reallogs" / name).is_file():
             return shared / "reallogs" / name
     pytest.skip(f"../shared/reallogs/{name} absent (real flight data kept beside the clone)")
+
+
+# --- PX4 ULog ----------------------------------------------------------------------------
+
+_ULOG_TYPES = {"uint64_t": "Q", "float": "f", "double": "d", "uint8_t": "B", "int32_t": "i",
+               "bool": "?"}
+
+
+class ULogWriter:
+    """Writes a PX4 ULog as its specification (docs.px4.io, "ULog File Format") lays it out: a
+    16-byte header ("ULog" 01 12 35, version 1, start time in us), then messages of
+    (uint16 size, uint8 type, payload): formats 'F' ("name:type field;..."), info 'I', parameters
+    'P' and their defaults 'Q', subscriptions 'A', data 'D' and log texts 'L'."""
+
+    def __init__(self) -> None:
+        self.data = bytearray(b"ULog\x01\x12\x35\x01" + struct.pack("<Q", 0))
+        self.formats: dict[str, list[tuple[str, str]]] = {}
+        self.ids: dict[str, int] = {}
+
+    def _msg(self, kind: str, payload: bytes) -> None:
+        self.data += struct.pack("<HB", len(payload), ord(kind)) + payload
+
+    def fmt(self, name: str, fields: str) -> None:
+        """``fields``: "uint64_t timestamp;float[4] q;..." (timestamp first)."""
+        self.formats[name] = [tuple(f.split()) for f in fields.strip(";").split(";")]
+        self._msg("F", f"{name}:{fields}".encode())
+
+    def info(self, key: str, value: str) -> None:
+        k = f"char[{len(value)}] {key}".encode()
+        self._msg("I", bytes([len(k)]) + k + value.encode())
+
+    def param(self, name: str, value: float, default: float | None = None) -> None:
+        k = f"float {name}".encode()
+        self._msg("P", bytes([len(k)]) + k + struct.pack("<f", value))
+        if default is not None:  # bit 0: the system default
+            self._msg("Q", bytes([1, len(k)]) + k + struct.pack("<f", default))
+
+    def subscribe(self, name: str) -> None:
+        self.ids[name] = len(self.ids)
+        self._msg("A", struct.pack("<BH", 0, self.ids[name]) + name.encode())
+
+    def write(self, name: str, **values) -> None:
+        packed = b""
+        for ftype, fname in self.formats[name]:
+            base, _, count = ftype.partition("[")
+            n = int(count.rstrip("]")) if count else 1
+            vals = values[fname] if count else [values[fname]]
+            packed += struct.pack("<" + _ULOG_TYPES[base] * n, *vals)
+        self._msg("D", struct.pack("<H", self.ids[name]) + packed)
+
+    def text(self, t_us: int, message: str, level: int = 6) -> None:
+        self._msg("L", struct.pack("<BQ", ord("0") + level, t_us) + message.encode())
+
+    def save(self, path: Path) -> Path:
+        path.write_bytes(bytes(self.data))
+        return path
