@@ -1,9 +1,9 @@
 """Segments out of the design's bounds (DESIGN.md, "companion: the loop": every stream at the
 rate the design needs, the loop within its frame, surfaces not pinned at a stop).
 
-- rate: a segment whose slowest ATTITUDE rate (over any RATE_WINDOW_S) is below RATE_SHARE of the design rate
-  (``companion.controller_config``'s default ``rate_hz``, 50 Hz), in a log with a companion
-  (it may engage at any time; a plain autopilot log at 10 Hz is no fault);
+- rate: a segment whose slowest ATTITUDE rate (over any RATE_WINDOW_S) is below RATE_SHARE of
+  the design rate (``companion.controller_config``'s default ``rate_hz``, 50 Hz), in a log with
+  a companion (it may engage at any time; a plain autopilot log at 10 Hz is no fault);
 - latency: an engaged segment whose loop latency p99 (``loop_us``) exceeds one design frame;
 - saturation: any segment with a surface at a stop more than SATURATION_PCT of its time.
 """
