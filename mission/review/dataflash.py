@@ -13,6 +13,7 @@ it is kept and ``cut_bytes`` says how much was not.
 from __future__ import annotations
 
 import mmap
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,12 +55,12 @@ def _text(a: np.ndarray) -> list[str]:
     return [b.split(b"\0", 1)[0].decode("utf-8", errors="replace") for b in a.tolist()]
 
 
-def _walk(buf, size: int) -> tuple[dict[int, list[int]], dict[int, tuple[int, str, str, str]],
+def _walk(buf, size: int) -> tuple[dict[int, array], dict[int, tuple[int, str, str, str]],
                                     int, int, str]:
     """Offsets of every record by type, the FMT declarations, the end of the last complete
     record, the record count and why the walk stopped early ("" at a clean end)."""
     lengths = {FMT_TYPE: FMT_LENGTH}
-    offsets: dict[int, list[int]] = {}
+    offsets: dict[int, array] = {}  # 8 bytes a record
     fmts: dict[int, tuple[int, str, str, str]] = {}
     o = n = 0
     find = buf.find
@@ -93,7 +94,7 @@ def _walk(buf, size: int) -> tuple[dict[int, list[int]], dict[int, tuple[int, st
         else:
             lst = offsets.get(mtype)
             if lst is None:
-                offsets[mtype] = lst = []
+                offsets[mtype] = lst = array("q")
             lst.append(o)
         o += length
         n += 1
@@ -150,7 +151,7 @@ def read_dataflash(path: str | Path, refuse_truncated: bool = False) -> DataFlas
                     warnings.append(f"{name}: format {fmt!r} does not match its length; "
                                     "not read")
                     continue
-                o = np.asarray(offs, np.int64) + 3
+                o = np.frombuffer(offs, np.int64) + 3
                 raw = arr[o[:, None] + np.arange(dt.itemsize)[None, :]]
                 rec = raw.view(dt).ravel()
                 table: dict[str, np.ndarray] = {}
