@@ -406,7 +406,7 @@ def _as_mission_fly(log: FlightLog, fault_t: float, airspeed_step: tuple[float, 
 
     try:
         rec = read_tlog(log.path, vehicle_sysid=log.sysid or 1)
-    except FlyError:
+    except (FlyError, IndexError):  # IndexError: mission.fly on a tlog cut inside a header
         return None
     if rec.t_s.size == 0:
         return None

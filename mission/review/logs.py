@@ -129,6 +129,8 @@ def _tlog_frames(path: Path, data: bytes, refuse_truncated: bool
             length = 12 + data[o + 9] + (13 if data[o + 10] & 1 else 0)
             msgid = int.from_bytes(data[o + 15:o + 18], "little")
         elif magic == 0xFE:
+            if size - o < 14:
+                return frames, _truncated(path, o, len(frames), refuse_truncated, size), True
             length = 8 + data[o + 9]
             msgid = data[o + 13]
         elif not frames:

@@ -46,9 +46,10 @@ def run_info(log_path: Path, scenario_path: str | Path | None = None) -> RunInfo
             law, name = doc.get("law"), doc.get("scenario")
         except (OSError, ValueError, AttributeError):
             law = name = None
-    label = f"{log_path.parent.name}/{law}" if law else log_path.name
-    if law and log_path.parent.name == law:
-        label = f"{log_path.parent.parent.name}/{law}"
+    label = log_path.name
+    if law:  # runs/<scenario>/<law>/companion.tlog: "<scenario>/<law>"
+        folder = log_path.parent.parent if log_path.parent.name == law else log_path.parent
+        label = f"{folder.name}/{law}"
     scn = None
     if scenario_path is not None:
         scn = _scenario(Path(scenario_path))

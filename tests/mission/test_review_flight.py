@@ -188,7 +188,7 @@ def test_truncated_log_reviewed_by_default(flight, tmp_path, capsys):
 
 def test_truth_of_the_wrong_columns_is_one_line_exit_2(flight, tmp_path, capsys):
     wrong = tmp_path / "wrong.csv"
-    wrong.write_text("time,x,y\n0.0,1,2\n0.02,1,2\n")
+    wrong.write_text("t_s,x,y\n0.0,1,2\n0.02,1,2\n")  # a time column, nothing to compare
     assert mission_main(["review", str(flight["tlog"]), "--truth", str(wrong), "--out",
                          str(tmp_path / "o")]) == 2
     _one_error_line(capsys, "mission review:", "wrong.csv", "t_s", "roll_rad")

@@ -50,6 +50,17 @@ def test_scenario_option_for_a_tlog_out_of_its_folder(run, tmp_path):
         assert flight[key] == pytest.approx(run["flown"][key], abs=1e-9), key
 
 
+def test_comparison_labels_name_the_runs(run, tmp_path):
+    other = tmp_path / "again" / "ir_mrac"
+    shutil.copytree(run["dir"] / "short" / "ir_mrac", other)
+    out = tmp_path / "o"
+    assert mission_main(["review", str(run["dir"] / "short" / "ir_mrac" / "companion.tlog"),
+                         str(other / "companion.tlog"), "--out", str(out)]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["comparison"]["names"] == ["short/ir_mrac", "again/ir_mrac"]
+    assert [lg["law"] for lg in res["logs"]] == ["ir_mrac", "ir_mrac"]
+
+
 def _linked_ranges(tab) -> dict[str, list[float]]:
     return tab.evaluate("""() => Object.fromEntries(
         Array.from(document.querySelectorAll("div.plot[data-group='log0']"))
