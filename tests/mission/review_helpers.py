@@ -196,3 +196,26 @@ class ULogWriter:
     def save(self, path: Path) -> Path:
         path.write_bytes(bytes(self.data))
         return path
+
+
+# --- scripted tlogs ----------------------------------------------------------------------
+
+class TlogScript:
+    """A vehicle (1/1) and a companion (255/191) writing MAVLink 2 frames into one tlog
+    (``companion.tlog.TlogWriter``) on a running wall-clock stamp."""
+
+    def __init__(self, path: Path) -> None:
+        from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+        from companion.tlog import TlogWriter
+
+        self.vehicle, self.comp = mavlink.MAVLink(None, 1, 1), mavlink.MAVLink(None, 255, 191)
+        self.log = TlogWriter(path)
+        self.stamp = 1.7e9
+
+    def send(self, mav, msg, dt: float = 1e-4) -> None:
+        self.stamp += dt
+        self.log.write(msg.pack(mav), self.stamp)
+
+    def close(self) -> None:
+        self.log.close()

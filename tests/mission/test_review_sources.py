@@ -9,9 +9,7 @@ import json
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from review_helpers import mission_main
-
-from companion.tlog import TlogWriter
+from review_helpers import TlogScript, mission_main
 
 RATE, N = 50.0, 1500
 ENGAGE_K, FLAG_OFF_K = 10, 600  # 0.2 s, 12 s: from there on, 4 Hz and the aileron at a stop
@@ -20,18 +18,13 @@ SATURATED = 0.55
 
 
 def write_log(path) -> None:
-    vehicle, comp = mavlink.MAVLink(None, 1, 1), mavlink.MAVLink(None, 255, 191)
-    log = TlogWriter(path)
-    stamp = [1.7e9]
-
-    def send(mav, msg, dt=1e-4):
-        stamp[0] += dt
-        log.write(msg.pack(mav), stamp[0])
+    script = TlogScript(path)
+    vehicle, comp, send = script.vehicle, script.comp, script.send
 
     slow = 0
     for k in range(N):
         t_ms = int(round(k / RATE * 1000))
-        stamp[0] += 0.02
+        script.stamp += 0.02
         if k % 50 == 0:
             send(vehicle, mavlink.MAVLink_heartbeat_message(1, 3, 129, 0, 4, 3))
         if k >= FLAG_OFF_K and k % SLOW_EVERY:
@@ -46,7 +39,7 @@ def write_log(path) -> None:
             #               disengaged at FLAG_OFF_K never arrived
             send(comp, mavlink.MAVLink_named_value_float_message(
                 t_ms, b"engaged", 1.0 if k < FLAG_OFF_K else 0.0))
-    log.close()
+    script.close()
 
 
 @pytest.fixture(scope="module")

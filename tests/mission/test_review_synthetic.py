@@ -1,6 +1,6 @@
 """``mission review`` on a tlog whose every number is known: written frame by frame with
-pymavlink's encoder and the project's ``TlogWriter`` as a vehicle (1/1) and a companion
-(255/191) would exchange them, including what no flight here produces yet: Lambda_hat
+pymavlink's encoder and the project's ``TlogWriter`` (``TlogScript``) as a vehicle (1/1) and a
+companion (255/191) would exchange them, including what no flight here produces yet: Lambda_hat
 (``lat_lam_a``), frames left without an override and a hole in the ATTITUDE stream."""
 
 from __future__ import annotations
@@ -11,9 +11,7 @@ import math
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
-from review_helpers import mission_main
-
-from companion.tlog import TlogWriter
+from review_helpers import TlogScript, mission_main
 
 RATE, N = 50.0, 500
 ENGAGE_K, FAULT_K, DISENGAGE_K = 10, 250, 480
@@ -31,13 +29,8 @@ def lam_a(t: float) -> float:
 
 
 def write_log(path, truth_path) -> None:
-    vehicle, comp = mavlink.MAVLink(None, 1, 1), mavlink.MAVLink(None, 255, 191)
-    log = TlogWriter(path)
-    stamp = [1.7e9]
-
-    def send(mav, msg, dt=1e-4):
-        stamp[0] += dt
-        log.write(msg.pack(mav), stamp[0])
+    script = TlogScript(path)
+    vehicle, comp, send = script.vehicle, script.comp, script.send
 
     rows = ["t_s,beta_rad,SIM_AIL_LOSS,SIM_RUD_LOSS"]
     for k in range(N):
@@ -51,7 +44,7 @@ def write_log(path, truth_path) -> None:
         beta = 0.01 * math.sin(0.5 * t)
         rows.append(f"{t},{beta},{0.6 if k >= FAULT_K else 0.0},0.0")
         if k in GAP:
-            stamp[0] += 0.02
+            script.stamp += 0.02
             continue
         send(vehicle, mavlink.MAVLink_servo_output_raw_message(
             t_ms * 1000, 0, 1500 + int(100 * math.sin(t)), 1450, 1600, 1500, 0, 0, 0, 0), 0.005)
@@ -77,8 +70,8 @@ def write_log(path, truth_path) -> None:
             scale = min(1.0, max(0.0, (k - ENGAGE_K) / 100))
             send(comp, mavlink.MAVLink_debug_float_array_message(
                 t_ms * 1000, b"lat_W", j, [w * scale] + [0.0] * 57))
-        stamp[0] += 0.01
-    log.close()
+        script.stamp += 0.01
+    script.close()
     truth_path.write_text("\n".join(rows) + "\n")
 
 
