@@ -1,13 +1,15 @@
 """Reading a flight log into time series on the vehicle's clock.
 
-Three inputs, all read by pymavlink (``mavutil.mavlink_connection``): this project's .tlog (the
-companion logs every frame in and out), any ArduPilot or MAVProxy .tlog, and an ArduPilot
-DataFlash .bin (other message names: ATT, IMU, AOA, CTUN, TECS, ARSP, BARO, POS, RCOU, MODE, MSG,
-ARM, EV, PARM). Before pymavlink sees a file its framing is walked here, so that an empty file, a
-file that is not a log and a log whose last frame is cut off each give one clear line
-(``ReviewError``) instead of a silent half-review. A truncated log (a crash, a pulled battery)
-is reviewed up to its last complete frame, with a warning saying how many bytes were cut
-(refused with ``refuse_truncated``).
+Four inputs: this project's .tlog (the companion logs every frame in and out) and any ArduPilot
+or MAVProxy .tlog, decoded by pymavlink; an ArduPilot DataFlash .bin, read by ``dataflash``
+(ATT, IMU, AOA, CTUN, TECS, ARSP, BARO, POS, GPS, RCOU, MODE, MSG, ARM, EV, PARM); a PX4 .ulg,
+read by ``ulog`` (pyulog). Before a decoder sees a file its framing is walked here, so that an
+empty file and a file that is not a log each give one clear line (``ReviewError``) instead of a
+silent half-review. A truncated log (a crash, a pulled battery) is reviewed up to its last
+complete frame, with a warning saying how many bytes were cut (refused with
+``refuse_truncated``). Every message type's numeric fields are kept, decimated to
+BROWSER_POINTS samples, for the report's message browser; parameters (PARM, PARAM_VALUE) with
+their defaults where the log holds them (PARM.Default).
 
 Time axis: the vehicle's boot clock, seconds. In a tlog, messages carrying ``time_boot_ms`` from
 the vehicle (ATTITUDE, GLOBAL_POSITION_INT) and the companion's NAMED_VALUE_FLOAT (stamped with

@@ -31,8 +31,8 @@ EARTH_RADIUS_M = 6371008.8
 DEG = math.degrees(1.0)
 
 
-def _round(a: np.ndarray, digits: int = 6) -> list:
-    """JSON-ready values: 7 significant digits, NaN as null (a gap in the line)."""
+def json_values(a: np.ndarray, digits: int = 6) -> list:
+    """JSON-ready values: ``digits`` significant digits, NaN as null (a gap in the line)."""
     out = np.asarray(a, float)
     return [None if not math.isfinite(x) else float(f"{x:.{digits}g}") for x in out.tolist()]
 
@@ -41,8 +41,8 @@ def line(s: Series | None, name: str, scale: float = 1.0, **style) -> dict | Non
     if s is None or s.t.size == 0:
         return None
     t, v = decimate(s.t, s.v * scale, PLOT_POINTS)
-    trace = {"type": "scatter", "mode": "lines", "name": name, "x": _round(t, 9),
-             "y": _round(v), "line": {"width": 1.2, **style}}
+    trace = {"type": "scatter", "mode": "lines", "name": name, "x": json_values(t, 9),
+             "y": json_values(v), "line": {"width": 1.2, **style}}
     return trace
 
 
@@ -204,7 +204,7 @@ def loop_figure(review: Review) -> dict | None:
         dropped = engaged & ~log.frame_answered
         if dropped.any():
             drops = {"type": "scatter", "mode": "markers", "name": "frame without override",
-                     "x": _round(t[dropped][:PLOT_POINTS], 9),
+                     "x": json_values(t[dropped][:PLOT_POINTS], 9),
                      "y": [0.0] * int(min(dropped.sum(), PLOT_POINTS)),
                      "marker": {"color": "red", "symbol": "triangle-down", "size": 7}}
     return time_figure(review, [("latency (ms)", [line(log.get("nv.loop_us"),
@@ -275,7 +275,7 @@ def track_figure(review: Review) -> dict | None:
         e = np.interp(tt, t[m], east[m])
         data.append({"type": "scatter", "mode": "lines", "name": seg.mode,
                      "legendgroup": seg.mode, "showlegend": seg.mode not in shown,
-                     "x": _round(e), "y": _round(n), "text": [f"{x:.1f} s" for x in tt],
+                     "x": json_values(e), "y": json_values(n), "text": [f"{x:.1f} s" for x in tt],
                      "hovertemplate": "east %{x:.1f} m, north %{y:.1f} m, t %{text}",
                      "line": {"color": hues[seg.mode], "width": 2.5}})
         shown.add(seg.mode)
@@ -294,8 +294,8 @@ def spectrum_figure(review: Review, max_segments: int = 6) -> dict | None:
         for sp in review.spectra.get(seg.index, []):
             top = float(np.max(sp.psd)) or 1.0
             keep = sp.f_hz > 0
-            data.append({"type": "scatter", "mode": "lines", "x": _round(sp.f_hz[keep]),
-                         "y": _round(sp.psd[keep] / top),
+            data.append({"type": "scatter", "mode": "lines", "x": json_values(sp.f_hz[keep]),
+                         "y": json_values(sp.psd[keep] / top),
                          "name": f"{seg.index}: {SIGNAL_LABEL.get(sp.name, sp.name)}"
                                  + (f" ({sp.peak_hz:.1f} Hz)" if sp.oscillating else ""),
                          "legendgroup": str(seg.index), "line": {"width": 1}})

@@ -20,7 +20,7 @@ from pathlib import Path
 from .analysis import Review
 from .decimate import BROWSER_POINTS, PLOT_POINTS
 from .flags import segment_flags
-from .plots import _round, comparison_figure, review_figures
+from .plots import comparison_figure, json_values, review_figures
 from .segments import disagreements
 
 CSS = """
@@ -275,7 +275,7 @@ def browser_section(review: Review, anchor: str) -> str:
     for name in sorted(log.counts):
         count = log.counts[name]
         fields = log.messages.get(name, {})
-        data[name] = {f: [_round(s.t, 9), _round(s.v)] for f, s in fields.items()}
+        data[name] = {f: [json_values(s.t, 9), json_values(s.v)] for f, s in fields.items()}
         buttons = "".join(
             f"<button class='field' data-plot='{pid}' data-src='{sid}' "
             f"data-msg='{html.escape(name)}' data-field='{html.escape(f)}'>"
