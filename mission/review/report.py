@@ -23,6 +23,8 @@ from .flags import segment_flags
 from .plots import comparison_figure, json_values, review_figures
 from .segments import disagreements
 
+MAX_EVENTS = 200  # rows of the page's event table
+
 CSS = """
 body{font:14px/1.4 system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1300px;
 padding:0 16px 40px;color:#222}
@@ -322,9 +324,11 @@ def log_section(review: Review, anchor: str, name: str, figures: _Figures) -> st
     for title, fig, linked in review_figures(review):
         parts.append(f"<h3>{html.escape(title)}</h3>" + figures.div(fig, anchor if linked
                                                                      else None))
-    events = [[f"{e.t_s:.2f}", e.kind, e.text] for e in log.events][:200]
+    events = [[f"{e.t_s:.2f}", e.kind, e.text] for e in log.events][:MAX_EVENTS]
     if events:
-        parts.append("<h3>Events</h3><div class='scroll'>"
+        shown = (f" (the first {MAX_EVENTS} of {len(log.events)}; all in results.json)"
+                 if len(log.events) > MAX_EVENTS else "")
+        parts.append(f"<h3>Events{shown}</h3><div class='scroll'>"
                      + _table(["t (s)", "kind", "text"], events, left=3) + "</div>")
     parts.append(_segment_tables(review))
     parts.append(parameter_section(review, anchor))
