@@ -167,12 +167,13 @@ def _segment_tables(review: Review) -> str:
     for m in review.metrics:
         f = m["frames"]
         lat = f.get("loop_us", {})
-        rows.append([m["index"], f["frames"], f.get("rate_hz"), f.get("gaps"),
-                     f.get("missing_frames"), f.get("dropped_frames"), lat.get("median"),
-                     lat.get("p95"), lat.get("p99"), lat.get("max")])
+        rows.append([m["index"], f["frames"], f.get("rate_hz"), f.get("min_rate_hz"),
+                     f.get("gaps"), f.get("missing_frames"), f.get("dropped_frames"),
+                     lat.get("median"), lat.get("p95"), lat.get("p99"), lat.get("max")])
     out += "<h3>Loop and frames</h3>" + _table(
-        ["#", "ATTITUDE frames", "rate (Hz)", "gaps", "missing frames", "frames without override",
-         "latency median (us)", "p95 (us)", "p99 (us)", "max (us)"], rows)
+        ["#", "ATTITUDE frames", "rate (Hz)", "slowest 2 s (Hz)", "gaps", "missing frames",
+         "frames without override", "latency median (us)", "p95 (us)", "p99 (us)",
+         "max (us)"], rows)
     rows = []
     for m in review.metrics:
         a = m.get("adaptation")
