@@ -11,10 +11,12 @@ import shutil
 import pytest
 from review_helpers import browser_page, mission_main
 
-from mission.fly import RESULT_KEYS, fly
+from mission.fly import fly
 from mission.scenario import DEFAULT_SCENARIO
 
 SHORT = DEFAULT_SCENARIO.parent / "short.toml"
+RESULT_KEYS = ("bank_rms_before_deg", "bank_rms_after_deg", "sideslip_peak_deg",
+               "alt_excursion_m", "airspeed_excursion_mps")  # mission.metrics.flight_metrics
 
 
 @pytest.fixture(scope="module")
