@@ -7,8 +7,8 @@ import argparse
 import os
 import shutil
 import struct
-import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -47,18 +47,6 @@ def need_chromium() -> str:
     if os.environ.get("CI"):
         pytest.fail(f"{CHROMIUM} missing in CI: scripts/install-chromium.sh should install it")
     pytest.skip(f"{CHROMIUM} not installed (scripts/install-chromium.sh installs it)")
-
-
-def chromium(page: Path, profile: Path, *, screenshot: Path | None = None,
-             width: int = 1366, height: int = 3000) -> str:
-    """Load a page in headless Chromium: the DOM after load, or a screenshot."""
-    args = [need_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-            "--no-first-run", "--disable-background-networking", "--disable-component-update",
-            "--disable-sync", f"--user-data-dir={profile}", f"--window-size={width},{height}"]
-    args += [f"--screenshot={screenshot}"] if screenshot else ["--dump-dom"]
-    proc = subprocess.run(args + [page.as_uri()], capture_output=True, text=True, timeout=90)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return proc.stdout
 
 
 def which_mavproxy() -> str:
@@ -114,3 +102,120 @@ class DataFlashWriter:
     def save(self, path: Path) -> Path:
         path.write_bytes(bytes(self.data))
         return path
+
+
+# --- a real browser ------------------------------------------------------------------------
+
+BROWSER_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync", "--no-first-run"]
+
+
+@contextmanager
+def browser_page(page: Path, width: int = 1366, height: int = 900):
+    """The report opened in the installed Chromium driven by playwright (no browser
+    download): (page, console errors and page errors, requested URLs)."""
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright not installed "
+                                     "(pip install -e '.[test]')")
+    errors: list[str] = []
+    requests: list[str] = []
+    with playwright.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=need_chromium(), args=BROWSER_ARGS)
+        try:
+            tab = browser.new_page(viewport={"width": width, "height": height})
+            tab.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            tab.on("pageerror", lambda e: errors.append(str(e)))
+            tab.on("request", lambda r: requests.append(r.url))
+            tab.goto(page.as_uri(), wait_until="load")
+            tab.wait_for_function("document.querySelectorAll('div.plot .main-svg').length > 0")
+            yield tab, errors, requests
+        finally:
+            browser.close()
+
+
+def real_log(name: str) -> Path:
+    """A real log of ../shared/reallogs (beside the clone in CI; beside the worktrees here),
+    skipped with the reason when absent: real data, never copied into the project."""
+    root = Path(__file__).resolve().parents[2]
+    for shared in (root.parent / "shared", root.parent.parent / "shared"):
+        if (shared / "reallogs" / name).is_file():
+            return shared / "reallogs" / name
+    pytest.skip(f"../shared/reallogs/{name} absent (real flight data kept beside the clone)")
+
+
+# --- PX4 ULog ----------------------------------------------------------------------------
+
+_ULOG_TYPES = {"uint64_t": "Q", "float": "f", "double": "d", "uint8_t": "B", "int32_t": "i",
+               "bool": "?"}
+
+
+class ULogWriter:
+    """Writes a PX4 ULog as its specification (docs.px4.io, "ULog File Format") lays it out: a
+    16-byte header ("ULog" 01 12 35, version 1, start time in us), then messages of
+    (uint16 size, uint8 type, payload): formats 'F' ("name:type field;..."), info 'I', parameters
+    'P' and their defaults 'Q', subscriptions 'A', data 'D' and log texts 'L'."""
+
+    def __init__(self) -> None:
+        self.data = bytearray(b"ULog\x01\x12\x35\x01" + struct.pack("<Q", 0))
+        self.formats: dict[str, list[tuple[str, str]]] = {}
+        self.ids: dict[str, int] = {}
+
+    def _msg(self, kind: str, payload: bytes) -> None:
+        self.data += struct.pack("<HB", len(payload), ord(kind)) + payload
+
+    def fmt(self, name: str, fields: str) -> None:
+        """``fields``: "uint64_t timestamp;float[4] q;..." (timestamp first)."""
+        self.formats[name] = [tuple(f.split()) for f in fields.strip(";").split(";")]
+        self._msg("F", f"{name}:{fields}".encode())
+
+    def info(self, key: str, value: str) -> None:
+        k = f"char[{len(value)}] {key}".encode()
+        self._msg("I", bytes([len(k)]) + k + value.encode())
+
+    def param(self, name: str, value: float, default: float | None = None) -> None:
+        k = f"float {name}".encode()
+        self._msg("P", bytes([len(k)]) + k + struct.pack("<f", value))
+        if default is not None:  # bit 0: the system default
+            self._msg("Q", bytes([1, len(k)]) + k + struct.pack("<f", default))
+
+    def subscribe(self, name: str) -> None:
+        self.ids[name] = len(self.ids)
+        self._msg("A", struct.pack("<BH", 0, self.ids[name]) + name.encode())
+
+    def write(self, name: str, **values) -> None:
+        packed = b""
+        for ftype, fname in self.formats[name]:
+            base, _, count = ftype.partition("[")
+            n = int(count.rstrip("]")) if count else 1
+            vals = values[fname] if count else [values[fname]]
+            packed += struct.pack("<" + _ULOG_TYPES[base] * n, *vals)
+        self._msg("D", struct.pack("<H", self.ids[name]) + packed)
+
+    def text(self, t_us: int, message: str, level: int = 6) -> None:
+        self._msg("L", struct.pack("<BQ", ord("0") + level, t_us) + message.encode())
+
+    def save(self, path: Path) -> Path:
+        path.write_bytes(bytes(self.data))
+        return path
+
+
+# --- scripted tlogs ----------------------------------------------------------------------
+
+class TlogScript:
+    """A vehicle (1/1) and a companion (255/191) writing MAVLink 2 frames into one tlog
+    (``companion.tlog.TlogWriter``) on a running wall-clock stamp."""
+
+    def __init__(self, path: Path) -> None:
+        from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+        from companion.tlog import TlogWriter
+
+        self.vehicle, self.comp = mavlink.MAVLink(None, 1, 1), mavlink.MAVLink(None, 255, 191)
+        self.log = TlogWriter(path)
+        self.stamp = 1.7e9
+
+    def send(self, mav, msg, dt: float = 1e-4) -> None:
+        self.stamp += dt
+        self.log.write(msg.pack(mav), self.stamp)
+
+    def close(self) -> None:
+        self.log.close()
