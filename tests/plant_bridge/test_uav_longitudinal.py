@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from plant_bridge.thesis_plants.uav_longitudinal import (
+    FIT_FLOOR,
     FITTED_PARAMETERS,
     PRINTED_A,
     PRINTED_B,
@@ -19,7 +20,10 @@ from plant_bridge.thesis_plants.uav_longitudinal import (
     TrimError,
     UAVLongitudinal,
     UAVParameters,
+    _entries_residual,
+    _with_fitted,
     fit_parameters,
+    fitted_report,
     make_sampled_plant,
     modes_of,
 )
@@ -97,15 +101,52 @@ def test_short_period_and_phugoid_match_the_printed_model(model):
         assert fitted[mode][1] == pytest.approx(printed[mode][1], abs=0.01), mode
 
 
+# The refit on another CPU stops elsewhere in the flat bottom of the cost: least_squares'
+# own finite-difference Jacobian of a residual that is itself central differences (linearize)
+# lands, with the round-off of each OpenBLAS kernel, up to 1.6e-4 (in relative entry units)
+# from the stored solution, which moves the mass by up to 1.5e-4 relative. What repeats on every
+# CPU is the fit: the entries it reproduces, the cost it reaches, and the parameters within what
+# those entries determine.
+ENTRY_REPEAT = 1e-3  # relative to each printed entry (floored at FIT_FLOOR), as the fit weighs it
+
+
+def fit_vector(p: UAVParameters) -> np.ndarray:
+    """The fit's coordinates [ln m, ln S, ln I_yy, Cm_de, CL_de, CD_de2, z_T]."""
+    return np.array([math.log(p.mass_kg), math.log(p.wing_area_m2), math.log(p.iyy_kgm2),
+                     p.cm_delta_e, p.cl_delta_e, p.cd_delta_e2, p.thrust_offset_z_m])
+
+
+def fit_residual(values: np.ndarray, aspect_ratio: float) -> np.ndarray:
+    return _entries_residual(*UAVLongitudinal(_with_fitted(values, aspect_ratio)).linearize())
+
+
 def test_fit_reproduces_the_stored_constants(report):
-    # the fit is deterministic (closed-form start, trust-region least squares); 1e-6 relative
-    # leaves room for BLAS round-off, far below any physical meaning
+    stored = fitted_report()
+    # the same minimum: the kernels' stopping points differ in cost by 4e-6 relative
+    assert report.cost == pytest.approx(stored.cost, rel=1e-4)
+    # every entry as the stored constants give it, to 0.1% of the printed value (10 times finer
+    # than the 1% that makes an entry a misfit); the same entries are misfits
+    for e, s in zip(report.entries, stored.entries, strict=True):
+        scale = max(abs(s.printed), FIT_FLOOR)
+        assert abs(e.fitted - s.fitted) <= ENTRY_REPEAT * scale, (e.matrix, e.row, e.column)
+    assert [m.split(":")[0] for m in report.misfits] == [m.split(":")[0]
+                                                         for m in stored.misfits]
+    # the parameters within what entries repeating to ENTRY_REPEAT determine: a step dv in the
+    # fit's coordinates moves the residual by J dv, so |dv_i| <= ENTRY_REPEAT sqrt((J'J)^-1_ii)
+    # (J by central differences at the stored constants: condition number 301; 1e-3 in the
+    # mass, 1.6e-3 in ln I_yy, 2.2e-3 in Cm_de)
+    v_stored, v_refit = fit_vector(FITTED_PARAMETERS), fit_vector(report.parameters)
+    h = 1e-5
+    J = np.column_stack([(fit_residual(v_stored + d, stored.aspect_ratio)
+                          - fit_residual(v_stored - d, stored.aspect_ratio)) / (2 * h)
+                         for d in np.eye(v_stored.size) * h])
+    tolerance = ENTRY_REPEAT * np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
+    assert np.all(np.abs(v_refit - v_stored) <= tolerance), (v_refit - v_stored) / tolerance
+    fitted = {"mass_kg", "wing_area_m2", "chord_m", "iyy_kgm2", "cm_delta_e", "cl_delta_e",
+              "cd_delta_e2", "thrust_offset_z_m"}  # the chord follows the wing area
     for f in dataclasses.fields(UAVParameters):
-        stored, refit = getattr(FITTED_PARAMETERS, f.name), getattr(report.parameters, f.name)
-        if isinstance(stored, float):
-            assert refit == pytest.approx(stored, rel=1e-6, abs=1e-8), f.name
-        else:
-            assert refit == stored, f.name
+        if f.name not in fitted:
+            assert getattr(report.parameters, f.name) == getattr(FITTED_PARAMETERS, f.name)
     # the evidence for q in rad/s: the printed q-columns are within 5% of what the fitted
     # model's dimensional q-terms give (q c/(2V) would make them ~50 times smaller)
     assert 0.95 < report.q_scale_lift < 1.05
@@ -132,7 +173,7 @@ def test_report_formats(report):
     assert "short period" in md and "phugoid" in md
     d = json.loads(json.dumps(report.to_dict()))  # plain numbers only
     assert len(d["entries"]) == PRINTED_A.size + PRINTED_B.size
-    assert d["parameters"]["mass_kg"] == pytest.approx(FITTED_PARAMETERS.mass_kg, rel=1e-6)
+    assert d["parameters"]["mass_kg"] == report.parameters.mass_kg  # JSON keeps every digit
 
 
 @pytest.mark.parametrize(("name", "value"), [
