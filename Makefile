@@ -1,21 +1,44 @@
 # Two entry points on a fresh machine: `make run` (the main job) and `make test`.
+# Every install comes from a lock: .venv from uv.lock (all extras: base, sim, ground, test),
+# .venv-mavproxy from mavproxy.lock. `make lock` refreshes both.
 PY ?= python3
+UV_VERSION := 0.13.15
+MAVPROXY_VERSION := 1.8.75
 VENV := .venv
 BIN := $(VENV)/bin
+UV := $(BIN)/uv
 STAMP := $(VENV)/.installed
+MAVPROXY_VENV := .venv-mavproxy
+MAVPROXY_STAMP := $(MAVPROXY_VENV)/.installed
+export UV_PROJECT_ENVIRONMENT := $(VENV)
 
-$(STAMP): pyproject.toml
+.PHONY: install lock run reproduce test bench
+install: $(STAMP) $(MAVPROXY_STAMP)
+
+# uv itself, pinned, installed by the venv's own pip (Python's bundled one, kept for `pip check`)
+$(UV):
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
-	@# MAVProxy for the review test of a MAVProxy tlog; without its GUI dependencies (vtk,
-	@# opencv: ~850 MB), which its daemon mode does not use
-	$(BIN)/pip install --quiet --no-deps MAVProxy==1.8.75
-	$(BIN)/pip install --quiet pynmeagps defusedxml pyserial
+	$(BIN)/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+
+# --locked: stops with a message if pyproject.toml changed without `make lock`;
+# --inexact: keeps pip and uv, which are not in the lock
+$(STAMP): pyproject.toml uv.lock $(UV)
+	$(UV) sync --locked --all-extras --inexact --quiet
 	touch $(STAMP)
 
-.PHONY: install run reproduce test bench
-install: $(STAMP)
+# MAVProxy (a real router and tlog writer for the tests) with its whole dependency set
+# (vtk, opencv: 1.2 GB) in an environment of its own, so that neither env has broken requirements
+$(MAVPROXY_STAMP): mavproxy.lock $(UV)
+	$(PY) -m venv $(MAVPROXY_VENV)
+	$(UV) pip install --quiet --python $(MAVPROXY_VENV)/bin/python --require-hashes \
+	  -r mavproxy.lock
+	touch $(MAVPROXY_STAMP)
+
+# the newest versions the lower bounds in pyproject.toml allow, for every platform
+lock: $(UV)
+	$(UV) lock --upgrade
+	echo "MAVProxy==$(MAVPROXY_VERSION)" | $(UV) pip compile - --universal --python-version 3.11 \
+	  --generate-hashes --upgrade --quiet --custom-compile-command "make lock" -o mavproxy.lock
 
 # the main job: the default scenario (fake c172p) flown by every lateral law, companion and
 # fake vehicle as two processes over loopback UDP; runs/default/<law>/ and compare.json
@@ -25,7 +48,7 @@ run: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/mission reproduce --out runs/reproduce
 
-test: $(STAMP)
+test: $(STAMP) $(MAVPROXY_STAMP)
 	@# the review's browser test renders a report in Debian's Chromium (CI: root installs it)
 	bash scripts/install-chromium.sh || echo "chromium not installed: the browser test skips"
 	$(BIN)/ruff check .

@@ -1,8 +1,9 @@
 """docker/: what can be checked without a Docker engine (none runs here): the Dockerfile lints
 clean with hadolint, the compose file validates against the compose specification, and the
 commands it runs parse with the project's own command lines (so the file cannot drift from
-them)."""
+them); the image installs the lock, with the extras its two services need."""
 
+import re
 import shlex
 import shutil
 import subprocess
@@ -10,8 +11,9 @@ import sys
 from pathlib import Path
 
 import yaml
+from conftest import EXTRAS, ROOT, extra_modules, run_without
 
-DOCKER = Path(__file__).resolve().parents[1] / "docker"
+DOCKER = ROOT / "docker"
 BIN = Path(sys.executable).parent
 
 
@@ -44,3 +46,25 @@ def test_compose_commands_parse_with_our_command_lines():
         argv = shlex.split(service["command"])
         assert argv[0] == name
         parsers[name].parse_args(argv[1:])  # exits (SystemExit) on an unknown option
+
+
+def test_image_installs_the_lock_with_what_the_services_run():
+    text = (DOCKER / "Dockerfile").read_text()
+    uv = re.search(r"^UV_VERSION := (\S+)$", (ROOT / "Makefile").read_text(), re.M)
+    assert uv and f"pip install --no-cache-dir uv=={uv[1]} " in text  # the Makefile's uv
+    sync = re.search(r"uv sync ([^&\n\\]*)", text)
+    assert sync, "the image installs with uv sync"
+    args = sync[1].split()
+    assert "--locked" in args and re.search(r"^COPY pyproject.toml uv.lock ", text, re.M)
+    extras = {args[i + 1] for i, a in enumerate(args) if a == "--extra"}
+    assert extras == {"sim"}  # the fake vehicle; the companion needs the base only
+    # both services' command lines start with what the image installs: the other extras and
+    # the ground package unimportable
+    missing = extra_modules(*(set(EXTRAS) - extras)) | {"mission"}
+    for cli in ("companion.cli", "plant_bridge.cli"):
+        proc = run_without(missing, f"""
+            import runpy, sys
+            sys.argv = ["{cli}", "--help"]
+            runpy.run_module("{cli}", run_name="__main__")
+        """)
+        assert proc.returncode == 0 and proc.stdout.startswith("usage:"), proc.stderr[-3000:]

@@ -5,10 +5,8 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import struct
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -59,16 +57,6 @@ def chromium(page: Path, profile: Path, *, screenshot: Path | None = None,
     proc = subprocess.run(args + [page.as_uri()], capture_output=True, text=True, timeout=90)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return proc.stdout
-
-
-def which_mavproxy() -> str:
-    """MAVProxy's script beside this interpreter (or on PATH); skipped with the reason if the
-    optional package is not installed (it weighs ~850 MB with its vtk/opencv dependencies)."""
-    path = Path(sys.executable).parent / "mavproxy.py"
-    found = str(path) if path.exists() else shutil.which("mavproxy.py")
-    if not found:
-        pytest.skip("MAVProxy not installed (pip install MAVProxy): no MAVProxy-written tlog")
-    return found
 
 
 # --- DataFlash ---------------------------------------------------------------------------

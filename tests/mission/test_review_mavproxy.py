@@ -14,7 +14,7 @@ import time
 import pytest
 from conftest import free_udp_port
 from pymavlink import mavutil
-from review_helpers import chromium, mission_main, need_chromium, which_mavproxy
+from review_helpers import chromium, mission_main, need_chromium
 from test_review_bin import write_bin
 
 from mission.review.logs import read_log
@@ -24,11 +24,10 @@ SIM_S, SPEEDUP, MODE_AT_S = 16.0, 2, 8.0
 
 
 @pytest.fixture(scope="module")
-def mavproxy_tlog(tmp_path_factory):
-    mavproxy = which_mavproxy()
+def mavproxy_tlog(tmp_path_factory, mavproxy):
     d = tmp_path_factory.mktemp("review_mavproxy")
     p_mavproxy, p_gcs = free_udp_port(), free_udp_port()
-    mp = subprocess.Popen([sys.executable, mavproxy, "--master", f"udpin:127.0.0.1:{p_mavproxy}",
+    mp = subprocess.Popen([mavproxy, "--master", f"udpin:127.0.0.1:{p_mavproxy}",
                            "--logfile", str(d / "mavproxy.tlog"), "--daemon", "--non-interactive",
                            "--state-basedir", str(d), "--streamrate", "10"], cwd=d,
                           stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
