@@ -14,6 +14,7 @@ import pytest
 from conftest import EXTRAS, ROOT, extra_modules, run_without
 
 BIN = Path(sys.executable).parent
+CHROMIUM = "/usr/bin/chromium"
 
 # every companion module imported, then its command line as a user runs it
 COMPANION_RUN = textwrap.dedent("""
@@ -73,3 +74,18 @@ def test_no_broken_requirements():
     proc = subprocess.run([sys.executable, "-m", "pip", "check"], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_playwright_drives_the_system_chromium():
+    """The test extra's playwright with Debian's Chromium (no browser download of its own)."""
+    if not Path(CHROMIUM).exists():
+        reason = f"{CHROMIUM} not installed (scripts/install-chromium.sh installs it)"
+        pytest.fail(reason) if os.environ.get("CI") else pytest.skip(reason)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        page = browser.new_page()
+        page.set_content("<p id='x'>rendered</p>")
+        assert page.inner_text("#x") == "rendered"
+        browser.close()
