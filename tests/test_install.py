@@ -80,7 +80,9 @@ def test_playwright_drives_the_system_chromium():
     """The test extra's playwright with Debian's Chromium (no browser download of its own)."""
     if not Path(CHROMIUM).exists():
         reason = f"{CHROMIUM} not installed (scripts/install-chromium.sh installs it)"
-        pytest.fail(reason) if os.environ.get("CI") else pytest.skip(reason)
+        if os.environ.get("CI"):
+            pytest.fail(reason)
+        pytest.skip(reason)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
