@@ -6,36 +6,43 @@ UV_VERSION := 0.13.15
 MAVPROXY_VERSION := 1.8.75
 VENV := .venv
 BIN := $(VENV)/bin
-UV := $(BIN)/uv
 STAMP := $(VENV)/.installed
 MAVPROXY_VENV := .venv-mavproxy
 MAVPROXY_STAMP := $(MAVPROXY_VENV)/.installed
+UV := .venv-uv/bin/uv
+UV_STAMP := .venv-uv/.installed-$(UV_VERSION)
 export UV_PROJECT_ENVIRONMENT := $(VENV)
 
 .PHONY: install lock run reproduce test bench
 install: $(STAMP) $(MAVPROXY_STAMP)
 
-# uv itself, pinned, installed by the venv's own pip (Python's bundled one, kept for `pip check`)
-$(UV):
-	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+# uv itself, pinned, in an environment of its own (installed by Python's bundled pip)
+$(UV_STAMP):
+	rm -rf .venv-uv
+	$(PY) -m venv .venv-uv
+	.venv-uv/bin/pip install --quiet --disable-pip-version-check uv==$(UV_VERSION)
+	touch $(UV_STAMP)
 
-# --locked: stops with a message if pyproject.toml changed without `make lock`;
-# --inexact: keeps pip and uv, which are not in the lock
-$(STAMP): pyproject.toml uv.lock $(UV)
+# Each environment is made anew when its lock changes, so that it holds exactly the lock (and
+# the pip of `python -m venv`, kept for `pip check`: hence --inexact). --locked stops with
+# uv's message if pyproject.toml changed without `make lock`.
+$(STAMP): pyproject.toml uv.lock | $(UV_STAMP)
+	rm -rf $(VENV)
+	$(PY) -m venv $(VENV)
 	$(UV) sync --locked --all-extras --inexact --quiet
 	touch $(STAMP)
 
 # MAVProxy (a real router and tlog writer for the tests) with its whole dependency set
-# (vtk, opencv: 1.2 GB) in an environment of its own, so that neither env has broken requirements
-$(MAVPROXY_STAMP): mavproxy.lock $(UV)
+# (vtk, opencv: 1 GB), apart, so that neither environment has a broken requirement
+$(MAVPROXY_STAMP): mavproxy.lock | $(UV_STAMP)
+	rm -rf $(MAVPROXY_VENV)
 	$(PY) -m venv $(MAVPROXY_VENV)
 	$(UV) pip install --quiet --python $(MAVPROXY_VENV)/bin/python --require-hashes \
 	  -r mavproxy.lock
 	touch $(MAVPROXY_STAMP)
 
 # the newest versions the lower bounds in pyproject.toml allow, for every platform
-lock: $(UV)
+lock: $(UV_STAMP)
 	$(UV) lock --upgrade
 	echo "MAVProxy==$(MAVPROXY_VERSION)" | $(UV) pip compile - --universal --python-version 3.11 \
 	  --generate-hashes --upgrade --quiet --custom-compile-command "make lock" -o mavproxy.lock

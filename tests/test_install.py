@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import EXTRAS, ROOT, extra_modules, run_without
 
-BIN = Path(sys.executable).parent
+UV = ROOT / ".venv-uv" / "bin" / "uv"
 CHROMIUM = "/usr/bin/chromium"
 
 # every companion module imported, then its command line as a user runs it
@@ -38,9 +38,8 @@ def test_companion_imports_nothing_from_the_extras_or_the_ground():
 def test_base_install_runs_the_companion(tmp_path):
     """A real environment with the base distribution only, from the locked versions: installed
     offline from uv's cache (which `make install` filled), so no registry is asked."""
-    uv = shutil.which("uv", path=str(BIN))
-    if uv is None:
-        pytest.skip("uv not installed beside this Python (make install puts it in .venv)")
+    if not UV.exists():
+        pytest.skip(f"{UV} missing (make install puts uv there)")
     src = tmp_path / "src"  # a copy, so that the build leaves nothing in the work tree
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info")
     for package in ("companion", "plant_bridge", "mission"):
@@ -52,7 +51,7 @@ def test_base_install_runs_the_companion(tmp_path):
                    timeout=120)
     python = base / "bin" / "python"
     env = dict(os.environ, UV_PROJECT_ENVIRONMENT=str(base))
-    proc = subprocess.run([uv, "sync", "--locked", "--offline", "--no-editable", "--quiet"],
+    proc = subprocess.run([UV, "sync", "--locked", "--offline", "--no-editable", "--quiet"],
                           cwd=src, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     for module in ("jsbsim", "matplotlib", "dask", "plotly", "pyulog"):
