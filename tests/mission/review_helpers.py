@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import struct
-import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -47,16 +45,6 @@ def need_chromium() -> str:
     if os.environ.get("CI"):
         pytest.fail(f"{CHROMIUM} missing in CI: scripts/install-chromium.sh should install it")
     pytest.skip(f"{CHROMIUM} not installed (scripts/install-chromium.sh installs it)")
-
-
-def which_mavproxy() -> str:
-    """MAVProxy's script beside this interpreter (or on PATH); skipped with the reason if the
-    optional package is not installed (it weighs ~850 MB with its vtk/opencv dependencies)."""
-    path = Path(sys.executable).parent / "mavproxy.py"
-    found = str(path) if path.exists() else shutil.which("mavproxy.py")
-    if not found:
-        pytest.skip("MAVProxy not installed (pip install MAVProxy): no MAVProxy-written tlog")
-    return found
 
 
 # --- DataFlash ---------------------------------------------------------------------------
