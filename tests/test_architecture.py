@@ -34,7 +34,6 @@ SIZE_EXCEPTIONS = {
     "plant_bridge/jsbsim_aircraft.py:JsbsimAircraft": "as above",
     "plant_bridge/thesis_plants/uav_longitudinal.py": "the thesis's UAV model and its fit; "
                                                       "the plant engineer's to split",
-    "mission/review/logs.py": "the review engineer's log readers (tlog, ArduPilot .bin)",
 }
 """``path`` (module) or ``path:Class``: why it is longer than the limit. An entry that no
 longer needs its exception fails the test, so the list shrinks as the house does."""

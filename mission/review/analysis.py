@@ -35,7 +35,7 @@ from scipy import signal
 
 from mission.metrics import flight_metrics, rms
 
-from .logs import SURFACES, FlightLog, Series, ServoChannel
+from .flightlog import SURFACES, FlightLog, Series, ServoChannel
 from .run import RunInfo
 from .segments import Segment, fault_changes
 from .truth import TruthLog

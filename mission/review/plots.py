@@ -17,7 +17,7 @@ import numpy as np
 
 from .analysis import SIGNAL_LABEL, Review, surface_series
 from .decimate import PLOT_POINTS, decimate
-from .logs import FlightLog, Series
+from .flightlog import FlightLog, Series
 from .segments import disagreements, engagement_sources, fault_changes
 
 MODE_HUES = ("#bdbdbd", "#9ecae1", "#fdae6b", "#bcbddc", "#fc9272", "#a1d99b", "#fdd0a2")

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .logs import FlightLog
+from .flightlog import FlightLog
 
 ENGAGED_TEXT = "companion: ENGAGED"
 DISENGAGED_PREFIX = "companion: DISENGAGED"

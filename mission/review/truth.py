@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ReviewError
-from .logs import Series
+from .flightlog import Series
 
 COMPARED = ("roll_rad", "beta_rad", "airspeed_cas_mps")
 """The true states the comparison reads (``plant-bridge --truth-log`` writes them all); a

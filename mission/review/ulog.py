@@ -22,7 +22,7 @@ import numpy as np
 
 from . import ReviewError
 from .decimate import BROWSER_POINTS, decimate
-from .logs import Event, FlightLog, Series
+from .flightlog import Event, FlightLog, Series
 
 NAV_STATES = {0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO_MISSION", 4: "AUTO_LOITER",
               5: "AUTO_RTL", 10: "ACRO", 12: "DESCEND", 13: "TERMINATION", 14: "OFFBOARD",
