@@ -47,6 +47,8 @@ class Table:
         return f"{self.prefix}.{name}" if self.prefix else name
 
     def has(self, name: str) -> bool:
+        """Whether ``name`` is present; a key asked about counts as known for ``done()``."""
+        self._seen.add(name)
         return name in self.data
 
     def _get(self, name: str, default: Any) -> Any:

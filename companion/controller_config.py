@@ -34,10 +34,19 @@ from .supervisor import SafetyLimits
 
 @dataclass(frozen=True)
 class Trim:
+    """Absolute normalized commands holding trim: surfaces in -1..1, throttle in 0..1."""
+
     aileron: float = 0.0
     elevator: float = 0.0
     rudder: float = 0.0
     throttle: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name in ("aileron", "elevator", "rudder"):
+            if not -1.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"{name} must be in -1..1, got {getattr(self, name)}")
+        if not 0.0 <= self.throttle <= 1.0:
+            raise ValueError(f"throttle must be in 0..1, got {self.throttle}")
 
 
 @dataclass(frozen=True)
@@ -118,6 +127,11 @@ class ControllerConfig:
             raise ValueError(f"lateral.dt ({self.lateral.dt}) must be 1/rate_hz")
         if not math.isclose(self.longitudinal.params.dt, 1.0 / self.rate_hz, rel_tol=1e-6):
             raise ValueError("longitudinal.params.dt must be 1/rate_hz")
+        envelope_deg = math.degrees(self.safety.max_bank_rad)
+        if self.commands.max_bank_deg > envelope_deg:
+            raise ValueError(f"commands.max_bank_deg ({self.commands.max_bank_deg:g}) must not "
+                             f"exceed the bank envelope safety.max_bank_rad ({envelope_deg:g} "
+                             f"deg)")
 
     def with_law(self, law: str) -> ControllerConfig:
         """The same design flown with another lateral law."""

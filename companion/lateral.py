@@ -21,7 +21,7 @@ estimate stays consistent through saturation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,17 +41,19 @@ from .control.cg_mrac_lateral import (
     MappedBasis,
     lateral_ccf_design,
 )
-from .control.cmrac import CMRAC
+from .control.cmrac import CMRACGains
 from .control.design import Design, lqr
-from .control.ir_mrac import IRMRAC
+from .control.gains import RangedGains, gain
+from .control.ir_mrac import IRMRACGains
 from .control.law import Internals, Law
-from .control.mrac import StandardMRAC
-from .control.nominal import NominalLaw
+from .control.mrac import MRACGains
 from .control.projection import ProjectionBound
+from .control.registry import REGISTRY, NominalGains, build_law
 
 STATES = ("beta", "p", "r", "phi")
 INPUTS = ("aileron", "rudder")
-LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
+LAWS = (*REGISTRY, "cg_mrac")
+RBF_PER_AXIS_MAX = 4
 E_P = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])  # [beta, phi] = E_p x_p
 
 
@@ -68,30 +70,59 @@ def augment(A_p: np.ndarray, B_p: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     return A, B, E_r
 
 
-# Chapter 7's tunables, read from [lateral.gains] under these names (prefixed cg_, so that one
-# controller file holds both sets); a file without them flies these values.
-# - Eq 7.29: bank chain omega 1.7 rad/s, zeta 1: 10-90 % bank rise 1.98 s without overshoot,
-#   as the LQR reference model's (1.98 s) on the c172p; sideslip chain 3 rad/s, zeta 1.
-# - 7.4.1's gains (Gamma_m = gamma_1 = mu_1 = k_lambda = Gamma_f = 10, Gamma_u =
-#   Gamma_Lambda = 1, governors Gamma_0 = 5, Gamma_1 = 15) except omega_f: 8 rad/s instead of
-#   5 (ir_mrac's value). Measured on the c172p: default flight in process (bank RMS vs the
-#   reference before / after the aileron loss) and ``mission.margin`` (MAVLink, 40 s, bank RMS
-#   at 0.1 s actuator delay; margin: largest delay with RMS <= 5 deg): omega_f 5: 0.043 /
-#   0.244 deg; 8: 0.033 / 0.183 deg, 2.0 deg, margin 0.1375-0.15 s; 16: 0.024 / 0.120 deg,
-#   3.9 deg, margin 0.125-0.1375 s; 30: 0.020 / 0.087 deg. 8 keeps the larger delay margin
-#   (ir_mrac's: 0.0375-0.05 s). k_lambda 20 (omega_f 16) tracks better (0.017 / 0.063) but
-#   fails the in-process 0.1375 s delay flight (6.4 deg) that omega_f 16 alone holds (3.2);
-#   k_lambda 3 is worse everywhere (0.087 / 0.512); Gamma_m 30: 0.032 / 0.177, not worth it.
-# - Projection bounds (not in the text): ||W_m col|| <= 10, ||W_u col|| <= 1,
-#   ||Lambda_hat - 1|| <= 0.8, tolerances 10 %; the default flight reaches 1.03, 0.04, 0.07.
-CG_MRAC_GAINS = {
-    "cg_omega_phi": 1.7, "cg_zeta_phi": 1.0,     # bank chain (aileron) of Eq 7.29
-    "cg_omega_beta": 3.0, "cg_zeta_beta": 1.0,   # sideslip chain (rudder)
-    "cg_Gamma_m": 10.0, "cg_Gamma_u": 1.0, "cg_Gamma_Lambda": 1.0, "cg_gamma_1": 10.0,
-    "cg_mu_1": 10.0, "cg_omega_f": 8.0, "cg_k_lambda": 10.0,
-    "cg_Gamma_0": 5.0, "cg_Gamma_1": 15.0, "cg_Gamma_f": 10.0,
-    "cg_W_m_max": 10.0, "cg_W_u_max": 1.0, "cg_Lambda_max": 0.8,
-}
+@dataclass(frozen=True)
+class CGMRACLateralGains(RangedGains):
+    """Chapter 7's tunables for the lateral loop (``CCFLateralLaw``).
+
+    The reference model of Eq 7.29: bank chain (aileron) omega_phi rad/s, zeta_phi; sideslip
+    chain (rudder) omega_beta, zeta_beta. 7.4.1's gains (Gamma_m = gamma_1 = mu_1 = k_lambda =
+    Gamma_f = 10, Gamma_u = Gamma_Lambda = 1, governors Gamma_0 = 5, Gamma_1 = 15) with omega_f
+    8 rad/s instead of 5. Projection bounds (not in the text): ||W_m col|| <= W_m_max,
+    ||W_u col|| <= W_u_max, ||Lambda_hat - 1|| <= Lambda_max, tolerances 10 % (0.1 for
+    Lambda, whose outer radius must stay below 1: Lambda_max < 0.9).
+    """
+
+    omega_phi: float = gain(1.7, 0.0, 50.0)
+    zeta_phi: float = gain(1.0, 0.0, 5.0)
+    omega_beta: float = gain(3.0, 0.0, 50.0)
+    zeta_beta: float = gain(1.0, 0.0, 5.0)
+    Gamma_m: float = gain(10.0, 0.0, 1e4)
+    Gamma_u: float = gain(1.0, 0.0, 1e4)
+    Gamma_Lambda: float = gain(1.0, 0.0, 1e4)
+    gamma_1: float = gain(10.0, 0.0, 1e4)
+    mu_1: float = gain(10.0, 0.0, 1e4)
+    omega_f: float = gain(8.0, 0.0, 1e3)
+    k_lambda: float = gain(10.0, 0.0, 1e3)
+    Gamma_0: float = gain(5.0, 0.0, 1e4)
+    Gamma_1: float = gain(15.0, 0.0, 1e4)
+    Gamma_f: float = gain(10.0, 0.0, 1e4)
+    W_m_max: float = gain(10.0, 0.0, 1e3)
+    W_u_max: float = gain(1.0, 0.0, 1e3)
+    Lambda_max: float = gain(0.8, 0.0, 0.89)
+
+    def ch7(self) -> GainsCh7:
+        """The law's own gains (Eq 7.13, 7.18, 7.21) with the projection bounds."""
+        return GainsCh7(Gamma_m=self.Gamma_m, Gamma_u=self.Gamma_u,
+                        Gamma_Lambda=self.Gamma_Lambda, gamma_1=self.gamma_1, mu_1=self.mu_1,
+                        omega_f=self.omega_f, k_lambda=self.k_lambda,
+                        W_m_bound=ProjectionBound(self.W_m_max, 0.1 * self.W_m_max),
+                        W_u_bound=ProjectionBound(self.W_u_max, 0.1 * self.W_u_max),
+                        Lambda_bound=ProjectionBound(self.Lambda_max, 0.1))
+
+
+@dataclass(frozen=True)
+class LateralGains:
+    """``[lateral.gains]``: one sub-table per adaptive law (``[lateral.gains.ir_mrac]`` ...),
+    each read into the law's gains dataclass of ``companion.control.registry``; the law the
+    loop flies takes its own (``nominal`` has none)."""
+
+    mrac: MRACGains = MRACGains()
+    cmrac: CMRACGains = CMRACGains()
+    ir_mrac: IRMRACGains = IRMRACGains()
+    cg_mrac: CGMRACLateralGains = CGMRACLateralGains()
+
+    def of(self, law: str) -> RangedGains:
+        return NominalGains() if law == "nominal" else getattr(self, law)
 
 
 def steady_state_map(A_p: np.ndarray, B_p: np.ndarray) -> np.ndarray:
@@ -174,7 +205,7 @@ class LateralDesign:
     Q: np.ndarray
     dt: float
     law: str = "ir_mrac"
-    gains: dict[str, float] = field(default_factory=dict)
+    gains: LateralGains = LateralGains()
     rbf_scale: tuple[float, float, float, float] = (0.1, 0.5, 0.3, 0.5)
     rbf_per_axis: int = 2
     rbf_width: float = 1.0
@@ -182,10 +213,18 @@ class LateralDesign:
     def __post_init__(self) -> None:
         if self.law not in LAWS:
             raise ValueError(f"lateral law must be one of {', '.join(LAWS)}, got {self.law!r}")
-        unknown = sorted(k for k in self.gains if k.startswith("cg_") and k not in CG_MRAC_GAINS)
-        if unknown:
-            raise ValueError(f"unknown cg_mrac gain(s) {', '.join(unknown)}; known: "
-                             f"{', '.join(CG_MRAC_GAINS)}")
+        for name, shape in (("A_p", (4, 4)), ("B_p", (4, 2)), ("K", (2, 6)), ("Q", (6, 6))):
+            if np.shape(getattr(self, name)) != shape:
+                raise ValueError(f"{name} must be {shape[0]} x {shape[1]}, got "
+                                 f"{np.shape(getattr(self, name))}")
+        # the basis has 7 + per_axis^4 functions and IR-MRAC solves that size every frame
+        if not 1 <= self.rbf_per_axis <= RBF_PER_AXIS_MAX:
+            raise ValueError(f"rbf_per_axis must be in 1..{RBF_PER_AXIS_MAX}, got "
+                             f"{self.rbf_per_axis}")
+        if len(self.rbf_scale) != 4 or not all(0.0 < v <= 100.0 for v in self.rbf_scale):
+            raise ValueError(f"rbf_scale must be 4 numbers in (0, 100], got {self.rbf_scale}")
+        if not 0.0 < self.rbf_width <= 100.0:
+            raise ValueError(f"rbf_width must be in (0, 100], got {self.rbf_width}")
 
     def design(self) -> Design:
         A, B, E_r = augment(self.A_p, self.B_p)
@@ -199,44 +238,32 @@ class LateralDesign:
 
     def ccf(self) -> LateralCCFDesign:
         """7.3.1 on (A_p, B_p) with the reference model of Eq 7.29 (Q = I, Eq 2.3)."""
-        g = {**CG_MRAC_GAINS, **self.gains}
-        return lateral_ccf_design(self.A_p, self.B_p, (g["cg_omega_phi"], g["cg_omega_beta"]),
-                                  (g["cg_zeta_phi"], g["cg_zeta_beta"]), np.eye(4))
+        g = self.gains.cg_mrac
+        return lateral_ccf_design(self.A_p, self.B_p, (g.omega_phi, g.omega_beta),
+                                  (g.zeta_phi, g.zeta_beta), np.eye(4))
 
     def build_cg_mrac(self) -> CCFLateralLaw:
         """Chapter 7's law: phi_delta = [x_p / scale, 1], phi_theta = phi_u = the 3.5.2 RBF
         grid, all evaluated on T^-1 x (``MappedBasis``) with the states scaled by rbf_scale."""
-        g = {**CG_MRAC_GAINS, **self.gains}
+        g = self.gains.cg_mrac
         ccf = self.ccf()
         to_scaled = np.diag(1.0 / np.asarray(self.rbf_scale, float)) @ ccf.T_inv
         delta = MappedBasis(ConcatBasis(StateBasis(4, names=list(STATES)), BiasBasis()),
                             to_scaled)
         rbf = MappedBasis(RBFBasis(grid_centers([-1.0] * 4, [1.0] * 4, self.rbf_per_axis),
                                    self.rbf_width), to_scaled)
-        gains = GainsCh7(Gamma_m=g["cg_Gamma_m"], Gamma_u=g["cg_Gamma_u"],
-                         Gamma_Lambda=g["cg_Gamma_Lambda"], gamma_1=g["cg_gamma_1"],
-                         mu_1=g["cg_mu_1"], omega_f=g["cg_omega_f"], k_lambda=g["cg_k_lambda"],
-                         W_m_bound=ProjectionBound(g["cg_W_m_max"], 0.1 * g["cg_W_m_max"]),
-                         W_u_bound=ProjectionBound(g["cg_W_u_max"], 0.1 * g["cg_W_u_max"]),
-                         Lambda_bound=ProjectionBound(g["cg_Lambda_max"], 0.1))
-        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, gains,
-                              (g["cg_Gamma_0"], g["cg_Gamma_1"]), g["cg_Gamma_f"], self.dt)
+        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, g.ch7(),
+                              (g.Gamma_0, g.Gamma_1), g.Gamma_f, self.dt)
         return CCFLateralLaw(inner, ccf, steady_state_map(self.A_p, self.B_p), self.dt)
 
     def build_law(self) -> Law:
+        """The law named ``law`` with its gains of ``[lateral.gains.<law>]``; chapter 7's flies
+        its own coordinates and reference model (``CCFLateralLaw``), the others are built by the
+        registry on the integrator-augmented design and the 3.5.2 basis."""
         if self.law == "cg_mrac":
             return self.build_cg_mrac()
-        design, g, dt = self.design(), self.gains, self.dt
-        if self.law == "nominal":
-            return NominalLaw(design, dt)
-        basis = self.basis()
-        if self.law == "mrac":
-            return StandardMRAC(design, basis, g.get("Gamma", 2.0), dt)
-        if self.law == "cmrac":
-            return CMRAC(design, basis, g.get("Gamma", 2.0), g.get("gamma_c", 1.0),
-                         g.get("omega_f", 8.0), dt)
-        return IRMRAC(design, basis, g.get("Gamma", 2.0), g.get("gamma_1", 1.0),
-                      g.get("gamma_2", 20.0), g.get("gamma_m", 20.0), g.get("omega_f", 8.0), dt)
+        return build_law(self.law, self.design(), self.basis(), self.dt,
+                         self.gains.of(self.law))
 
 
 class LateralLoop:

@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from companion.actuators import SurfaceLimit
+from companion.control.cmrac import CMRACGains
 from companion.control.energy.params import (
     AirframeModel,
     ControllerParams,
@@ -52,6 +53,8 @@ from companion.control.energy.params import (
     Limits,
     PitchSASParams,
 )
+from companion.control.ir_mrac import IRMRACGains
+from companion.control.mrac import MRACGains
 from companion.controller_config import (
     CommandLimits,
     ControllerConfig,
@@ -60,7 +63,7 @@ from companion.controller_config import (
     Trim,
     save_controller,
 )
-from companion.lateral import LAWS, LateralDesign, augment, lqr_gain
+from companion.lateral import LAWS, LateralDesign, LateralGains, augment, lqr_gain
 from companion.supervisor import SafetyLimits
 from plant_bridge.jsbsim_aircraft import JsbsimAircraft, TrimError
 
@@ -70,17 +73,14 @@ LONGITUDINAL_STATES = ("vt_mps", "alpha_rad", "theta_rad", "q_rps", "alt_m")
 LONGITUDINAL_INPUTS = ("throttle", "elevator")
 RPM_STATE_PREFIX = "rpm"
 STALL_MARGIN = 1.3
-THESIS_IR_MRAC_GAINS = {"Gamma": 2.0, "gamma_m": 20.0, "gamma_1": 1.0, "gamma_2": 20.0,
-                        "omega_f": 8.0}
-# The thesis's F-4 gains with Gamma 2 -> 10 (shared by mrac, cmrac and ir_mrac; cmrac's gamma_c
-# is its own default 1). Why: on the c172p the regressor entries are small (beta ~0.05 rad,
-# r ~0.1 rad/s, RBF activations 0.1-0.6), so Gamma 2 learns the aileron loss slowly. Measured
-# in process, IR-MRAC bank RMS after the fault (40 s check flight of tests/mission / 240 s
-# default flight): Gamma 2: 1.04 / 0.36 deg, 10: 0.86 / 0.32, 30: 0.77 / 0.31, 100: 0.74 / -;
-# 10 takes most of the gain; beyond it the full flight gains nothing while a larger Gamma costs
-# robustness (time-delay margin) for the standard MRAC sharing it. omega_f 8 rad/s stays: the
-# fastest reference-model mode (roll) is ~8 rad/s, the thesis's rule; 4 and 16 were worse.
-DESIGN_GAINS = {**THESIS_IR_MRAC_GAINS, "Gamma": 10.0}
+# The thesis's F-4 gains (3.5.5) with Gamma 2 -> 10 for mrac, cmrac and ir_mrac (cmrac's
+# gamma_c its own default 1; cg_mrac chapter 7's of CGMRACLateralGains). Why Gamma 10: on the
+# c172p the regressor entries are small (beta ~0.05 rad, r ~0.1 rad/s, RBF activations
+# 0.1-0.6), so Gamma 2 learns the aileron loss slowly; a larger Gamma costs the standard MRAC
+# time-delay margin. omega_f 8 rad/s: the fastest reference-model mode (roll) is ~8 rad/s.
+DESIGN_GAINS = LateralGains(mrac=MRACGains(Gamma=10.0),
+                            cmrac=CMRACGains(Gamma=10.0),
+                            ir_mrac=IRMRACGains(Gamma=10.0))
 
 
 class DesignError(ValueError):
@@ -271,7 +271,7 @@ def trim_envelope(aircraft: str, airspeed_mps: float, altitude_m: float,
 
 def lateral_design(model: LateralModel, dt: float, law: str,
                    weights: LateralWeights = LateralWeights(),
-                   gains: dict[str, float] | None = None,
+                   gains: LateralGains = DESIGN_GAINS,
                    rbf_scale: tuple[float, float, float, float] = (0.05, 1.0, 0.3, 0.6)
                    ) -> LateralDesign:
     """LQR K on the augmented model, Q = I (Eq 2.3), the adaptive gains and RBF scales.
@@ -284,14 +284,14 @@ def lateral_design(model: LateralModel, dt: float, law: str,
     if np.max(eig.real) >= 0:
         raise DesignError(f"the lateral reference model is not stable (eigenvalues {eig})")
     return LateralDesign(A_p=model.A_p, B_p=model.B_p, K=K, Q=np.eye(6), dt=dt, law=law,
-                         gains=dict(DESIGN_GAINS if gains is None else gains),
+                         gains=gains,
                          rbf_scale=rbf_scale)
 
 
 def design_controller(aircraft: str, airspeed_mps: float, altitude_m: float,
                       law: str = "ir_mrac", *, rate_hz: float = 50.0,
                       weights: LateralWeights = LateralWeights(),
-                      gains: dict[str, float] | None = None,
+                      gains: LateralGains = DESIGN_GAINS,
                       envelope: bool = True) -> ControllerConfig:
     """The controller file for ``aircraft`` trimmed at ``airspeed_mps`` (calibrated) and
     ``altitude_m``; ``DesignError``/``ValueError`` with one line on a bad name or failed trim."""

@@ -7,6 +7,7 @@ u = u_n - W_hat^T phi(x), with e = x_r - x and W~ = W - W_hat (INDEX.md).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -14,12 +15,23 @@ import numpy as np
 from .bases import Basis
 from .design import Design
 from .filters import FilterBank
+from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .projection import ProjectionBound, projected_step
 from .validation import require_positive
 
 Discretization = Literal["implicit", "explicit"]
+
+
+@dataclass(frozen=True)
+class CMRACGains(RangedGains):
+    """Eq 2.16: learning rate Gamma, composite gain gamma_c, filter corner omega_f (rad/s,
+    Eq 2.12)."""
+
+    Gamma: float = gain(2.0, 0.0, 1e4)
+    gamma_c: float = gain(1.0, 0.0, 1e3)
+    omega_f: float = gain(8.0, 0.0, 1e3)
 
 
 def filtered_uncertainty(design: Design, filters: FilterBank,

@@ -11,11 +11,14 @@ Eq 3.15c drops terms, Eq 3.4 is the law; e = x_r - x and W~ = W - W_hat.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .bases import Basis
 from .cmrac import Discretization, FilteredMRAC
 from .design import Design
+from .gains import RangedGains, gain
 from .law import Internals
 from .learning_rate import (
     explicit_information_step,
@@ -26,7 +29,19 @@ from .learning_rate import (
 from .projection import ProjectionBound
 from .validation import require_positive
 
-__all__ = ["IRMRAC", "inverse_free_rate"]
+__all__ = ["IRMRAC", "IRMRACGains", "inverse_free_rate"]
+
+
+@dataclass(frozen=True)
+class IRMRACGains(RangedGains):
+    """Eq 3.4: learning rate Gamma, gamma_1 (Delta_f~), gamma_2 (M~), gamma_m (the learning
+    rate's phi_f phi_f^T), filter corner omega_f (rad/s, Eq 2.12); defaults of 3.5.5."""
+
+    Gamma: float = gain(2.0, 0.0, 1e4)
+    gamma_1: float = gain(1.0, 0.0, 1e3)
+    gamma_2: float = gain(20.0, 0.0, 1e4)
+    gamma_m: float = gain(20.0, 0.0, 1e4)
+    omega_f: float = gain(8.0, 0.0, 1e3)
 
 
 class IRMRAC(FilteredMRAC):

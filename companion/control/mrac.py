@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .bases import Basis
 from .design import Design
+from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix
+
+
+@dataclass(frozen=True)
+class MRACGains(RangedGains):
+    """Eq 2.10: the learning rate Gamma (a scalar times I)."""
+
+    Gamma: float = gain(2.0, 0.0, 1e4)
 
 
 class StandardMRAC(Law):

@@ -38,9 +38,9 @@ from companion.control.command_governor import governor_for
 from companion.control.design import Design
 from companion.control.filters import FirstOrderLowPass
 from companion.control.law import Law
-from companion.control.mrac import StandardMRAC
-from companion.control.nominal import NominalLaw
+from companion.control.mrac import MRACGains
 from companion.control.projection import ProjectionBound
+from companion.control.registry import build_law
 from companion.control.validation import NonFiniteError
 from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
@@ -74,17 +74,16 @@ class CGExample:
     notes: dict[str, str] = field(default_factory=dict)
 
     def make_law(self, name: str) -> Law:
-        if name == "nominal":
-            return NominalLaw(self.design, self.dt)
-        if name == "mrac":
-            return StandardMRAC(self.design, self.phi, self.Gamma_mrac, self.dt)
+        """``cg_mrac`` (Eq 5.13, with its unmatched basis and governor), else the registry's
+        law on phi (standard MRAC at ``Gamma_mrac``)."""
         if name == "cg_mrac":
             governor = governor_for(self.design.A_r, self.design.B_r, self.system.D,
                                     self.governor_gammas, self.Gamma_f,
                                     self.gains.k_lambda, self.dt)
             return CGMRAC(self.design, self.phi, self.psi, governor, self.gains, self.dt,
                           D=self.system.D)
-        raise ValueError(f"unknown law {name!r}; known: {', '.join(LAWS)}")
+        gains = {"mrac": MRACGains(self.Gamma_mrac)}.get(name)
+        return build_law(name, self.design, self.phi, self.dt, gains)
 
 
 def diagonal_rbf_bias(lower: float, upper: float, kernels: int, n: int,

@@ -39,9 +39,10 @@ import numpy as np
 
 from companion.control.bases import grid_centers, states_rbf_bias
 from companion.control.design import Design
-from companion.control.ir_mrac import IRMRAC
+from companion.control.ir_mrac import IRMRAC, IRMRACGains
 from companion.control.law import ReferenceModel
 from companion.control.nominal import NominalLaw
+from companion.control.registry import build_law
 from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.f4_lateral import (
@@ -86,8 +87,8 @@ class F4Example:
                                select=[0, 1, 2, 3])
 
     def make_adaptive(self) -> IRMRAC:
-        return IRMRAC(self.design, self.basis(), self.Gamma, self.gamma_1, self.gamma_2,
-                      self.gamma_m, self.omega_f, self.dt)
+        gains = IRMRACGains(self.Gamma, self.gamma_1, self.gamma_2, self.gamma_m, self.omega_f)
+        return build_law("ir_mrac", self.design, self.basis(), self.dt, gains)
 
     def command(self, t: float) -> np.ndarray:
         """[beta_cmd, phi_cmd] (rad)."""

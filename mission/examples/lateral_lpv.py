@@ -48,11 +48,11 @@ from companion.control.cg_mrac_lateral import (
     MappedBasis,
     lateral_ccf_design,
 )
-from companion.control.cmrac import CMRAC
+from companion.control.cmrac import CMRACGains
 from companion.control.law import Law, ReferenceModel
-from companion.control.mrac import StandardMRAC
-from companion.control.nominal import NominalLaw
+from companion.control.mrac import MRACGains
 from companion.control.projection import ProjectionBound
+from companion.control.registry import build_law
 from companion.control.validation import NonFiniteError
 from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
@@ -101,19 +101,16 @@ class LateralExample:
     notes: dict[str, str] = field(default_factory=dict)
 
     def make_law(self, name: str) -> Law:
+        """``cg_mrac`` (Eq 7.21, with its three bases and governors), else the registry's law
+        on [phi_delta, RBF] (MRAC and CMRAC at ``Gamma_mrac``, CMRAC's omega_f chapter 7's)."""
         design = self.ccf.design
-        x_basis = ConcatBasis(self.delta_basis, self.rbf)
-        if name == "nominal":
-            return NominalLaw(design, self.dt)
-        if name == "mrac":
-            return StandardMRAC(design, x_basis, self.Gamma_mrac, self.dt)
-        if name == "cmrac":
-            return CMRAC(design, x_basis, self.Gamma_mrac, self.gamma_c, self.gains.omega_f,
-                         self.dt)
         if name == "cg_mrac":
             return LateralCGMRAC(design, self.ccf.D_0, self.delta_basis, self.rbf, self.rbf,
                                  self.gains, self.governor_gammas, self.Gamma_f, self.dt)
-        raise ValueError(f"unknown law {name!r}; known: {', '.join(LAWS)}")
+        gains = {"mrac": MRACGains(self.Gamma_mrac),
+                 "cmrac": CMRACGains(self.Gamma_mrac, self.gamma_c, self.gains.omega_f)}
+        return build_law(name, design, ConcatBasis(self.delta_basis, self.rbf), self.dt,
+                         gains.get(name))
 
     def bank_command(self, t: float) -> float:
         """phi_cmd (rad): +-bank_deg square wave from bank_start_s."""

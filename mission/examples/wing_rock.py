@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from companion.control.bases import FunctionBasis
-from companion.control.cmrac import CMRAC
+from companion.control.cmrac import CMRACGains
 from companion.control.design import Design
-from companion.control.ir_mrac import IRMRAC
+from companion.control.ir_mrac import IRMRACGains
 from companion.control.law import Law
-from companion.control.mrac import StandardMRAC
-from companion.control.nominal import NominalLaw
+from companion.control.mrac import MRACGains
+from companion.control.registry import NominalGains, build_law
 from companion.control.validation import NonFiniteError
 from mission.examples import save_figure
 from plant_bridge.thesis_plants import wing_rock as plant_model
@@ -68,19 +68,20 @@ def build_basis() -> FunctionBasis:
     return FunctionBasis(plant_model.regressor_functions(), plant_model.BASIS_NAMES)
 
 
+def table_3_1_gains() -> dict[str, object]:
+    """Each law's gains dataclass at Table 3.1's values, omega_f = 8 rad/s."""
+    wf = plant_model.OMEGA_F
+    return {"nominal": NominalGains(), "mrac": MRACGains(GAMMA),
+            "cmrac": CMRACGains(GAMMA, GAMMA_C, wf),
+            "ir_mrac": IRMRACGains(GAMMA, GAMMA_1, GAMMA_2, GAMMA_M, wf)}
+
+
 def make_law(name: str, discretization: str = "implicit") -> Law:
-    """The law ``name`` at the Table 3.1 gains, omega_f = 8 rad/s, 100 Hz."""
-    design, basis, dt, wf = build_design(), build_basis(), plant_model.DT, plant_model.OMEGA_F
-    if name == "nominal":
-        return NominalLaw(design, dt)
-    if name == "mrac":
-        return StandardMRAC(design, basis, GAMMA, dt)
-    if name == "cmrac":
-        return CMRAC(design, basis, GAMMA, GAMMA_C, wf, dt, discretization=discretization)
-    if name == "ir_mrac":
-        return IRMRAC(design, basis, GAMMA, GAMMA_1, GAMMA_2, GAMMA_M, wf, dt,
-                      discretization=discretization)
-    raise ValueError(f"unknown law {name!r}; known: {', '.join(LAWS)}")
+    """The law ``name`` at the Table 3.1 gains, omega_f = 8 rad/s, 100 Hz (the filtered laws
+    with the given ``discretization``)."""
+    options = {"discretization": discretization} if name in ("cmrac", "ir_mrac") else {}
+    return build_law(name, build_design(), build_basis(), plant_model.DT,
+                     table_3_1_gains().get(name), **options)
 
 
 @dataclass

@@ -43,11 +43,16 @@ def test_builds_from_shipped_design_with_ccf_and_reference_model(config):
     assert info["x_r"].shape == (4,) and info["x_r_ccf"].shape == (4,)
 
 
-def test_misspelt_cg_gain_is_refused(config):
-    from dataclasses import replace
+def test_misspelt_cg_gain_is_refused(tmp_path):
+    from pathlib import Path
 
-    with pytest.raises(ValueError, match="cg_omega_fi"):
-        replace(config.lateral, gains={**config.lateral.gains, "cg_omega_fi": 9.0})
+    from companion.config import ConfigError
+
+    path = tmp_path / "c.toml"
+    path.write_text(Path(DESIGN).read_text().replace("[lateral.gains.cg_mrac]\n",
+                                                     "[lateral.gains.cg_mrac]\nomega_fi = 9.0\n"))
+    with pytest.raises(ConfigError, match="lateral.gains.cg_mrac.omega_fi"):
+        load_controller(path)
 
 
 def test_law_is_selectable_everywhere_laws_is_used():

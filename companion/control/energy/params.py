@@ -123,8 +123,11 @@ class AirframeModel:
         _finite("altitude_m", self.altitude_m)
         _positive("mass_kg", self.mass_kg)
         _positive("thrust_per_throttle_n", self.thrust_per_throttle_n)
-        _finite("throttle_trim", self.throttle_trim)
-        _finite("elevator_trim", self.elevator_trim)
+        # normalized commands, as the autopilot's throttle (0..1) and elevator (-1..1) channels
+        if not 0.0 <= _finite("throttle_trim", self.throttle_trim) <= 1.0:
+            raise ValueError(f"throttle_trim must be in 0..1, got {self.throttle_trim}")
+        if not -1.0 <= _finite("elevator_trim", self.elevator_trim) <= 1.0:
+            raise ValueError(f"elevator_trim must be in -1..1, got {self.elevator_trim}")
         _positive("g", self.g)
         if not isinstance(self.limits, Limits):
             raise ValueError("limits must be a Limits instance")

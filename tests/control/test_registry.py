@@ -1,0 +1,139 @@
+"""The law registry and the controller file's gains: one name -> law class and gains dataclass,
+every value in a stated range, every bad value one error naming the file and the key."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from companion.config import ConfigError
+from companion.control.bases import StateBasis
+from companion.control.cmrac import CMRAC, CMRACGains
+from companion.control.design import Design
+from companion.control.gains import gain_range
+from companion.control.ir_mrac import IRMRAC, IRMRACGains
+from companion.control.mrac import MRACGains, StandardMRAC
+from companion.control.nominal import NominalLaw
+from companion.control.registry import LAWS, build_law, law_entry
+from companion.controller_config import load_controller, save_controller
+from companion.core import FlightController
+
+C172P = Path(__file__).parents[2] / "companion" / "designs" / "c172p.toml"
+
+
+def _design() -> Design:
+    return Design(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]),
+                  K_x=[[2.46, 2.22]], K_r=[[2.46]], Q=np.eye(2))
+
+
+def test_registry_builds_every_law_with_its_gains():
+    design, basis = _design(), StateBasis(2)
+    classes = {"nominal": NominalLaw, "mrac": StandardMRAC, "cmrac": CMRAC, "ir_mrac": IRMRAC}
+    assert set(LAWS) == set(classes)
+    for name, cls in classes.items():
+        law = build_law(name, design, basis, 0.01)
+        assert type(law) is cls and law_entry(name).law is cls
+    law = build_law("ir_mrac", design, basis, 0.01, IRMRACGains(Gamma=7.0, gamma_2=3.0))
+    np.testing.assert_array_equal(law.Gamma, 7.0 * np.eye(2))
+    assert law.gamma_2 == 3.0
+    cmrac = build_law("cmrac", design, basis, 0.01, CMRACGains(omega_f=4.0),
+                      discretization="explicit")
+    assert cmrac.filters.omega_f == 4.0 and cmrac.discretization == "explicit"
+
+
+def test_registry_refuses_unknown_names_and_wrong_gains():
+    with pytest.raises(ValueError, match="unknown law 'ir_mrc'; known: nominal, mrac"):
+        build_law("ir_mrc", _design(), StateBasis(2), 0.01)
+    with pytest.raises(TypeError, match="ir_mrac needs IRMRACGains, got MRACGains"):
+        build_law("ir_mrac", _design(), StateBasis(2), 0.01, MRACGains())
+
+
+@pytest.mark.parametrize("cls,name", [(MRACGains, "Gamma"), (CMRACGains, "gamma_c"),
+                                      (IRMRACGains, "gamma_m"), (IRMRACGains, "omega_f")])
+def test_gains_outside_their_range_are_refused(cls, name):
+    low, high = gain_range(cls, name)
+    cls(**{name: high})
+    for bad in (low, 2 * high, -1.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match=rf"{name} must be a number in \("):
+            cls(**{name: bad})
+
+
+def _edited(tmp_path: Path, old: str, new: str) -> Path:
+    text = C172P.read_text()
+    assert old in text, old
+    path = tmp_path / "controller.toml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def _refused(path: Path, *words: str) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_controller(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(str(path))
+    for word in words:
+        assert word in message, message
+    return message
+
+
+def test_misspelt_gain_is_an_error_naming_file_and_key(tmp_path):
+    path = _edited(tmp_path, "[lateral.gains.ir_mrac]\nGamma = 10.0",
+                   "[lateral.gains.ir_mrac]\nGama = 10.0")
+    _refused(path, "lateral.gains.ir_mrac.Gama", "known keys: Gamma, gamma_1")
+
+
+def test_flat_gains_table_of_the_old_layout_is_an_error(tmp_path):
+    path = _edited(tmp_path, "[lateral.gains.mrac]\nGamma = 10.0\n",
+                   "[lateral.gains]\nGamma = 10.0\n")
+    _refused(path, "lateral.gains.Gamma")
+
+
+def test_gain_out_of_range_is_an_error_naming_its_range(tmp_path):
+    path = _edited(tmp_path, "[lateral.gains.ir_mrac]\nGamma = 10.0",
+                   "[lateral.gains.ir_mrac]\nGamma = 1e9")
+    _refused(path, "lateral.gains.ir_mrac", "Gamma must be a number in (0, 10000]")
+
+
+@pytest.mark.parametrize("value", ["1000", "1000000000000000000000", "0"])
+def test_rbf_grid_outside_its_range_is_refused_on_load(tmp_path, value):
+    path = _edited(tmp_path, "rbf_per_axis = 2", f"rbf_per_axis = {value}")
+    _refused(path, "lateral", "rbf_per_axis must be in 1..4")
+
+
+def test_command_bank_limit_above_the_safety_envelope_is_refused(tmp_path):
+    path = _edited(tmp_path, "max_bank_deg = 45.0", "max_bank_deg = 80.0")
+    _refused(path, "commands.max_bank_deg (80)", "safety.max_bank_rad (60 deg)")
+
+
+@pytest.mark.parametrize("old,new,words", [
+    ("throttle_trim = 0.6977565437084419", "throttle_trim = 5",
+     ("longitudinal.model", "throttle_trim must be in 0..1")),
+    ("throttle = 0.6977565437084419", "throttle = 5", ("trim", "throttle must be in 0..1")),
+    ("elevator = -0.17245679407567913", "elevator = -3", ("trim", "elevator must be in -1..1")),
+])
+def test_trims_outside_the_channels_range_are_refused(tmp_path, old, new, words):
+    _refused(_edited(tmp_path, old, new), *words)
+
+
+def test_each_law_flies_the_gains_of_its_own_table(tmp_path):
+    path = _edited(tmp_path, "[lateral.gains.cmrac]\nGamma = 10.0\ngamma_c = 1.0",
+                   "[lateral.gains.cmrac]\nGamma = 3.0\ngamma_c = 0.5")
+    config = load_controller(path)
+    cmrac = FlightController(config.with_law("cmrac")).lateral.law
+    assert cmrac.gamma_c == 0.5 and cmrac.Gamma[0, 0] == 3.0
+    ir_mrac = FlightController(config.with_law("ir_mrac")).lateral.law
+    assert ir_mrac.Gamma[0, 0] == 10.0
+    cg = FlightController(config.with_law("cg_mrac")).lateral.law
+    assert cg.inner.gains.k_lambda == config.lateral.gains.cg_mrac.k_lambda
+
+
+def test_controller_file_round_trips_with_every_gains_table(tmp_path):
+    config = load_controller(C172P)
+    out = tmp_path / "again.toml"
+    save_controller(config, out)
+    text = out.read_text()
+    for law in ("mrac", "cmrac", "ir_mrac", "cg_mrac"):
+        assert re.search(rf"^\[lateral\.gains\.{law}\]$", text, re.M)
+    assert load_controller(out).lateral.gains == config.lateral.gains
