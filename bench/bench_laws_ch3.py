@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from companion.control.bases import grid_centers, states_rbf_bias
-from companion.control.cmrac import CMRAC
+from companion.control.cmrac import CMRACGains
 from companion.control.design import Design, lqr
-from companion.control.ir_mrac import IRMRAC
-from companion.control.mrac import StandardMRAC
-from companion.control.nominal import NominalLaw
+from companion.control.ir_mrac import IRMRACGains
+from companion.control.mrac import MRACGains
+from companion.control.registry import build_law
 from mission.examples import wing_rock as wing_rock_example
 
 LAWS = ("nominal", "mrac", "cmrac", "ir_mrac")
@@ -53,10 +53,9 @@ def _make(name: str, case: str):
         return wing_rock_example.make_law(name)
     design, basis = _lateral_design()
     dt = 0.01
-    return {"nominal": lambda: NominalLaw(design, dt),
-            "mrac": lambda: StandardMRAC(design, basis, 10.0, dt),
-            "cmrac": lambda: CMRAC(design, basis, 10.0, 1.0, 8.0, dt),
-            "ir_mrac": lambda: IRMRAC(design, basis, 10.0, 1.0, 40.0, 20.0, 8.0, dt)}[name]()
+    gains = {"mrac": MRACGains(10.0), "cmrac": CMRACGains(10.0, 1.0, 8.0),
+             "ir_mrac": IRMRACGains(10.0, 1.0, 40.0, 20.0, 8.0)}
+    return build_law(name, design, basis, dt, gains.get(name))
 
 
 @pytest.mark.parametrize("case", ["wing_rock", "lateral"])

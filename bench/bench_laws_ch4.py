@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 
 from companion.control.bases import grid_centers, states_rbf_bias
-from companion.control.cmrac_lambda import CMRACLambda
 from companion.control.design import Design, lqr
-from companion.control.ir_cmrac import IRCMRAC
+from companion.control.registry import build_law
 from mission.examples.roll_lambda import DT, RollBasis, roll_design
 
 
@@ -67,8 +66,7 @@ def _stepper(law, n: int, m: int, q: int):
 def test_step_time(benchmark, law_name: str, size: str) -> None:
     make_design, make_basis = _cases()[size]
     design, basis = make_design(), make_basis()
-    law = (CMRACLambda(design, basis, DT) if law_name == "cmrac_lambda"
-           else IRCMRAC(design, basis, DT))
+    law = build_law(law_name, design, basis, DT)
     benchmark(_stepper(law, design.n, design.m, design.q))
     if benchmark.stats is not None:
         st = benchmark.stats.stats

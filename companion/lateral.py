@@ -48,11 +48,11 @@ from .control.ir_mrac import IRMRACGains
 from .control.law import Internals, Law
 from .control.mrac import MRACGains
 from .control.projection import ProjectionBound
-from .control.registry import REGISTRY, NominalGains, build_law
+from .control.registry import NominalGains, build_law
 
 STATES = ("beta", "p", "r", "phi")
 INPUTS = ("aileron", "rudder")
-LAWS = (*REGISTRY, "cg_mrac")
+LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")  # the registry's, and chapter 7's
 RBF_PER_AXIS_MAX = 4
 E_P = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])  # [beta, phi] = E_p x_p
 
@@ -107,7 +107,8 @@ class CGMRACLateralGains(RangedGains):
                         omega_f=self.omega_f, k_lambda=self.k_lambda,
                         W_m_bound=ProjectionBound(self.W_m_max, 0.1 * self.W_m_max),
                         W_u_bound=ProjectionBound(self.W_u_max, 0.1 * self.W_u_max),
-                        Lambda_bound=ProjectionBound(self.Lambda_max, 0.1))
+                        Lambda_bound=ProjectionBound(self.Lambda_max, 0.1),
+                        governor_gammas=(self.Gamma_0, self.Gamma_1), Gamma_f=self.Gamma_f)
 
 
 @dataclass(frozen=True)
@@ -252,8 +253,7 @@ class LateralDesign:
                             to_scaled)
         rbf = MappedBasis(RBFBasis(grid_centers([-1.0] * 4, [1.0] * 4, self.rbf_per_axis),
                                    self.rbf_width), to_scaled)
-        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, g.ch7(),
-                              (g.Gamma_0, g.Gamma_1), g.Gamma_f, self.dt)
+        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, g.ch7(), self.dt)
         return CCFLateralLaw(inner, ccf, steady_state_map(self.A_p, self.B_p), self.dt)
 
     def build_law(self) -> Law:

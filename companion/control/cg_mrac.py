@@ -50,7 +50,13 @@ from .command_governor import CommandGovernor
 from .design import Design, left_pinv, null_complement
 from .filters import FilterBank
 from .law import Internals, Law, ReferenceModel
-from .learning_rate import gain_matrix, information_step, rank_one_solve
+from .learning_rate import (
+    InformationData,
+    InformationGains,
+    gain_matrix,
+    information_step,
+    rank_one_solve,
+)
 from .projection import ProjectionBound, projected_step
 from .validation import require_finite, require_positive
 
@@ -176,7 +182,7 @@ class CGMRAC(GovernedReferenceLaw):
     name = "cg_mrac"
 
     def __init__(self, design: Design, basis: Basis, unmatched_basis: Basis,
-                 governor: CommandGovernor, gains: CGMRACGains, dt: float,
+                 governor: CommandGovernor, gains: CGMRACGains, dt: float, *,
                  D: np.ndarray | None = None, W0: np.ndarray | None = None,
                  W_u0: np.ndarray | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
@@ -270,9 +276,10 @@ class CGMRAC(GovernedReferenceLaw):
         phi_f, dphi_f = self.filters.phi.value, self.filters.phi.rate
         ff = phi_f[:, None] * phi_f[None, :]
         forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
-        self.W_hat = information_step(self.W_hat, self.Gamma_inv, phi_f, dphi_f, self._delta_f,
-                                      self.Phi, self.M, g.gamma_m, g.gamma_1, g.gamma_2,
-                                      self.dt, forcing=forcing, ff=ff)
+        self.W_hat = information_step(
+            self.W_hat, self.Gamma_inv,
+            InformationData(phi_f, dphi_f, self._delta_f, self.Phi, self.M),
+            InformationGains(g.gamma_m, g.gamma_1, g.gamma_2), self.dt, forcing=forcing, ff=ff)
         self.Phi += self.dt * ff
         self.M += self.dt * phi_f[:, None] * self._delta_f[None, :]
 

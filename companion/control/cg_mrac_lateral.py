@@ -195,7 +195,8 @@ class GainsCh7:
     """Tunables of Eq 7.13, 7.18, 7.21 (names of 7.4.1) and the projection bounds.
 
     gamma_lambda=None means gamma_1 (Eq 7.21 as printed). Gamma_m, Gamma_u, Gamma_Lambda are
-    positive scalars (7.4.1 gives scalars).
+    positive scalars (7.4.1 gives scalars). ``governor_gammas``: (Gamma_0, Gamma_1) of 5.5.1,
+    ``Gamma_f``: the governors' cascade gain of Eq 5.17 (7.4.1: 5, 15 and 10).
     """
 
     Gamma_m: float
@@ -209,11 +210,14 @@ class GainsCh7:
     W_u_bound: ProjectionBound
     Lambda_bound: ProjectionBound
     gamma_lambda: float | None = None
+    governor_gammas: tuple[float, float] = (5.0, 15.0)
+    Gamma_f: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("Gamma_m", "Gamma_u", "Gamma_Lambda", "gamma_1", "mu_1", "omega_f",
                      "k_lambda"):
             require_positive(name, getattr(self, name))
+        require_positive("Gamma_f", self.Gamma_f)
         if self.gamma_lambda is not None:
             require_positive("gamma_lambda", self.gamma_lambda)
         for name in ("W_m_bound", "W_u_bound", "Lambda_bound"):
@@ -234,14 +238,12 @@ class LateralCGMRAC(GovernedReferenceLaw):
     ``design``: Design(A_0, B_0, K_x, K_r, Q) in CCF coordinates (E_r = 0).
     ``D``: D_0 with B_0^T D_0 = 0, n x (n - m). ``delta_basis``: phi_delta (known structure of
     delta, Assumption 7.1); ``theta_basis``: phi_theta (RBF); ``unmatched_basis``: phi_u (RBF).
-    ``governor_gammas``: (Gamma_0, Gamma_1) of 5.5.1; ``Gamma_f``: the cascade gain of Eq 5.17.
     """
 
     name = "cg_mrac_lateral"
 
     def __init__(self, design: Design, D: np.ndarray, delta_basis: Basis, theta_basis: Basis,
-                 unmatched_basis: Basis, gains: GainsCh7, governor_gammas: tuple[float, float],
-                 Gamma_f: float, dt: float) -> None:
+                 unmatched_basis: Basis, gains: GainsCh7, dt: float) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         if np.any(design.E_r != 0.0):
             raise ValueError("chapter 7 needs B_r = B_0 K_r (Eq 7.7): the design's E_r must be 0")
@@ -259,7 +261,8 @@ class LateralCGMRAC(GovernedReferenceLaw):
         self.PB = design.P @ design.B
         self.PD = design.P @ D
         self._init_references(design, D, decoupled_governors(
-            design.A_r, design.B_r, D, governor_gammas, Gamma_f, gains.k_lambda, dt),
+            design.A_r, design.B_r, D, gains.governor_gammas, gains.Gamma_f, gains.k_lambda,
+            dt),
             gains.k_lambda, dt)
         self.s_delta, self.s_theta = delta_basis.size, theta_basis.size
         s_m = self.s_delta + m + self.s_theta

@@ -8,7 +8,7 @@ u = u_n - W_hat^T phi(x), with e = x_r - x and W~ = W - W_hat (INDEX.md).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .projection import ProjectionBound, projected_step
-from .validation import require_positive
 
 Discretization = Literal["implicit", "explicit"]
 
@@ -29,9 +28,16 @@ class CMRACGains(RangedGains):
     """Eq 2.16: learning rate Gamma, composite gain gamma_c, filter corner omega_f (rad/s,
     Eq 2.12)."""
 
-    Gamma: float = gain(2.0, 0.0, 1e4)
+    Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
     gamma_c: float = gain(1.0, 0.0, 1e3)
     omega_f: float = gain(8.0, 0.0, 1e3)
+
+
+class FilteredGains(Protocol):
+    """What the filtered laws' common part reads from their gains."""
+
+    Gamma: float
+    omega_f: float
 
 
 def filtered_uncertainty(design: Design, filters: FilterBank,
@@ -67,15 +73,16 @@ class FilteredMRAC(Law):
     advance over the interval, then Delta_f is read (``_read_filters``).
     """
 
-    def __init__(self, design: Design, basis: Basis, Gamma, omega_f: float, dt: float,
+    def __init__(self, design: Design, basis: Basis, gains: FilteredGains, dt: float,
                  W0: np.ndarray | None, projection: ProjectionBound | None,
                  discretization: Discretization) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
+        self.gains = gains
         s = basis.size
-        self.Gamma = gain_matrix("Gamma", Gamma, s)
-        self.filters = FilterBank(omega_f, dt)
+        self.Gamma = gain_matrix("Gamma", gains.Gamma, s)
+        self.filters = FilterBank(gains.omega_f, dt)
         self.projection = projection
         self.discretization = check_discretization(discretization)
         self.PB = design.P @ design.B
@@ -154,12 +161,11 @@ class CMRAC(FilteredMRAC):
 
     name = "cmrac"
 
-    def __init__(self, design: Design, basis: Basis, Gamma, gamma_c: float, omega_f: float,
-                 dt: float, W0: np.ndarray | None = None,
-                 projection: ProjectionBound | None = None,
+    def __init__(self, design: Design, basis: Basis, gains: CMRACGains, dt: float, *,
+                 W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
                  discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
-        self.gamma_c = require_positive("gamma_c", gamma_c)
+        super().__init__(design, basis, gains, dt, W0, projection, discretization)
+        self.gamma_c = gains.gamma_c
 
     def _update_weights(self) -> None:
         phi, phi_f = self._phi, self.filters.phi.value

@@ -24,6 +24,7 @@ import numpy as np
 from .bases import Basis
 from .design import Design
 from .filters import FilterBank
+from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .validation import NonFiniteError, require_finite, require_positive
@@ -199,8 +200,8 @@ class LambdaAdaptiveLaw(Law):
     """
 
     def __init__(self, design: Design, basis: Basis, dt: float, omega_f: float,
-                 lambda_bounds: LambdaBox | Sequence[float], Lambda0, W0,
-                 Gamma_Lambda) -> None:
+                 Gamma_Lambda: float, lambda_bounds: LambdaBox | Sequence[float], Lambda0,
+                 W0) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.regressor = AggregatedRegressor(design, basis)
@@ -276,6 +277,17 @@ class LambdaAdaptiveLaw(Law):
                 "Delta_f_hat": self.W_hat.T @ f.phi_f}
 
 
+@dataclass(frozen=True)
+class CMRACLambdaGains(RangedGains):
+    """Eq 2.19; defaults: Table 4.2's CMRAC column (it names gamma_c "gamma_lambda" = 10).
+    gamma_c = 0 is standard MRAC on the aggregated regressor (Lambda_hat then frozen)."""
+
+    Gamma: float = gain(1.0, 0.0, 1e4, matrix=True)
+    gamma_c: float = gain(10.0, 0.0, 1e3, include_low=True)
+    Gamma_Lambda: float = gain(1.0, 0.0, 1e4, matrix=True)
+    omega_f: float = gain(1.0, 0.0, 1e3)
+
+
 class CMRACLambda(LambdaAdaptiveLaw):
     """Eq 2.19 on the aggregated regressor:
 
@@ -304,18 +316,15 @@ class CMRACLambda(LambdaAdaptiveLaw):
 
     name = "cmrac_lambda"
 
-    def __init__(self, design: Design, basis: Basis, dt: float, *, Gamma=1.0,
-                 gamma_c: float = 10.0, Gamma_Lambda=1.0, omega_f: float = 1.0,
+    def __init__(self, design: Design, basis: Basis, gains: CMRACLambdaGains, dt: float, *,
                  lambda_bounds: LambdaBox | Sequence[float] = (0.01, 10.0),
                  Lambda0=None, W0: np.ndarray | None = None) -> None:
-        super().__init__(design, basis, dt, omega_f, lambda_bounds, Lambda0, W0,
-                         Gamma_Lambda)
-        self.Gamma = gain_matrix("Gamma", Gamma, self.regressor.size)
+        super().__init__(design, basis, dt, gains.omega_f, gains.Gamma_Lambda, lambda_bounds,
+                         Lambda0, W0)
+        self.gains = gains
+        self.Gamma = gain_matrix("Gamma", gains.Gamma, self.regressor.size)
         self.Gamma_inv = np.linalg.inv(self.Gamma)
-        gamma_c = float(gamma_c)
-        if not np.isfinite(gamma_c) or gamma_c < 0:
-            raise ValueError(f"gamma_c must be >= 0 and finite, got {gamma_c}")
-        self.gamma_c = gamma_c
+        self.gamma_c = gains.gamma_c
 
     def _update(self) -> None:
         dt, gc, lam, f = self.dt, self.gamma_c, self.Lambda_hat, self.filters

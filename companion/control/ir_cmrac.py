@@ -69,6 +69,7 @@ Decisions where the text is defective or silent (INDEX.md):
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -76,8 +77,15 @@ import numpy as np
 from .bases import Basis
 from .cmrac_lambda import LambdaAdaptiveLaw, LambdaBox, implicit_direct_W, implicit_lambda
 from .design import Design
+from .gains import RangedGains, gain
 from .law import Internals
-from .learning_rate import explicit_information_step, gain_matrix, information_step
+from .learning_rate import (
+    InformationData,
+    InformationGains,
+    explicit_information_step,
+    gain_matrix,
+    information_step,
+)
 from .projection import ProjectionBound, projected_step
 from .validation import NonFiniteError, require_positive
 
@@ -119,18 +127,37 @@ class IndirectEstimator:
         self.e_Theta = Y - Theta.T @ Phi_f
         # Eq 4.14 is Eq 3.4's information law with phi_f -> Phi_f, Delta_f -> Y, gamma_m ->
         # gamma_y and no e term: one shared step (learning_rate.information_step)
-        data = (Phi_f, Phi_f_rate, Y, self.Psi, self.M, self.gamma_y, self.gamma_1,
-                self.gamma_2, dt)
+        data = InformationData(Phi_f, Phi_f_rate, Y, self.Psi, self.M)
+        rates = InformationGains(self.gamma_y, self.gamma_1, self.gamma_2)
         if self.step == "implicit":
-            Theta_new = information_step(Theta, self.Gamma_Theta_inv, *data, ff=PP)
+            Theta_new = information_step(Theta, self.Gamma_Theta_inv, data, rates, dt, ff=PP)
         else:  # Euler with L^-1 by Lemma 4.1
-            Theta_new = explicit_information_step(Theta, self.Gamma_Theta, *data)
+            Theta_new = explicit_information_step(Theta, self.Gamma_Theta, data, rates, dt)
         if self.bound is not None:  # Eq 4.16
             Theta_new = projected_step(Theta, (Theta_new - Theta) / dt, dt, self.bound)
         if not np.all(np.isfinite(Theta_new)):
             raise NonFiniteError(f"Theta_hat ({self.step} step) is no longer finite")
         self.Theta_hat = Theta_new
         return Theta_new
+
+
+@dataclass(frozen=True)
+class IRCMRACGains(RangedGains):
+    """Eq 4.14 (Gamma_Theta, gamma_y, gamma_1, gamma_2) and 4.18 / 4.21 (Gamma, gamma_3,
+    gamma_4, gamma_lambda, Gamma_Lambda, Gamma_W); filter corner omega_f (rad/s). Defaults:
+    Table 4.2's IR-CMRAC column."""
+
+    Gamma: float = gain(1.0, 0.0, 1e4, matrix=True)
+    Gamma_Theta: float = gain(1.0, 0.0, 1e4, matrix=True)
+    gamma_y: float = gain(1.0, 0.0, 1e4)
+    gamma_1: float = gain(1.0, 0.0, 1e4)
+    gamma_2: float = gain(1.0, 0.0, 1e4)
+    gamma_3: float = gain(1.0, 0.0, 1e4)
+    gamma_4: float = gain(1.0, 0.0, 1e4)
+    gamma_lambda: float = gain(10.0, 0.0, 1e4)
+    Gamma_Lambda: float = gain(1.0, 0.0, 1e4, matrix=True)
+    Gamma_W: float = gain(10.0, 0.0, 1e4, matrix=True)
+    omega_f: float = gain(1.0, 0.0, 1e3)
 
 
 class IRCMRAC(LambdaAdaptiveLaw):
@@ -144,26 +171,21 @@ class IRCMRAC(LambdaAdaptiveLaw):
 
     name = "ir_cmrac"
 
-    def __init__(self, design: Design, basis: Basis, dt: float, *, Gamma=1.0,
-                 Gamma_Theta=1.0, gamma_y: float = 1.0, gamma_1: float = 1.0,
-                 gamma_2: float = 1.0, gamma_3: float = 1.0, gamma_4: float = 1.0,
-                 gamma_lambda: float = 10.0, Gamma_Lambda=1.0, Gamma_W=10.0,
-                 omega_f: float = 1.0,
+    def __init__(self, design: Design, basis: Basis, gains: IRCMRACGains, dt: float, *,
                  lambda_bounds: LambdaBox | Sequence[float] = (0.01, 10.0),
                  W_bound: ProjectionBound | None = None,
                  N_W_bound: ProjectionBound | None = None,
                  Theta_bound: ProjectionBound | None = None,
                  theta_step: ThetaStep = "implicit",
                  Lambda0=None, W0: np.ndarray | None = None) -> None:
-        super().__init__(design, basis, dt, omega_f, lambda_bounds, Lambda0, W0,
-                         Gamma_Lambda)
+        super().__init__(design, basis, dt, gains.omega_f, gains.Gamma_Lambda, lambda_bounds,
+                         Lambda0, W0)
+        g = self.gains = gains
         s = self.regressor.size
-        self.Gamma = gain_matrix("Gamma", Gamma, s)
+        self.Gamma = gain_matrix("Gamma", g.Gamma, s)
         self.Gamma_inv = np.linalg.inv(self.Gamma)
-        self.gamma_3 = require_positive("gamma_3", gamma_3)
-        self.gamma_4 = require_positive("gamma_4", gamma_4)
-        self.gamma_lambda = require_positive("gamma_lambda", gamma_lambda)
-        self.Gamma_W = gain_matrix("Gamma_W", Gamma_W, s)
+        self.gamma_3, self.gamma_4, self.gamma_lambda = g.gamma_3, g.gamma_4, g.gamma_lambda
+        self.Gamma_W = gain_matrix("Gamma_W", g.Gamma_W, s)
         self.W_bound, self.N_W_bound = W_bound, N_W_bound
         # (Gamma^-1 + dt gamma_4 I)^-1 for the implicit W_hat step; eigen-split Gamma_W^-1
         self._Gamma_shifted = np.linalg.inv(self.Gamma_inv + self.dt * self.gamma_4 * np.eye(s))
@@ -179,8 +201,8 @@ class IRCMRAC(LambdaAdaptiveLaw):
                 raise ValueError(f"initial {label} (column norm "
                                  f"{np.linalg.norm(value, axis=0).max():.3g}) lies outside "
                                  f"its projection bound (radius {bound.outer_radius:.3g})")
-        self.indirect = IndirectEstimator(Theta0, Gamma_Theta, gamma_y, gamma_1, gamma_2,
-                                          theta_step, Theta_bound)
+        self.indirect = IndirectEstimator(Theta0, g.Gamma_Theta, g.gamma_y, g.gamma_1,
+                                          g.gamma_2, theta_step, Theta_bound)
 
     @property
     def Theta_hat(self) -> np.ndarray:

@@ -21,13 +21,14 @@ from .design import Design
 from .gains import RangedGains, gain
 from .law import Internals
 from .learning_rate import (
+    InformationData,
+    InformationGains,
     explicit_information_step,
     information_step,
     inverse_free_rate,
     lemma_3_3,
 )
 from .projection import ProjectionBound
-from .validation import require_positive
 
 __all__ = ["IRMRAC", "IRMRACGains", "inverse_free_rate"]
 
@@ -37,7 +38,7 @@ class IRMRACGains(RangedGains):
     """Eq 3.4: learning rate Gamma, gamma_1 (Delta_f~), gamma_2 (M~), gamma_m (the learning
     rate's phi_f phi_f^T), filter corner omega_f (rad/s, Eq 2.12); defaults of 3.5.5."""
 
-    Gamma: float = gain(2.0, 0.0, 1e4)
+    Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
     gamma_1: float = gain(1.0, 0.0, 1e3)
     gamma_2: float = gain(20.0, 0.0, 1e4)
     gamma_m: float = gain(20.0, 0.0, 1e4)
@@ -97,17 +98,15 @@ class IRMRAC(FilteredMRAC):
 
     name = "ir_mrac"
 
-    def __init__(self, design: Design, basis: Basis, Gamma, gamma_1: float, gamma_2: float,
-                 gamma_m: float, omega_f: float, dt: float, W0: np.ndarray | None = None,
-                 projection: ProjectionBound | None = None,
+    def __init__(self, design: Design, basis: Basis, gains: IRMRACGains, dt: float, *,
+                 W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
                  discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
+        super().__init__(design, basis, gains, dt, W0, projection, discretization)
         s = basis.size
         self.Gamma_inv = np.linalg.inv(self.Gamma)
         self.Gamma_inv = 0.5 * (self.Gamma_inv + self.Gamma_inv.T)
-        self.gamma_1 = require_positive("gamma_1", gamma_1)
-        self.gamma_2 = require_positive("gamma_2", gamma_2)
-        self.gamma_m = require_positive("gamma_m", gamma_m)
+        self.gamma_1, self.gamma_2, self.gamma_m = gains.gamma_1, gains.gamma_2, gains.gamma_m
+        self._rates = InformationGains(gains.gamma_m, gains.gamma_1, gains.gamma_2)
         self.Phi = np.zeros((s, s))
         self.M = np.zeros((s, design.m))
         self._phi_f = np.zeros(s)
@@ -127,13 +126,13 @@ class IRMRAC(FilteredMRAC):
 
     def _update_weights(self) -> None:
         forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
-        data = (self._phi_f, self._phi_f_rate, self._delta_f, self.Phi, self.M, self.gamma_m,
-                self.gamma_1, self.gamma_2, self.dt)
+        data = InformationData(self._phi_f, self._phi_f_rate, self._delta_f, self.Phi, self.M)
         if self.discretization == "explicit":
-            W_new = explicit_information_step(self.W_hat, self.Gamma, *data, forcing=forcing)
+            W_new = explicit_information_step(self.W_hat, self.Gamma, data, self._rates,
+                                              self.dt, forcing=forcing)
         else:
-            W_new = information_step(self.W_hat, self.Gamma_inv, *data, forcing=forcing,
-                                     ff=self._ff)
+            W_new = information_step(self.W_hat, self.Gamma_inv, data, self._rates, self.dt,
+                                     forcing=forcing, ff=self._ff)
         self.W_hat = self._projected(W_new)
 
     def _advance(self, x, r, u_applied) -> None:

@@ -13,6 +13,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.linalg.lapack import dposv
 
@@ -59,15 +61,32 @@ def rank_one_solve(G, v: np.ndarray, c, Y: np.ndarray) -> np.ndarray:
     return Y - np.outer(g_v, coef) if Y.ndim == 2 else Y - g_v * coef
 
 
+class InformationData(NamedTuple):
+    """What one information step reads: f (phi_f), its rate f', the target D (Delta_f, or Y),
+    Phi = int f f^T and M = int f D^T (Eq 3.2, 4.14)."""
+
+    phi_f: np.ndarray
+    phi_f_rate: np.ndarray
+    delta_f: np.ndarray
+    Phi: np.ndarray
+    M: np.ndarray
+
+
+class InformationGains(NamedTuple):
+    """gamma_m (the learning rate's f f^T; gamma_y in Eq 4.14), gamma_1 (D~), gamma_2 (M~)."""
+
+    gamma_m: float
+    gamma_1: float
+    gamma_2: float
+
+
 def _information_rhs(phi_f_rate, delta_f_tilde, forcing, gamma_m):
     rhs = gamma_m * phi_f_rate[:, None] * delta_f_tilde[None, :]
     return rhs if forcing is None else rhs + forcing
 
 
-def information_step(W: np.ndarray, Gamma_inv: np.ndarray, phi_f: np.ndarray,
-                     phi_f_rate: np.ndarray, delta_f: np.ndarray, Phi: np.ndarray,
-                     M: np.ndarray, gamma_m: float, gamma_1: float, gamma_2: float, dt: float,
-                     forcing: np.ndarray | None = None,
+def information_step(W: np.ndarray, Gamma_inv: np.ndarray, data: InformationData,
+                     gains: InformationGains, dt: float, forcing: np.ndarray | None = None,
                      ff: np.ndarray | None = None) -> np.ndarray:
     """One sample of the information-recovery law (module docstring), linearly implicit.
 
@@ -82,6 +101,8 @@ def information_step(W: np.ndarray, Gamma_inv: np.ndarray, phi_f: np.ndarray,
     however large Phi grows (the reason, and the discrete Lyapunov identity, are in
     ``ir_mrac.IRMRAC``). ``ff``: f f^T if the caller has it. Raises NonFiniteError unless the
     solve gives finite weights (non-finite data)."""
+    phi_f, phi_f_rate, delta_f, Phi, M = data
+    gamma_m, gamma_1, gamma_2 = gains
     ff = phi_f[:, None] * phi_f[None, :] if ff is None else ff
     G = Gamma_inv + gamma_m * ff
     lhs = G + (dt * gamma_1) * ff + (dt * gamma_2) * Phi
@@ -94,13 +115,14 @@ def information_step(W: np.ndarray, Gamma_inv: np.ndarray, phi_f: np.ndarray,
     return W_new
 
 
-def explicit_information_step(W: np.ndarray, Gamma: np.ndarray, phi_f: np.ndarray,
-                              phi_f_rate: np.ndarray, delta_f: np.ndarray, Phi: np.ndarray,
-                              M: np.ndarray, gamma_m: float, gamma_1: float, gamma_2: float,
-                              dt: float, forcing: np.ndarray | None = None) -> np.ndarray:
+def explicit_information_step(W: np.ndarray, Gamma: np.ndarray, data: InformationData,
+                              gains: InformationGains, dt: float,
+                              forcing: np.ndarray | None = None) -> np.ndarray:
     """The literal Euler step of the same law with Lemma 3.3's rate,
     W+ = W + dt L (F + gamma_m f' D~^T + gamma_1 f D~^T + gamma_2 (M - Phi W)). Unstable once
     dt gamma_2 lambda_max(L Phi) exceeds 2: kept as the reference the tests compare against."""
+    phi_f, phi_f_rate, delta_f, Phi, M = data
+    gamma_m, gamma_1, gamma_2 = gains
     delta_f_tilde = delta_f - W.T @ phi_f
     rate = (_information_rhs(phi_f_rate, delta_f_tilde, forcing, gamma_m)
             + gamma_1 * phi_f[:, None] * delta_f_tilde[None, :] + gamma_2 * (M - Phi @ W))

@@ -17,7 +17,7 @@ from .learning_rate import gain_matrix
 class MRACGains(RangedGains):
     """Eq 2.10: the learning rate Gamma (a scalar times I)."""
 
-    Gamma: float = gain(2.0, 0.0, 1e4)
+    Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
 
 
 class StandardMRAC(Law):
@@ -31,12 +31,13 @@ class StandardMRAC(Law):
 
     name = "mrac"
 
-    def __init__(self, design: Design, basis: Basis, Gamma, dt: float,
+    def __init__(self, design: Design, basis: Basis, gains: MRACGains, dt: float, *,
                  W0: np.ndarray | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
-        self.Gamma = gain_matrix("Gamma", Gamma, basis.size)
+        self.gains = gains
+        self.Gamma = gain_matrix("Gamma", gains.Gamma, basis.size)
         self.PB = design.P @ design.B
         self.reference = ReferenceModel(design.A_r, design.B_r, dt)
         self.W_hat = np.zeros((basis.size, design.m)) if W0 is None else np.array(W0, float)

@@ -1,13 +1,18 @@
 """The law registry: one name -> law class, its gains dataclass and how it is built.
 
 Every place that builds a law from a name (the lateral loop from its controller file, the
-thesis examples, the benchmarks) asks here. The laws in ``LAWS`` are built on a ``Design`` and
-a regressor ``Basis``::
+thesis examples, the benchmarks) asks here. Every law is constructed in one argument order,
+``Law(design, <bases>, gains, dt, *, options)``: the design (Eq 2.1-2.4), the regressor
+bases, the law's gains dataclass (``companion.control.gains``: every value in a stated range),
+the sample time, then keyword-only options (``W0``, ``projection``, ``discretization``, ...);
+and stepped as ``u = law.step(x, r, u_applied)`` (``companion.control.law``). The laws here
+take one basis::
 
     law = build_law("ir_mrac", design, basis, dt, IRMRACGains(Gamma=10.0))
 
-``options`` are the law's own keyword options (``W0``, ``projection``, ``discretization``);
-a name the registry does not know is a ValueError listing the known ones.
+The CG-MRAC laws (Eq 5.13, 7.21) take more structure (an unmatched basis, a governor, D) and
+are built by their callers in the same order. A name the registry does not know is a
+ValueError listing the known ones.
 """
 
 from __future__ import annotations
@@ -18,8 +23,10 @@ from typing import Any
 
 from .bases import Basis
 from .cmrac import CMRAC, CMRACGains
+from .cmrac_lambda import CMRACLambda, CMRACLambdaGains
 from .design import Design
 from .gains import RangedGains
+from .ir_cmrac import IRCMRAC, IRCMRACGains
 from .ir_mrac import IRMRAC, IRMRACGains
 from .law import Law
 from .mrac import MRACGains, StandardMRAC
@@ -44,24 +51,13 @@ def _nominal(design: Design, basis: Basis, g: NominalGains, dt: float, **options
     return NominalLaw(design, dt, **options)
 
 
-def _mrac(design: Design, basis: Basis, g: MRACGains, dt: float, **options: Any) -> Law:
-    return StandardMRAC(design, basis, g.Gamma, dt, **options)
-
-
-def _cmrac(design: Design, basis: Basis, g: CMRACGains, dt: float, **options: Any) -> Law:
-    return CMRAC(design, basis, g.Gamma, g.gamma_c, g.omega_f, dt, **options)
-
-
-def _ir_mrac(design: Design, basis: Basis, g: IRMRACGains, dt: float, **options: Any) -> Law:
-    return IRMRAC(design, basis, g.Gamma, g.gamma_1, g.gamma_2, g.gamma_m, g.omega_f, dt,
-                  **options)
-
-
 REGISTRY: dict[str, LawEntry] = {
     "nominal": LawEntry(NominalLaw, NominalGains, _nominal),
-    "mrac": LawEntry(StandardMRAC, MRACGains, _mrac),
-    "cmrac": LawEntry(CMRAC, CMRACGains, _cmrac),
-    "ir_mrac": LawEntry(IRMRAC, IRMRACGains, _ir_mrac),
+    "mrac": LawEntry(StandardMRAC, MRACGains, StandardMRAC),
+    "cmrac": LawEntry(CMRAC, CMRACGains, CMRAC),
+    "ir_mrac": LawEntry(IRMRAC, IRMRACGains, IRMRAC),
+    "cmrac_lambda": LawEntry(CMRACLambda, CMRACLambdaGains, CMRACLambda),
+    "ir_cmrac": LawEntry(IRCMRAC, IRCMRACGains, IRCMRAC),
 }
 LAWS = tuple(REGISTRY)
 

@@ -89,8 +89,6 @@ class LateralExample:
     delta_basis: MappedBasis
     rbf: MappedBasis
     gains: GainsCh7
-    governor_gammas: tuple[float, float] = (5.0, 15.0)
-    Gamma_f: float = 10.0
     Gamma_mrac: float = 10.0
     gamma_c: float = 10.0
     bank_deg: float = 25.0
@@ -106,7 +104,7 @@ class LateralExample:
         design = self.ccf.design
         if name == "cg_mrac":
             return LateralCGMRAC(design, self.ccf.D_0, self.delta_basis, self.rbf, self.rbf,
-                                 self.gains, self.governor_gammas, self.Gamma_f, self.dt)
+                                 self.gains, self.dt)
         gains = {"mrac": MRACGains(self.Gamma_mrac),
                  "cmrac": CMRACGains(self.Gamma_mrac, self.gamma_c, self.gains.omega_f)}
         return build_law(name, design, ConcatBasis(self.delta_basis, self.rbf), self.dt,

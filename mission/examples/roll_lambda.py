@@ -18,18 +18,18 @@ step of Eq 4.14 over a long run (600 s).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from companion.control.bases import Basis
-from companion.control.cmrac_lambda import CMRACLambda, ideal_weights
+from companion.control.cmrac_lambda import CMRACLambdaGains, ideal_weights
 from companion.control.design import Design
-from companion.control.ir_cmrac import IRCMRAC
+from companion.control.ir_cmrac import IRCMRAC, IRCMRACGains
 from companion.control.law import Law
-from companion.control.nominal import NominalLaw
 from companion.control.projection import ProjectionBound, projected_step
+from companion.control.registry import build_law
 from mission.examples import save_figure
 from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.roll import (
@@ -47,10 +47,10 @@ T_FINAL = 100.0
 T_LONG = 600.0
 LAW_NAMES = ("nominal", "std_mrac", "cmrac", "ir_cmrac")
 # Table 4.2 (IR-CMRAC column; CMRAC's gamma_lambda is gamma_c of Eq 2.19)
-TABLE_4_2_IR = dict(Gamma=1.0, Gamma_Theta=1.0, gamma_y=1.0, gamma_1=1.0, gamma_2=1.0,
-                    gamma_3=1.0, gamma_4=1.0, gamma_lambda=10.0, Gamma_Lambda=1.0,
-                    Gamma_W=10.0, omega_f=1.0)
-TABLE_4_2_CMRAC = dict(Gamma=1.0, gamma_c=10.0, Gamma_Lambda=1.0, omega_f=1.0)
+TABLE_4_2_IR = IRCMRACGains(Gamma=1.0, Gamma_Theta=1.0, gamma_y=1.0, gamma_1=1.0, gamma_2=1.0,
+                            gamma_3=1.0, gamma_4=1.0, gamma_lambda=10.0, Gamma_Lambda=1.0,
+                            Gamma_W=10.0, omega_f=1.0)
+TABLE_4_2_CMRAC = CMRACLambdaGains(Gamma=1.0, gamma_c=10.0, Gamma_Lambda=1.0, omega_f=1.0)
 W_BOUND = ProjectionBound(30.0, 5.0)
 THETA_BOUND = ProjectionBound(10.0, 2.0)
 
@@ -76,27 +76,23 @@ def roll_design() -> Design:
     return Design(A, B, K_x=[[1.0]], K_r=[[2.0]], Q=[[2.0]])
 
 
-def ir_cmrac_law(design: Design, basis: Basis, **overrides) -> IRCMRAC:
-    kw = dict(TABLE_4_2_IR, W_bound=W_BOUND, N_W_bound=W_BOUND, Theta_bound=THETA_BOUND)
-    kw.update(overrides)
-    return IRCMRAC(design, basis, DT, **kw)
+# the laws of 4.3 by their names here: (registry name, Table 4.2's gains, options)
+ROLL_LAWS = {
+    "nominal": ("nominal", None, {}),
+    "std_mrac": ("cmrac_lambda", replace(TABLE_4_2_CMRAC, gamma_c=0.0), {}),
+    "cmrac": ("cmrac_lambda", TABLE_4_2_CMRAC, {}),
+    "ir_cmrac": ("ir_cmrac", TABLE_4_2_IR,
+                 {"W_bound": W_BOUND, "N_W_bound": W_BOUND, "Theta_bound": THETA_BOUND}),
+}
 
 
-def make_law(name: str, design: Design, basis: Basis, **overrides) -> Law:
-    """The laws of 4.3 with Table 4.2's gains (``overrides`` change any of them)."""
-    if name == "nominal":
-        return NominalLaw(design, DT)
-    if name == "std_mrac":
-        kw = dict(TABLE_4_2_CMRAC, gamma_c=0.0)
-        kw.update(overrides)
-        return CMRACLambda(design, basis, DT, **kw)
-    if name == "cmrac":
-        kw = dict(TABLE_4_2_CMRAC)
-        kw.update(overrides)
-        return CMRACLambda(design, basis, DT, **kw)
-    if name == "ir_cmrac":
-        return ir_cmrac_law(design, basis, **overrides)
-    raise ValueError(f"unknown law {name!r}; known: {', '.join(LAW_NAMES)}")
+def make_law(name: str, design: Design, basis: Basis, **gains: float) -> Law:
+    """The laws of 4.3 with Table 4.2's gains (``gains`` change any of them)."""
+    if name not in ROLL_LAWS:
+        raise ValueError(f"unknown law {name!r}; known: {', '.join(LAW_NAMES)}")
+    registered, table, options = ROLL_LAWS[name]
+    return build_law(registered, design, basis, DT,
+                     replace(table, **gains) if table is not None else None, **options)
 
 
 class PrintedAscentNW(IRCMRAC):
@@ -229,7 +225,7 @@ def control_activity(trace: Trace) -> float:
 def ascent_nw_run(T: float = 10.0) -> dict:
     """The printed N_W law (no projection): |N_W| over the first seconds, divergence time."""
     design, basis = roll_design(), RollBasis()
-    law = PrintedAscentNW(design, basis, DT, **TABLE_4_2_IR)
+    law = PrintedAscentNW(design, basis, TABLE_4_2_IR, DT)
     trace = run_roll(law, T, substeps=1)
     nw = np.linalg.norm(trace.internals["N_W"].reshape(len(trace.t), -1), axis=1)
     at = {f"N_W_norm_at_{s}s": float(nw[min(int(s / DT), len(nw) - 1)]) for s in (0.5, 1.0)}
@@ -243,7 +239,7 @@ def long_run(theta_step: str, T: float = T_LONG) -> tuple[Trace, dict]:
     """IR-CMRAC (no projection, so nothing hides a divergence) over T with the given Theta
     step; returns the trace and its figures."""
     design, basis = roll_design(), RollBasis()
-    law = IRCMRAC(design, basis, DT, theta_step=theta_step, **TABLE_4_2_IR)
+    law = IRCMRAC(design, basis, TABLE_4_2_IR, DT, theta_step=theta_step)
     trace = run_roll(law, T, substeps=1)
     theta = trace.internals["Theta_hat"].reshape(len(trace.t), -1)
     fig = {"diverged_at_s": trace.diverged_at, "reason": trace.reason,

@@ -82,11 +82,11 @@ def test_bad_gains_and_designs_raise():
     ccf = _ccf()
     b = StateBasis(4)
     with pytest.raises(ValueError, match="D must be"):
-        LateralCGMRAC(ccf.design, np.ones((4, 1)), b, b, b, _gains(), (5.0, 15.0), 10.0, 0.01)
+        LateralCGMRAC(ccf.design, np.ones((4, 1)), b, b, b, _gains(), 0.01)
     d = ccf.design
     with_er = Design(d.A, d.B, d.K_x, d.K_r, d.Q, E_r=np.ones((4, 2)))
     with pytest.raises(ValueError, match="E_r"):
-        LateralCGMRAC(with_er, ccf.D_0, b, b, b, _gains(), (5.0, 15.0), 10.0, 0.01)
+        LateralCGMRAC(with_er, ccf.D_0, b, b, b, _gains(), 0.01)
     with pytest.raises(ValueError, match="4x4"):
         lateral_ccf_design(np.eye(3), np.ones((3, 2)), (1.6, 1.6), (0.86, 0.86), np.eye(4))
 
@@ -135,7 +135,7 @@ def test_cg_mrac_follows_the_ideal_reference_despite_lambda_and_unmatched_terms(
     delta_basis = FunctionBasis([lambda x: _delta_features(x)[0],
                                  lambda x: _delta_features(x)[1]])
     law = LateralCGMRAC(ccf.design, ccf.D_0, delta_basis, BiasBasis(), BiasBasis(), _gains(),
-                        (5.0, 15.0), 10.0, 0.01)
+                        0.01)
     err_cg = _fly(law, ccf)
     err_nom = _fly(NominalLaw(ccf.design, 0.01), ccf)
     late = slice(1000, None)  # after 10 s
@@ -163,7 +163,7 @@ def test_mapped_basis_evaluates_on_the_physical_states():
 def test_non_finite_state_raises():
     ccf = _ccf()
     b = BiasBasis()
-    law = LateralCGMRAC(ccf.design, ccf.D_0, b, b, b, _gains(), (5.0, 15.0), 10.0, 0.01)
+    law = LateralCGMRAC(ccf.design, ccf.D_0, b, b, b, _gains(), 0.01)
     law.step(np.zeros(4), np.zeros(2), np.zeros(2))
     with pytest.raises(NonFiniteError):
         law.step(np.array([0.0, np.nan, 0.0, 0.0]), np.zeros(2), np.zeros(2))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from companion.control.bases import FunctionBasis, StateBasis
-from companion.control.cmrac import CMRAC
+from companion.control.cmrac import CMRAC, CMRACGains
 from companion.control.design import Design
 from companion.control.validation import NonFiniteError
 from plant_bridge.thesis_plants import wing_rock as wr
@@ -17,7 +17,8 @@ from plant_bridge.thesis_plants.sim import SampledPlant
 def _wing_rock_cmrac(discretization: str = "implicit") -> CMRAC:
     design = Design(wr.A, wr.B, wr.K_X, wr.K_R, wr.Q)
     basis = FunctionBasis(wr.regressor_functions(), wr.BASIS_NAMES)
-    return CMRAC(design, basis, 10.0, 1.0, wr.OMEGA_F, wr.DT, discretization=discretization)
+    return CMRAC(design, basis, CMRACGains(10.0, 1.0, wr.OMEGA_F), wr.DT,
+                 discretization=discretization)
 
 
 def _sines(t: float) -> np.ndarray:
@@ -66,7 +67,7 @@ def test_implicit_step_contracts_with_huge_regressor() -> None:
     basis = FunctionBasis([lambda x: 1e3])
     out = {}
     for d in ("implicit", "explicit"):
-        law = CMRAC(design, basis, 10.0, 1.0, 8.0, 0.01, discretization=d)
+        law = CMRAC(design, basis, CMRACGains(10.0, 1.0, 8.0), 0.01, discretization=d)
         law.step(np.zeros(2), np.zeros(1), np.zeros(1))
         law._delta_f = np.array([0.5e3])  # Delta_f = W^T phi_f with W = 0.5
         for _ in range(3):
@@ -91,7 +92,7 @@ def test_filtered_uncertainty_with_command_entering_the_plant() -> None:
     def f(t, x, u):
         return A @ x + B[:, 0] * (u[0] + W @ x) + E_r[:, 0] * r_of(t)[0]
 
-    law = CMRAC(design, StateBasis(2), 5.0, 1.0, 8.0, 0.01)
+    law = CMRAC(design, StateBasis(2), CMRACGains(5.0, 1.0, 8.0), 0.01)
     log = _closed_loop(law, SampledPlant(f, np.zeros(2), 1, 0.01, 4), r_of, 20.0)
     err = max(abs(float(rec["Delta_f"][0] - W @ rec["phi_f"])) for rec in log)
     # without the E_r r_f term the error would be ~ 0.7 |r_f| = 0.35; with it, O(dt^2)
@@ -107,11 +108,11 @@ def test_bad_inputs_raise() -> None:
         law.step(np.zeros(2), np.zeros(1), np.zeros(3))
     design = Design(wr.A, wr.B, wr.K_X, wr.K_R, wr.Q)
     basis = FunctionBasis(wr.regressor_functions())
-    with pytest.raises(ValueError, match="gamma_c must be positive"):
-        CMRAC(design, basis, 10.0, 0.0, 8.0, 0.01)
-    with pytest.raises(ValueError, match="omega_f must be positive"):
-        CMRAC(design, basis, 10.0, 1.0, -8.0, 0.01)
-    with pytest.raises(ValueError, match="Gamma must be positive"):
-        CMRAC(design, basis, -1.0, 1.0, 8.0, 0.01)
+    with pytest.raises(ValueError, match=r"gamma_c must be a number in \(0, "):
+        CMRACGains(10.0, 0.0, 8.0)
+    with pytest.raises(ValueError, match=r"omega_f must be a number in \(0, "):
+        CMRACGains(10.0, 1.0, -8.0)
+    with pytest.raises(ValueError, match=r"Gamma must be a number in \(0, "):
+        CMRACGains(-1.0, 1.0, 8.0)
     with pytest.raises(ValueError, match="W0 must have shape"):
-        CMRAC(design, basis, 10.0, 1.0, 8.0, 0.01, W0=np.zeros((5, 2)))
+        CMRAC(design, basis, CMRACGains(10.0, 1.0, 8.0), 0.01, W0=np.zeros((5, 2)))

@@ -6,6 +6,7 @@ import pytest
 
 from companion.control.cmrac_lambda import (
     CMRACLambda,
+    CMRACLambdaGains,
     LambdaBox,
     ideal_weights,
     implicit_lambda,
@@ -34,7 +35,7 @@ def test_Y_identity_is_exact_from_a_moving_start():
     t0 (p0 = 0.8): the filters' zero-state responses make the identity exact (module
     docstring); with Eq 2.12's initial states it would be off by x'(t0) e^{-omega_f t}."""
     design, basis = roll_design(), RollBasis()
-    law = CMRACLambda(design, basis, DT)
+    law = CMRACLambda(design, basis, CMRACLambdaGains(), DT)
     plant = make_roll_plant(p0=0.8)
     Theta = np.concatenate([[LAMBDA_LOSS], LAMBDA_LOSS * ideal_weights(design, LAMBDA_LOSS,
                                                                        W_TRUE).ravel()])
@@ -57,7 +58,7 @@ def test_gamma_c_zero_is_standard_mrac_on_the_aggregated_regressor():
     """With gamma_c = 0, Eq 2.19 is Eq 2.10: one step moves W_hat by -dt Gamma phi e^T P B
     and Lambda_hat does not move."""
     design, basis = roll_design(), RollBasis()
-    law = CMRACLambda(design, basis, DT, gamma_c=0.0, Gamma=3.0)
+    law = CMRACLambda(design, basis, CMRACLambdaGains(gamma_c=0.0, Gamma=3.0), DT)
     law.step(np.array([0.1]), np.array([1.0]), np.zeros(1))
     W0 = law.W_hat.copy()
     x1 = np.array([0.12])
@@ -73,7 +74,7 @@ def test_lambda_hat_stays_inside_its_box():
     """Projection onto [lower, upper]: with an upper bound below where CMRAC drifts (it
     climbs past 1.4 within 5 s on this run), Lambda_hat sits on the bound, never above."""
     design, basis = roll_design(), RollBasis()
-    law = CMRACLambda(design, basis, DT, lambda_bounds=(0.05, 1.2))
+    law = CMRACLambda(design, basis, CMRACLambdaGains(), DT, lambda_bounds=(0.05, 1.2))
     plant = make_roll_plant()
     x = plant.x.copy()
     seen = []
@@ -91,27 +92,27 @@ def test_non_positive_or_inverted_lambda_bounds_raise(bounds):
     with pytest.raises(ValueError, match="Lambda_hat"):
         LambdaBox(*bounds)
     with pytest.raises(ValueError, match="Lambda_hat"):
-        CMRACLambda(roll_design(), RollBasis(), DT, lambda_bounds=bounds)
+        CMRACLambda(roll_design(), RollBasis(), CMRACLambdaGains(), DT, lambda_bounds=bounds)
 
 
 def test_bad_configuration_raises_clearly():
     design, basis = roll_design(), RollBasis()
     with pytest.raises(ValueError, match="gamma_c"):
-        CMRACLambda(design, basis, DT, gamma_c=-1.0)
+        CMRACLambdaGains(gamma_c=-1.0)
     with pytest.raises(ValueError, match="Lambda0"):
-        CMRACLambda(design, basis, DT, Lambda0=20.0)
+        CMRACLambda(design, basis, CMRACLambdaGains(), DT, Lambda0=20.0)
     with pytest.raises(ValueError, match="W0 must have shape"):
-        CMRACLambda(design, basis, DT, W0=np.zeros(3))
+        CMRACLambda(design, basis, CMRACLambdaGains(), DT, W0=np.zeros(3))
     with pytest.raises(ValueError, match="Gamma_Lambda"):
-        CMRACLambda(design, basis, DT, Gamma_Lambda=-1.0)
+        CMRACLambdaGains(Gamma_Lambda=-1.0)
     with pytest.raises(ValueError, match="Gamma"):
-        CMRACLambda(design, basis, DT, Gamma=np.eye(3))
+        CMRACLambda(design, basis, CMRACLambdaGains(Gamma=np.eye(3)), DT)
     with pytest.raises(ValueError, match="omega_f"):
-        CMRACLambda(design, basis, DT, omega_f=0.0)
+        CMRACLambdaGains(omega_f=0.0)
 
 
 def test_bad_signals_raise_clearly():
-    law = CMRACLambda(roll_design(), RollBasis(), DT)
+    law = CMRACLambda(roll_design(), RollBasis(), CMRACLambdaGains(), DT)
     with pytest.raises(NonFiniteError, match="state x"):
         law.step(np.array([np.nan]), np.array([1.0]), np.zeros(1))
     with pytest.raises(ValueError, match="shape"):

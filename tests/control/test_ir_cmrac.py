@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from companion.control.cmrac_lambda import ideal_weights
-from companion.control.ir_cmrac import IRCMRAC, IndirectEstimator
+from companion.control.ir_cmrac import IRCMRAC, IndirectEstimator, IRCMRACGains
 from companion.control.learning_rate import inverse_free_rate
 from companion.control.projection import ProjectionBound
 from companion.control.validation import NonFiniteError
@@ -79,7 +79,7 @@ def test_closed_loop_explicit_theta_step_diverges_implicit_does_not():
     the explicit Theta step ends the run (measured: 45.7 s, Theta_hat first); the
     implicit one runs the same 60 s with Theta_hat near its truth (max |Theta| = 2)."""
     design, basis = roll_design(), RollBasis()
-    explicit = run_roll(IRCMRAC(design, basis, DT, theta_step="explicit", **TABLE_4_2_IR),
+    explicit = run_roll(IRCMRAC(design, basis, TABLE_4_2_IR, DT, theta_step="explicit"),
                         60.0, substeps=1)
     assert explicit.diverged_at is not None and 20.0 < explicit.diverged_at < 60.0
     # it is Theta_hat that blew up (truth max |Theta| = 2); whether the law's check or the
@@ -87,7 +87,7 @@ def test_closed_loop_explicit_theta_step_diverges_implicit_does_not():
     assert np.abs(explicit.internals["Theta_hat"]).max() > 100.0
     assert "Theta_hat (explicit step)" in explicit.reason or "plant" in explicit.reason
 
-    implicit = run_roll(IRCMRAC(design, basis, DT, **TABLE_4_2_IR), 60.0, substeps=1)
+    implicit = run_roll(IRCMRAC(design, basis, TABLE_4_2_IR, DT), 60.0, substeps=1)
     assert implicit.diverged_at is None
     theta = implicit.internals["Theta_hat"]
     assert np.abs(theta).max() < 2.5
@@ -100,12 +100,12 @@ def test_printed_n_w_law_is_gradient_ascent_and_diverges_within_a_second():
     diverges at 7.7 s. The descent law (implemented) stays near W over the same time."""
     design, basis = roll_design(), RollBasis()
     W_true = ideal_weights(design, LAMBDA_LOSS, W_TRUE)
-    printed = run_roll(PrintedAscentNW(design, basis, DT, **TABLE_4_2_IR), 1.0, substeps=1)
+    printed = run_roll(PrintedAscentNW(design, basis, TABLE_4_2_IR, DT), 1.0, substeps=1)
     nw = np.linalg.norm(printed.internals["N_W"][:, :, 0], axis=1)
     assert nw[-1] > 5.0 * nw[0]
     assert nw[-1] > 1.5 * np.linalg.norm(W_true)   # overshoots the truth, not converging
 
-    descent = run_roll(IRCMRAC(design, basis, DT, **TABLE_4_2_IR), 3.0, substeps=1)
+    descent = run_roll(IRCMRAC(design, basis, TABLE_4_2_IR, DT), 3.0, substeps=1)
     nw_d = np.linalg.norm(descent.internals["N_W"][:, :, 0], axis=1)
     assert nw_d.max() < 1.2 * np.linalg.norm(W_true)
 
@@ -116,8 +116,8 @@ def test_projection_keeps_weights_in_their_ball():
     design, basis = roll_design(), RollBasis()
     bound = ProjectionBound(6.0, 1.0)
     tbound = ProjectionBound(2.3, 0.2)   # Theta0 norm 2.45, truth 2.25
-    law = IRCMRAC(design, basis, DT, W_bound=bound, N_W_bound=bound, Theta_bound=tbound,
-                  **TABLE_4_2_IR)
+    law = IRCMRAC(design, basis, TABLE_4_2_IR, DT, W_bound=bound, N_W_bound=bound,
+                  Theta_bound=tbound)
     tr = run_roll(law, 20.0, substeps=1)
     assert tr.diverged_at is None
     for name, b in (("W_hat", bound), ("N_W", bound), ("Theta_hat", tbound)):
@@ -130,7 +130,7 @@ def test_lambda_hat_lower_bound_holds():
     """Lambda_hat is projected onto [lower, upper]: with lower = 0.3 above the true 0.2,
     Lambda_hat ends on the bound and never goes below it."""
     design, basis = roll_design(), RollBasis()
-    tr = run_roll(IRCMRAC(design, basis, DT, lambda_bounds=(0.3, 5.0), **TABLE_4_2_IR),
+    tr = run_roll(IRCMRAC(design, basis, TABLE_4_2_IR, DT, lambda_bounds=(0.3, 5.0)),
                   20.0, substeps=1)
     lam = tr.internals["Lambda_hat"][:, 0]
     assert lam.min() >= 0.3
@@ -140,7 +140,7 @@ def test_lambda_hat_lower_bound_holds():
 def test_information_diagnostics_on_request():
     """lambda_min of the information matrix Psi is reported on request, not every frame."""
     design, basis = roll_design(), RollBasis()
-    law = IRCMRAC(design, basis, DT, **TABLE_4_2_IR)
+    law = IRCMRAC(design, basis, TABLE_4_2_IR, DT)
     run_roll(law, 5.0, substeps=1)
     assert "information_min_eig" not in law.internals()
     got = law.information_diagnostics()["information_min_eig"]
@@ -150,18 +150,18 @@ def test_information_diagnostics_on_request():
 def test_bad_input_raises_clearly():
     design, basis = roll_design(), RollBasis()
     with pytest.raises(ValueError, match="Lambda_hat lower bound"):
-        IRCMRAC(design, basis, DT, lambda_bounds=(0.0, 2.0))
+        IRCMRAC(design, basis, IRCMRACGains(), DT, lambda_bounds=(0.0, 2.0))
     with pytest.raises(ValueError, match="Lambda_hat upper bound"):
-        IRCMRAC(design, basis, DT, lambda_bounds=(0.1, -2.0))
+        IRCMRAC(design, basis, IRCMRACGains(), DT, lambda_bounds=(0.1, -2.0))
     with pytest.raises(ValueError, match="theta_step"):
-        IRCMRAC(design, basis, DT, theta_step="rk4")
+        IRCMRAC(design, basis, IRCMRACGains(), DT, theta_step="rk4")
     with pytest.raises(ValueError, match="gamma_2"):
-        IRCMRAC(design, basis, DT, gamma_2=0.0)
+        IRCMRACGains(gamma_2=0.0)
     with pytest.raises(ValueError, match="Gamma_W"):
-        IRCMRAC(design, basis, DT, Gamma_W=np.eye(2))
+        IRCMRAC(design, basis, IRCMRACGains(Gamma_W=np.eye(2)), DT)
     with pytest.raises(ValueError, match="initial Theta_hat"):
-        IRCMRAC(design, basis, DT, Theta_bound=ProjectionBound(1.0, 0.1))
-    law = IRCMRAC(design, basis, DT)
+        IRCMRAC(design, basis, IRCMRACGains(), DT, Theta_bound=ProjectionBound(1.0, 0.1))
+    law = IRCMRAC(design, basis, IRCMRACGains(), DT)
     with pytest.raises(NonFiniteError, match="state x"):
         law.step(np.array([np.inf]), np.array([1.0]), np.zeros(1))
     with pytest.raises(ValueError, match="shape"):

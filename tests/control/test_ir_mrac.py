@@ -8,7 +8,7 @@ import pytest
 
 from companion.control.bases import FunctionBasis
 from companion.control.design import Design
-from companion.control.ir_mrac import IRMRAC, inverse_free_rate
+from companion.control.ir_mrac import IRMRAC, IRMRACGains, inverse_free_rate
 from companion.control.validation import NonFiniteError
 from plant_bridge.thesis_plants import wing_rock as wr
 
@@ -37,7 +37,7 @@ def test_lemma_3_3_equals_explicit_inverse(s: int) -> None:
 def _wing_rock_law(discretization: str) -> IRMRAC:
     design = Design(wr.A, wr.B, wr.K_X, wr.K_R, wr.Q)
     basis = FunctionBasis(wr.regressor_functions(), wr.BASIS_NAMES)
-    return IRMRAC(design, basis, 10.0, 1.0, 40.0, 20.0, wr.OMEGA_F, wr.DT,
+    return IRMRAC(design, basis, IRMRACGains(10.0, 1.0, 40.0, 20.0, wr.OMEGA_F), wr.DT,
                   discretization=discretization)
 
 
@@ -149,13 +149,13 @@ def test_bad_inputs_raise() -> None:
     design = Design(wr.A, wr.B, wr.K_X, wr.K_R, wr.Q)
     basis = FunctionBasis(wr.regressor_functions())
     with pytest.raises(ValueError, match="Gamma must be a positive scalar or a 5 x 5"):
-        IRMRAC(design, basis, np.eye(4), 1.0, 40.0, 20.0, 8.0, 0.01)
-    with pytest.raises(ValueError, match="gamma_2 must be positive"):
-        IRMRAC(design, basis, 10.0, 1.0, -40.0, 20.0, 8.0, 0.01)
+        IRMRAC(design, basis, IRMRACGains(np.eye(4), 1.0, 40.0, 20.0, 8.0), 0.01)
+    with pytest.raises(ValueError, match=r"gamma_2 must be a number in \(0, "):
+        IRMRACGains(10.0, 1.0, -40.0, 20.0, 8.0)
     with pytest.raises(ValueError, match="W0 must have shape"):
-        IRMRAC(design, basis, 10.0, 1.0, 40.0, 20.0, 8.0, 0.01, W0=np.zeros(5))
+        IRMRAC(design, basis, IRMRACGains(10.0, 1.0, 40.0, 20.0, 8.0), 0.01, W0=np.zeros(5))
     with pytest.raises(ValueError, match="discretization"):
-        IRMRAC(design, basis, 10.0, 1.0, 40.0, 20.0, 8.0, 0.01, discretization="rk4")
+        IRMRAC(design, basis, IRMRACGains(10.0, 1.0, 40.0, 20.0, 8.0), 0.01, discretization="rk4")
     with pytest.raises(ValueError, match="phi_f must have shape"):
         inverse_free_rate(np.eye(3), np.zeros(2), 1.0)
     with pytest.raises(NonFiniteError, match="phi_f"):

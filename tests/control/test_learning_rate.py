@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from companion.control.learning_rate import (
+    InformationData,
+    InformationGains,
     explicit_information_step,
     gain_matrix,
     information_step,
@@ -48,12 +50,17 @@ def _data(rng, s: int = 6, m: int = 2, phi_scale: float = 1.0):
                 Phi=Phi, M=rng.normal(size=(s, m)), gamma_m=20.0, gamma_1=1.0, gamma_2=40.0)
 
 
+def _args(d: dict) -> tuple[InformationData, InformationGains]:
+    return (InformationData(d["phi_f"], d["phi_f_rate"], d["delta_f"], d["Phi"], d["M"]),
+            InformationGains(d["gamma_m"], d["gamma_1"], d["gamma_2"]))
+
+
 def test_information_step_solves_its_implicit_equation():
     rng = np.random.default_rng(5)
     d = _data(rng)
     Gamma_inv = np.linalg.inv(_spd(rng, 6))
     W, F, dt = rng.normal(size=(6, 2)), rng.normal(size=(6, 2)), 0.01
-    W_new = information_step(W, Gamma_inv, **d, dt=dt, forcing=F)
+    W_new = information_step(W, Gamma_inv, *_args(d), dt, forcing=F)
     f = d["phi_f"]
     ff = np.outer(f, f)
     G = Gamma_inv + d["gamma_m"] * ff
@@ -72,8 +79,8 @@ def test_explicit_and_implicit_steps_agree_to_second_order_in_dt():
     W = rng.normal(size=(6, 2))
     gaps = []
     for dt in (1e-3, 1e-4):
-        implicit = information_step(W, np.linalg.inv(Gamma), **d, dt=dt)
-        explicit = explicit_information_step(W, Gamma, **d, dt=dt)
+        implicit = information_step(W, np.linalg.inv(Gamma), *_args(d), dt)
+        explicit = explicit_information_step(W, Gamma, *_args(d), dt)
         gaps.append(np.abs(implicit - explicit).max())
     # both are first-order steps of the same ODE: they differ by O(dt^2), so a tenfold smaller
     # dt shrinks the gap about a hundredfold (50 leaves room for the O(dt^3) remainder)
@@ -85,7 +92,7 @@ def test_information_step_refuses_non_finite_data():
     d = _data(rng)
     d["Phi"] = d["Phi"] * np.nan
     with pytest.raises(NonFiniteError, match="information step"):
-        information_step(np.zeros((6, 2)), np.eye(6), **d, dt=0.01)
+        information_step(np.zeros((6, 2)), np.eye(6), *_args(d), 0.01)
 
 
 def test_gain_matrix_checks():

@@ -1,6 +1,7 @@
 """The law registry and the controller file's gains: one name -> law class and gains dataclass,
 every value in a stated range, every bad value one error naming the file and the key."""
 
+import inspect
 import math
 import re
 from pathlib import Path
@@ -10,9 +11,13 @@ import pytest
 
 from companion.config import ConfigError
 from companion.control.bases import StateBasis
+from companion.control.cg_mrac import CGMRAC
+from companion.control.cg_mrac_lateral import LateralCGMRAC
 from companion.control.cmrac import CMRAC, CMRACGains
+from companion.control.cmrac_lambda import CMRACLambda, CMRACLambdaGains
 from companion.control.design import Design
 from companion.control.gains import gain_range
+from companion.control.ir_cmrac import IRCMRAC, IRCMRACGains
 from companion.control.ir_mrac import IRMRAC, IRMRACGains
 from companion.control.mrac import MRACGains, StandardMRAC
 from companion.control.nominal import NominalLaw
@@ -30,17 +35,31 @@ def _design() -> Design:
 
 def test_registry_builds_every_law_with_its_gains():
     design, basis = _design(), StateBasis(2)
-    classes = {"nominal": NominalLaw, "mrac": StandardMRAC, "cmrac": CMRAC, "ir_mrac": IRMRAC}
+    classes = {"nominal": NominalLaw, "mrac": StandardMRAC, "cmrac": CMRAC, "ir_mrac": IRMRAC,
+               "cmrac_lambda": CMRACLambda, "ir_cmrac": IRCMRAC}
     assert set(LAWS) == set(classes)
     for name, cls in classes.items():
         law = build_law(name, design, basis, 0.01)
         assert type(law) is cls and law_entry(name).law is cls
+        assert isinstance(getattr(law, "gains", law_entry(name).gains()), law_entry(name).gains)
     law = build_law("ir_mrac", design, basis, 0.01, IRMRACGains(Gamma=7.0, gamma_2=3.0))
     np.testing.assert_array_equal(law.Gamma, 7.0 * np.eye(2))
     assert law.gamma_2 == 3.0
     cmrac = build_law("cmrac", design, basis, 0.01, CMRACGains(omega_f=4.0),
                       discretization="explicit")
     assert cmrac.filters.omega_f == 4.0 and cmrac.discretization == "explicit"
+    ir_cmrac = build_law("ir_cmrac", design, basis, 0.01, IRCMRACGains(gamma_4=2.5),
+                         theta_step="explicit")
+    assert ir_cmrac.gamma_4 == 2.5 and ir_cmrac.indirect.step == "explicit"
+
+
+def test_every_law_takes_design_bases_gains_dt_then_keyword_options():
+    """The one argument order (companion.control.registry): options are keyword-only."""
+    for cls in (StandardMRAC, CMRAC, IRMRAC, CMRACLambda, IRCMRAC, CGMRAC, LateralCGMRAC):
+        params = list(inspect.signature(cls.__init__).parameters.values())[1:]
+        positional = [p.name for p in params if p.kind is p.POSITIONAL_OR_KEYWORD]
+        assert positional[0] == "design" and positional[-2:] == ["gains", "dt"], cls
+        assert all(p.kind is p.KEYWORD_ONLY for p in params[len(positional):]), cls
 
 
 def test_registry_refuses_unknown_names_and_wrong_gains():
@@ -51,13 +70,28 @@ def test_registry_refuses_unknown_names_and_wrong_gains():
 
 
 @pytest.mark.parametrize("cls,name", [(MRACGains, "Gamma"), (CMRACGains, "gamma_c"),
-                                      (IRMRACGains, "gamma_m"), (IRMRACGains, "omega_f")])
+                                      (IRMRACGains, "gamma_m"), (IRMRACGains, "omega_f"),
+                                      (IRCMRACGains, "Gamma_W"), (CMRACLambdaGains, "omega_f")])
 def test_gains_outside_their_range_are_refused(cls, name):
     low, high = gain_range(cls, name)
     cls(**{name: high})
     for bad in (low, 2 * high, -1.0, math.nan, math.inf):
         with pytest.raises(ValueError, match=rf"{name} must be a number in \("):
             cls(**{name: bad})
+
+
+def test_a_gain_whose_range_includes_zero_takes_zero_only():
+    assert CMRACLambdaGains(gamma_c=0.0).gamma_c == 0.0  # standard MRAC (4.3)
+    with pytest.raises(ValueError, match=r"gamma_c must be a number in \[0, 1000\]"):
+        CMRACLambdaGains(gamma_c=-1e-9)
+
+
+def test_a_learning_rate_may_be_a_matrix_where_declared():
+    gains = IRMRACGains(Gamma=np.diag([1.0, 3.0]))
+    law = build_law("ir_mrac", _design(), StateBasis(2), 0.01, gains)
+    np.testing.assert_array_equal(law.Gamma, np.diag([1.0, 3.0]))
+    with pytest.raises(ValueError, match="gamma_1 must be a number in"):
+        IRMRACGains(gamma_1=np.eye(2))
 
 
 def _edited(tmp_path: Path, old: str, new: str) -> Path:

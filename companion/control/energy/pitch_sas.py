@@ -236,7 +236,7 @@ def _make_ir_mrac(sas: PitchSAS, design: PitchSASDesign, params: PitchSASParams,
         raise ValueError("adaptive_element='ir_mrac' needs companion.control.ir_mrac, "
                          "which is not in this tree; use 'ocm'")
     from ..bases import FunctionBasis
-    from ..ir_mrac import IRMRAC
+    from ..ir_mrac import IRMRAC, IRMRACGains
 
     def entry(i: int):
         def f(x_sp: np.ndarray) -> float:
@@ -244,6 +244,6 @@ def _make_ir_mrac(sas: PitchSAS, design: PitchSASDesign, params: PitchSASParams,
         return f
 
     basis = FunctionBasis([entry(i) for i in range(N_INNER_BASIS)])
-    return IRMRAC(design.as_design(), basis, Gamma=sas.Gamma, gamma_1=params.ir_gamma_1,
-                  gamma_2=params.ir_gamma_2, gamma_m=params.ir_gamma_m,
-                  omega_f=params.ir_omega_f, dt=dt)
+    gains = IRMRACGains(Gamma=sas.Gamma, gamma_1=params.ir_gamma_1, gamma_2=params.ir_gamma_2,
+                        gamma_m=params.ir_gamma_m, omega_f=params.ir_omega_f)
+    return IRMRAC(design.as_design(), basis, gains, dt)
