@@ -135,6 +135,38 @@ def steady_state_map(A_p: np.ndarray, B_p: np.ndarray) -> np.ndarray:
     return np.linalg.solve(M, np.vstack([np.zeros((4, 2)), np.eye(2)]))[:4]
 
 
+@dataclass(frozen=True, eq=False)
+class CCFLateralInternals(Internals):
+    """``LateralCGMRACInternals`` with its x_r, x_m, e, e_m renamed ``*_ccf`` (CCF
+    coordinates), then the physical ones (``CCFLateralLaw``) and the names the other laws
+    publish: Delta_hat, Delta_f, W_hat."""
+
+    x_r_ccf: np.ndarray
+    x_m_ccf: np.ndarray
+    e_ccf: np.ndarray
+    e_m_ccf: np.ndarray
+    W_m_hat: np.ndarray
+    W_u_hat: np.ndarray
+    Lambda_hat: np.ndarray
+    z: np.ndarray
+    u_n: np.ndarray
+    u_ad: np.ndarray
+    Delta_m_hat: np.ndarray
+    Delta_u_hat: np.ndarray
+    Delta_uf: np.ndarray
+    Delta_uf_hat: np.ndarray
+    Y: np.ndarray
+    Y_hat: np.ndarray
+    e_Y: np.ndarray
+    Delta_mf_hat: np.ndarray
+    x_r: np.ndarray
+    x_m: np.ndarray
+    e: np.ndarray
+    Delta_hat: np.ndarray
+    Delta_f: np.ndarray
+    W_hat: np.ndarray
+
+
 class CCFLateralLaw(Law):
     """Chapter 7's CG-MRAC (``LateralCGMRAC``) on the companion's physical states.
 
@@ -175,19 +207,17 @@ class CCFLateralLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return self._u
 
-    def internals(self) -> Internals:
-        inner = self.inner.internals()
+    def internals(self) -> CCFLateralInternals:
+        i = self.inner.internals()
         T_inv = self.ccf.T_inv
-        out: Internals = {f"{k}_ccf": v for k, v in inner.items()
-                          if k in ("x_r", "x_m", "e", "e_m")}
-        out.update({k: v for k, v in inner.items() if k not in ("x_r", "x_m", "e", "e_m")})
-        out["x_r"] = T_inv @ inner["x_r"]
-        out["x_m"] = T_inv @ inner["x_m"]
-        out["e"] = T_inv @ (inner["x_r"] - self._x_ccf)
-        out["Delta_hat"] = inner["Delta_m_hat"]
-        out["Delta_f"] = inner["Y"]
-        out["W_hat"] = inner["W_m_hat"]
-        return out
+        return CCFLateralInternals(
+            x_r_ccf=i.x_r, x_m_ccf=i.x_m, e_ccf=i.e, e_m_ccf=i.e_m, W_m_hat=i.W_m_hat,
+            W_u_hat=i.W_u_hat, Lambda_hat=i.Lambda_hat, z=i.z, u_n=i.u_n, u_ad=i.u_ad,
+            Delta_m_hat=i.Delta_m_hat, Delta_u_hat=i.Delta_u_hat, Delta_uf=i.Delta_uf,
+            Delta_uf_hat=i.Delta_uf_hat, Y=i.Y, Y_hat=i.Y_hat, e_Y=i.e_Y,
+            Delta_mf_hat=i.Delta_mf_hat, x_r=T_inv @ i.x_r, x_m=T_inv @ i.x_m,
+            e=T_inv @ (i.x_r - self._x_ccf), Delta_hat=i.Delta_m_hat, Delta_f=i.Y,
+            W_hat=i.W_m_hat)
 
 
 def lqr_gain(A_p, B_p, state_weights, input_weights) -> np.ndarray:

@@ -169,6 +169,29 @@ class GovernedReferenceLaw(Law):
         return self.z
 
 
+@dataclass(frozen=True, eq=False)
+class CGMRACInternals(Internals):
+    """W_hat, W_u_hat (Eq 5.13, 5.14); x_r (Eq 5.7), x_m (Eq 5.9), e = x_m - x, e_m = x_r -
+    x_m; z (the governor's command, Eq 5.17) and its zeta, q_tilde; Delta_hat = W_hat^T phi,
+    Delta_u_hat = W_u_hat^T psi; Delta_f, Delta_uf and Delta_uf_hat (the filtered matched and
+    unmatched terms and the latter's estimate)."""
+
+    W_hat: np.ndarray
+    W_u_hat: np.ndarray
+    x_r: np.ndarray
+    x_m: np.ndarray
+    e: np.ndarray
+    e_m: np.ndarray
+    z: np.ndarray
+    Delta_hat: np.ndarray
+    Delta_u_hat: np.ndarray
+    Delta_f: np.ndarray
+    Delta_uf: np.ndarray
+    Delta_uf_hat: np.ndarray
+    zeta: np.ndarray
+    q_tilde: np.ndarray
+
+
 class CGMRAC(GovernedReferenceLaw):
     """CG-MRAC of chapter 5 (Theorem 5.1 with the governor of 5.5).
 
@@ -298,12 +321,12 @@ class CGMRAC(GovernedReferenceLaw):
         z = self._governor_command()
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi + self.design.K_r @ z
 
-    def internals(self) -> Internals:
+    def internals(self) -> CGMRACInternals:
         gov = self.governor.internals()
-        return {"W_hat": self.W_hat.copy(), "W_u_hat": self.W_u_hat.copy(),
-                "x_r": self.reference.x_r.copy(), "x_m": self.auxiliary.x_m.copy(),
-                "e": self._e.copy(), "e_m": self._e_m.copy(), "z": self.z.copy(),
-                "Delta_hat": self.W_hat.T @ self._phi, "Delta_u_hat": self._delta_u_hat.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_uf": self._delta_uf.copy(),
-                "Delta_uf_hat": self.W_u_hat.T @ self.filters.psi.value,
-                "zeta": np.array(gov["zeta"]), "q_tilde": np.array(gov["q_tilde"])}
+        return CGMRACInternals(
+            W_hat=self.W_hat.copy(), W_u_hat=self.W_u_hat.copy(),
+            x_r=self.reference.x_r.copy(), x_m=self.auxiliary.x_m.copy(), e=self._e.copy(),
+            e_m=self._e_m.copy(), z=self.z.copy(), Delta_hat=self.W_hat.T @ self._phi,
+            Delta_u_hat=self._delta_u_hat.copy(), Delta_f=self._delta_f.copy(),
+            Delta_uf=self._delta_uf.copy(), Delta_uf_hat=self.W_u_hat.T @ self.filters.psi.value,
+            zeta=np.array(gov["zeta"]), q_tilde=np.array(gov["q_tilde"]))

@@ -232,6 +232,33 @@ class GainsCh7:
         return self.gamma_1 if self.gamma_lambda is None else self.gamma_lambda
 
 
+@dataclass(frozen=True, eq=False)
+class LateralCGMRACInternals(Internals):
+    """Chapter 7's, in CCF coordinates: W_m_hat, W_u_hat, Lambda_hat (Eq 7.21); x_r (7.7),
+    x_m (7.13), e = x_m - x, e_m = x_r - x_m; z (Eq 7.30); u_n, u_ad (7.5, 7.6); Delta_m_hat =
+    W_m_hat^T phi_m, Delta_u_hat = W_u_hat^T phi_u; Delta_uf (7.19) and its estimate; Y (7.17),
+    Y_hat, e_Y (7.22); Delta_mf_hat = W_m_hat^T phi_m,f."""
+
+    W_m_hat: np.ndarray
+    W_u_hat: np.ndarray
+    Lambda_hat: np.ndarray
+    x_r: np.ndarray
+    x_m: np.ndarray
+    e: np.ndarray
+    e_m: np.ndarray
+    z: np.ndarray
+    u_n: np.ndarray
+    u_ad: np.ndarray
+    Delta_m_hat: np.ndarray
+    Delta_u_hat: np.ndarray
+    Delta_uf: np.ndarray
+    Delta_uf_hat: np.ndarray
+    Y: np.ndarray
+    Y_hat: np.ndarray
+    e_Y: np.ndarray
+    Delta_mf_hat: np.ndarray
+
+
 class LateralCGMRAC(GovernedReferenceLaw):
     """Chapter 7's CG-MRAC (Theorem 7.1 with the governors of 7.3.1), on CCF states.
 
@@ -359,16 +386,13 @@ class LateralCGMRAC(GovernedReferenceLaw):
         self._u_ad = -self.W_m.T @ self._phi_m(self._phi_x, u_n)
         return u_n + self._u_ad
 
-    def internals(self) -> Internals:
+    def internals(self) -> LateralCGMRACInternals:
         phi_mf = self._phi_m_f()
-        return {"W_m_hat": self.W_m.copy(), "W_u_hat": self.W_u.copy(),
-                "Lambda_hat": self.Lambda_hat.copy(),
-                "x_r": self.reference.x_r.copy(), "x_m": self.auxiliary.x_m.copy(),
-                "e": self._e.copy(), "e_m": self._e_m.copy(), "z": self.z.copy(),
-                "u_n": self._u_n.copy(), "u_ad": self._u_ad.copy(),
-                "Delta_m_hat": self.W_m.T @ self._phi_m(self._phi_x, self._u_n),
-                "Delta_u_hat": self._delta_u_hat.copy(),
-                "Delta_uf": self._delta_uf.copy(),
-                "Delta_uf_hat": self.W_u.T @ self.f_phi_u.value,
-                "Y": self._Y.copy(), "Y_hat": self._Y - self._e_Y, "e_Y": self._e_Y.copy(),
-                "Delta_mf_hat": self.W_m.T @ phi_mf}
+        return LateralCGMRACInternals(
+            W_m_hat=self.W_m.copy(), W_u_hat=self.W_u.copy(), Lambda_hat=self.Lambda_hat.copy(),
+            x_r=self.reference.x_r.copy(), x_m=self.auxiliary.x_m.copy(), e=self._e.copy(),
+            e_m=self._e_m.copy(), z=self.z.copy(), u_n=self._u_n.copy(), u_ad=self._u_ad.copy(),
+            Delta_m_hat=self.W_m.T @ self._phi_m(self._phi_x, self._u_n),
+            Delta_u_hat=self._delta_u_hat.copy(), Delta_uf=self._delta_uf.copy(),
+            Delta_uf_hat=self.W_u.T @ self.f_phi_u.value, Y=self._Y.copy(),
+            Y_hat=self._Y - self._e_Y, e_Y=self._e_Y.copy(), Delta_mf_hat=self.W_m.T @ phi_mf)

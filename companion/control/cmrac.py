@@ -33,6 +33,22 @@ class CMRACGains(RangedGains):
     omega_f: float = gain(8.0, 0.0, 1e3)
 
 
+@dataclass(frozen=True, eq=False)
+class FilteredInternals(Internals):
+    """CMRAC's and IR-MRAC's: W_hat (s x m), e = x_r - x, x_r; Delta_f (Eq 2.13), its estimate
+    Delta_f_hat = W_hat^T phi_f and Delta_f_tilde = Delta_f - Delta_f_hat; Delta_hat = W_hat^T
+    phi(x); phi_f (s)."""
+
+    W_hat: np.ndarray
+    e: np.ndarray
+    x_r: np.ndarray
+    Delta_f: np.ndarray
+    Delta_f_hat: np.ndarray
+    Delta_f_tilde: np.ndarray
+    Delta_hat: np.ndarray
+    phi_f: np.ndarray
+
+
 class FilteredGains(Protocol):
     """What the filtered laws' common part reads from their gains."""
 
@@ -129,15 +145,16 @@ class FilteredMRAC(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi
 
-    def internals(self) -> Internals:
+    def internals(self) -> FilteredInternals:
+        return FilteredInternals(**self._filtered_internals())
+
+    def _filtered_internals(self) -> dict[str, np.ndarray]:
         phi_f = self.filters.phi.value
         delta_f_hat = self.W_hat.T @ phi_f
-        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(),
-                "x_r": self.reference.x_r.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_f_hat": delta_f_hat,
-                "Delta_f_tilde": self._delta_f - delta_f_hat,
-                "Delta_hat": self.W_hat.T @ self._phi,
-                "phi_f": phi_f.copy()}
+        return dict(W_hat=self.W_hat.copy(), e=self._e.copy(), x_r=self.reference.x_r.copy(),
+                    Delta_f=self._delta_f.copy(), Delta_f_hat=delta_f_hat,
+                    Delta_f_tilde=self._delta_f - delta_f_hat,
+                    Delta_hat=self.W_hat.T @ self._phi, phi_f=phi_f.copy())
 
 
 class CMRAC(FilteredMRAC):

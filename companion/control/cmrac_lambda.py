@@ -184,6 +184,22 @@ def implicit_lambda(lam: np.ndarray, g: np.ndarray, Y: np.ndarray, v: np.ndarray
 
 
 
+@dataclass(frozen=True, eq=False)
+class LambdaInternals(Internals):
+    """The Lambda-adaptive laws' (``LambdaAdaptiveLaw``, its docstring says what each is)."""
+
+    W_hat: np.ndarray
+    Lambda_hat: np.ndarray
+    e: np.ndarray
+    e_Y: np.ndarray
+    x_r: np.ndarray
+    Y: np.ndarray
+    Y_hat: np.ndarray
+    Lambda_regressor: np.ndarray
+    Delta_f: np.ndarray
+    Delta_f_hat: np.ndarray
+
+
 class LambdaAdaptiveLaw(Law):
     """What CMRAC (Eq 2.19) and IR-CMRAC (chapter 4) share: the aggregated regressor,
     u = -W_hat^T phi (Eq 4.6), the reference model, the filters, W_hat and a diagonal
@@ -267,14 +283,16 @@ class LambdaAdaptiveLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return -self.W_hat.T @ self.filters.phi
 
-    def internals(self) -> Internals:
+    def internals(self) -> LambdaInternals:
+        return LambdaInternals(**self._lambda_internals())
+
+    def _lambda_internals(self) -> dict[str, np.ndarray]:
         f = self.filters
-        return {"W_hat": self.W_hat.copy(), "Lambda_hat": self.Lambda_hat.copy(),
-                "e": self._e.copy(), "e_Y": self._e_Y.copy(),
-                "x_r": self.reference.x_r.copy(), "Y": f.Y.copy(),
-                "Y_hat": self.Lambda_hat * self._v, "Lambda_regressor": self._v.copy(),
-                "Delta_f": f.Y / self.Lambda_hat - f.u_f,
-                "Delta_f_hat": self.W_hat.T @ f.phi_f}
+        return dict(W_hat=self.W_hat.copy(), Lambda_hat=self.Lambda_hat.copy(),
+                    e=self._e.copy(), e_Y=self._e_Y.copy(), x_r=self.reference.x_r.copy(),
+                    Y=f.Y.copy(), Y_hat=self.Lambda_hat * self._v,
+                    Lambda_regressor=self._v.copy(), Delta_f=f.Y / self.Lambda_hat - f.u_f,
+                    Delta_f_hat=self.W_hat.T @ f.phi_f)
 
 
 @dataclass(frozen=True)

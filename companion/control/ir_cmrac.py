@@ -75,10 +75,15 @@ from typing import Literal
 import numpy as np
 
 from .bases import Basis
-from .cmrac_lambda import LambdaAdaptiveLaw, LambdaBox, implicit_direct_W, implicit_lambda
+from .cmrac_lambda import (
+    LambdaAdaptiveLaw,
+    LambdaBox,
+    LambdaInternals,
+    implicit_direct_W,
+    implicit_lambda,
+)
 from .design import Design
 from .gains import RangedGains, gain
-from .law import Internals
 from .learning_rate import (
     InformationData,
     InformationGains,
@@ -158,6 +163,17 @@ class IRCMRACGains(RangedGains):
     Gamma_Lambda: float = gain(1.0, 0.0, 1e4, matrix=True)
     Gamma_W: float = gain(10.0, 0.0, 1e4, matrix=True)
     omega_f: float = gain(1.0, 0.0, 1e3)
+
+
+@dataclass(frozen=True, eq=False)
+class IRCMRACInternals(LambdaInternals):
+    """CMRAC's, and Theta_hat (Eq 4.14), N_W (Eq 4.18), N_Lambda and e_Theta = Y -
+    Theta_hat^T Phi_f (decision 2)."""
+
+    Theta_hat: np.ndarray
+    N_W: np.ndarray
+    N_Lambda: np.ndarray
+    e_Theta: np.ndarray
 
 
 class IRCMRAC(LambdaAdaptiveLaw):
@@ -261,13 +277,12 @@ class IRCMRAC(LambdaAdaptiveLaw):
             N_new = projected_step(self.N_W, (N_new - self.N_W) / dt, dt, self.N_W_bound)
         return N_new
 
-    def internals(self) -> Internals:
-        out = super().internals()
-        out.update({"Theta_hat": self.indirect.Theta_hat.copy(), "N_W": self.N_W.copy(),
-                    "N_Lambda": self.N_Lambda, "e_Theta": self.indirect.e_Theta.copy()})
-        return out
+    def internals(self) -> IRCMRACInternals:
+        return IRCMRACInternals(**self._lambda_internals(),
+                                Theta_hat=self.indirect.Theta_hat.copy(), N_W=self.N_W.copy(),
+                                N_Lambda=self.N_Lambda, e_Theta=self.indirect.e_Theta.copy())
 
-    def information_diagnostics(self) -> Internals:
+    def information_diagnostics(self) -> dict[str, float]:
         """On request (an eigen-decomposition of the information matrix, too costly for every
         control frame): lambda_min(Psi), Assumption 4.1's excitation (Remark 4.2's beta)."""
         return {"information_min_eig": float(np.linalg.eigvalsh(self.indirect.Psi)[0])}

@@ -16,10 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bases import Basis
-from .cmrac import Discretization, FilteredMRAC
+from .cmrac import Discretization, FilteredInternals, FilteredMRAC
 from .design import Design
 from .gains import RangedGains, gain
-from .law import Internals
 from .learning_rate import (
     InformationData,
     InformationGains,
@@ -31,6 +30,14 @@ from .learning_rate import (
 from .projection import ProjectionBound
 
 __all__ = ["IRMRAC", "IRMRACGains", "inverse_free_rate"]
+
+
+@dataclass(frozen=True, eq=False)
+class IRMRACInternals(FilteredInternals):
+    """CMRAC's, and trace(Phi) and ||M~|| = ||M - Phi W_hat|| (Eq 3.2)."""
+
+    Phi_trace: float
+    M_tilde_norm: float
 
 
 @dataclass(frozen=True)
@@ -148,13 +155,12 @@ class IRMRAC(FilteredMRAC):
         """The current L = (Gamma^-1 + gamma_m phi_f phi_f^T)^-1 (Lemma 3.3)."""
         return lemma_3_3(self.Gamma, self._phi_f, self.gamma_m)
 
-    def internals(self) -> Internals:
-        out = super().internals()
-        out["Phi_trace"] = float(np.trace(self.Phi))
-        out["M_tilde_norm"] = float(np.linalg.norm(self.M - self.Phi @ self.W_hat))
-        return out
+    def internals(self) -> IRMRACInternals:
+        return IRMRACInternals(**self._filtered_internals(),
+                               Phi_trace=float(np.trace(self.Phi)),
+                               M_tilde_norm=float(np.linalg.norm(self.M - self.Phi @ self.W_hat)))
 
-    def information_diagnostics(self) -> Internals:
+    def information_diagnostics(self) -> dict[str, float | np.ndarray]:
         """On request (two s x s eigen-decompositions, too costly for every control frame):
         lambda_min(Phi) (Assumption 3.1's excitation, Remark 3.2's beta) and the eigenvalues
         of the learning rate L of Lemma 3.3."""

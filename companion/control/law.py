@@ -11,20 +11,47 @@ servos with). The law advances its reference model, filters and weights over tha
 then returns the input to command over [t_k, t_{k+1}). The first call initializes the state
 (x_r = x_0, filters at their inputs, Eq 2.12) and only computes the control.
 
-``internals()`` returns every quantity a review or a log wants, by name (weights, estimates,
-errors, Lambda_hat, filtered uncertainty); a law never does I/O itself.
+``internals()`` returns the law's internals record (an ``Internals`` subclass: a frozen
+dataclass whose fields are the published names, units and shapes stated once), every quantity
+a review or a log wants (weights, estimates, errors, Lambda_hat, filtered uncertainty); it
+reads as a mapping by those names (``record["W_hat"]``, ``dict(record)``). A law never does
+I/O itself.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Iterator, Mapping
+from dataclasses import fields
 
 import numpy as np
 import scipy.linalg as sla
 
 from .validation import require_finite, require_positive, require_shape
 
-Internals = dict[str, float | np.ndarray]
+
+class Internals(Mapping):
+    """Base of the laws' internals records (``@dataclass(frozen=True, eq=False)`` subclasses):
+    the fields, in order, are the published names."""
+
+    def __getitem__(self, name: str) -> float | np.ndarray:
+        if name in self._names():
+            return getattr(self, name)
+        raise KeyError(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    @classmethod
+    def _names(cls) -> tuple[str, ...]:
+        names = cls.__dict__.get("_field_names")
+        if names is None:
+            names = tuple(f.name for f in fields(cls))  # type: ignore[arg-type]
+            cls._field_names = names
+        return names
 
 
 class ReferenceModel:

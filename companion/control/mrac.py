@@ -13,6 +13,16 @@ from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix
 
 
+@dataclass(frozen=True, eq=False)
+class MRACInternals(Internals):
+    """W_hat (s x m), e = x_r - x, x_r (n), Delta_hat = W_hat^T phi(x) (m)."""
+
+    W_hat: np.ndarray
+    e: np.ndarray
+    x_r: np.ndarray
+    Delta_hat: np.ndarray
+
+
 @dataclass(frozen=True)
 class MRACGains(RangedGains):
     """Eq 2.10: the learning rate Gamma (a scalar times I)."""
@@ -63,6 +73,7 @@ class StandardMRAC(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi_prev
 
-    def internals(self) -> Internals:
-        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(), "x_r": self.reference.x_r.copy(),
-                "Delta_hat": self.W_hat.T @ self._phi_prev}
+    def internals(self) -> MRACInternals:
+        return MRACInternals(W_hat=self.W_hat.copy(), e=self._e.copy(),
+                             x_r=self.reference.x_r.copy(),
+                             Delta_hat=self.W_hat.T @ self._phi_prev)

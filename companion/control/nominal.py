@@ -3,10 +3,20 @@ comparison (tracking error against x_r)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .design import Design
 from .law import Internals, Law, ReferenceModel
+
+
+@dataclass(frozen=True, eq=False)
+class NominalInternals(Internals):
+    """x_r: the reference model's state; e = x_r - x."""
+
+    x_r: np.ndarray
+    e: np.ndarray
 
 
 class NominalLaw(Law):
@@ -33,5 +43,5 @@ class NominalLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r)
 
-    def internals(self) -> Internals:
-        return {"x_r": self.reference.x_r.copy(), "e": self._e.copy()}
+    def internals(self) -> NominalInternals:
+        return NominalInternals(x_r=self.reference.x_r.copy(), e=self._e.copy())

@@ -171,3 +171,27 @@ def test_controller_file_round_trips_with_every_gains_table(tmp_path):
     for law in ("mrac", "cmrac", "ir_mrac", "cg_mrac"):
         assert re.search(rf"^\[lateral\.gains\.{law}\]$", text, re.M)
     assert load_controller(out).lateral.gains == config.lateral.gains
+
+
+def test_every_law_publishes_a_typed_record_of_its_internals():
+    """internals() is a frozen record whose fields are the published names (read by name as
+    the logs do), not a free-form dict."""
+    import dataclasses
+
+    from companion.control.law import Internals
+
+    design, basis = _design(), StateBasis(2)
+    for name in LAWS:
+        law = build_law(name, design, basis, 0.01)
+        for _ in range(3):
+            law.step(np.array([0.1, 0.0]), np.array([0.2]), np.zeros(1))
+        record = law.internals()
+        assert isinstance(record, Internals) and dataclasses.is_dataclass(record), name
+        names = [f.name for f in dataclasses.fields(record)]
+        assert list(record) == names and len(record) == len(names)
+        assert all(record[k] is getattr(record, k) for k in names)
+        assert dict(record).keys() == set(names) and record.get("no_such") is None
+        with pytest.raises(KeyError):
+            record["no_such"]
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            record.x_r = None
