@@ -30,7 +30,7 @@ import numpy as np
 
 from ..filters import FirstOrderLowPass
 from .energy import CommandShaper
-from .longitudinal import LongitudinalInputs, LongitudinalOutputs, _clip
+from .longitudinal import LongitudinalInputs, LongitudinalOutputs, clip_flagged
 from .params import AirframeModel, ControllerParams
 from .pitch_sas import PitchSAS, design_pitch_sas
 
@@ -99,10 +99,10 @@ class FixedGainTECS:
         ste, seb = g * inputs.climb_mps + V * V_dot, g * inputs.climb_mps - V * V_dot
         e_ste, e_seb = ste_sp - ste, seb_sp - seb
         thr_raw = d.throttle_per_ste_rate * (ste_sp + d.damping * e_ste + self.i_thr)
-        delta_th, th_sat = _clip(thr_raw, lim.delta_th_min, lim.delta_th_max)
+        delta_th, th_sat = clip_flagged(thr_raw, lim.delta_th_min, lim.delta_th_max)
         pitch_raw = m.theta_rad + d.pitch_per_seb_rate * (seb_sp + d.damping * e_seb
                                                          + self.i_pitch)
-        theta_cmd, pitch_sat = _clip(pitch_raw, lim.theta_cmd_min_rad, lim.theta_cmd_max_rad)
+        theta_cmd, pitch_sat = clip_flagged(pitch_raw, lim.theta_cmd_min_rad, lim.theta_cmd_max_rad)
         self._sat, self._err = (th_sat, pitch_sat), (e_ste, e_seb)
 
         alpha = inputs.alpha_rad
@@ -112,7 +112,7 @@ class FixedGainTECS:
         sas = self.sas.step(x_body, x_sp, theta_cmd - m.theta_rad,
                             inputs.throttle_applied - m.throttle_trim,
                             inputs.elevator_applied - m.elevator_trim, False, False)
-        delta_e, e_sat = _clip(sas.delta_e, lim.delta_e_min, lim.delta_e_max)
+        delta_e, e_sat = clip_flagged(sas.delta_e, lim.delta_e_min, lim.delta_e_max)
         self._internals = {
             "STE_rate_sp": ste_sp, "STE_rate": ste, "SEB_rate_sp": seb_sp, "SEB_rate": seb,
             "i_throttle": self.i_thr, "i_pitch": self.i_pitch, "theta_cmd": theta_cmd,
