@@ -16,11 +16,10 @@ input_delay_s`` (``companion.input_delay``; 0 passes the report through bit for 
 Decision: the throttle goes to the energy controller undelayed. It compares the applied
 throttle with its own last command to notice an autopilot holding it (and then freezes its
 outer adaptation and flies speed priority); a delayed throttle differs from that command by
-more than the test's 1e-3 whenever the throttle moves, and was taken for a hold on 6373 of
-12000 frames of the default flight (50 ms delay), against 0 undelayed. The throttle is slow
-(its use as a known input of the pitch SAS barely notices 50 ms), so the consistent check
-wins; delaying it too needs that comparison made against the command of ``input_delay_s``
-ago, inside ``AdaptiveEnergyController``.
+more than the detection's tolerance whenever the throttle moves, and would be taken for a
+hold. The throttle is slow (its use as a known input of the pitch SAS barely notices a delay
+of tens of ms), so the consistent check wins; delaying it too needs that comparison made
+against the command of ``input_delay_s`` ago, inside ``AdaptiveEnergyController``.
 """
 
 from __future__ import annotations

@@ -217,16 +217,11 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
 
     Outer adaptation (6.19) on, with gains from ``OUTER_RATE_RPS`` and ``OUTER_CORNER_RPS``
     (``companion.control.energy.outer_gains_for``; the figures of ``EnergyParams``). The same
-    lag caps them: measured on the default scenario in process (c172p), a corner of 0.4 rad/s
-    or less (rates 0.6-60 /s; the former gamma_o 0.03 / nu_o 0.0005 is 60 /s at 0.1 rad/s) left
-    the element an integrator through the lag and the throttle went into a limit cycle between
-    its limits (period ~6 s); 1.7 rad/s at 2 /s still oscillated. With the corner at ten times
-    omega_H, 3 rad/s (the element then acts as a fast-settling proportional term on the energy
-    error), and the rate at 0.6 /s it is clean (airspeed excursion in the altitude step 0.15 m/s
-    against 0.23 without the element); 2-6 /s at 3-10 rad/s gave 0.12 m/s with visibly more
-    throttle activity, left as margin for the MAVLink loop's extra latency. (These were
-    measured with the energies on calibrated airspeed; on true airspeed, as now, the same gains
-    give 0.137 m/s over MAVLink.)"""
+    lag caps them: a low corner leaves the element an integrator through the lag and the
+    throttle in a limit cycle; the corner at ten times omega_H, 3 rad/s (the element then acts
+    as a fast-settling proportional term on the energy error), with the rate at 0.6 /s, is
+    clean, and leaves margin for the MAVLink loop's extra latency (the measurements: the
+    README's results)."""
     from companion.control.energy import outer_gains_for
     from companion.control.energy.energy import design_outer_loop
     from companion.control.energy.pitch_sas import short_period_model

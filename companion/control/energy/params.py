@@ -235,18 +235,15 @@ class EnergyParams:
     (b = B_out's throttle column, M = b^T P_out A_r^-1 b), so two airframe-free figures
     describe a choice (``energy.outer_adaptation_figures``): the rate gamma_o b^T P_out b (1/s)
     and the OCM corner gamma_o nu_o |M| (rad/s). Rule: corner about ten times omega_H, rate as
-    high as the throttle path allows. Measured on the 6.4 UAV: a corner far below omega_H
-    (the former 0.03 / 0.0005: 0.003 rad/s) leaves the element an undamped integrator, whose
-    ~3 rad/s throttle/airspeed oscillation was the coupling of case (iv) (0.138 m/s against
-    0.050 for case (i)); a corner near omega_H (0.3 / 0.02: 1.2 rad/s) gives 0.020 m/s but holds
-    the throttle in a limit cycle once a first-order thrust lag of 0.1 s is hidden from the
-    controller; at ten times (these defaults, 1.0 / 0.05: rate 196 /s, corner 9.8 rad/s) the
-    bias weight settles fast enough to act as a proportional term: 0.021 m/s, and with a hidden
-    lag of 0.1 / 0.2 s 0.056 / 0.16 m/s without a limit cycle. The price of a high corner is the
-    modification's pull toward zero: a speed bias (0.05 m/s 30 s after a 2 m/s step) that the
-    integrator z removes slowly, and a 0.06 m/s overshoot. ``outer_gains_for`` turns a (rate,
-    corner) into (gamma_o, nu_o) for another airframe; an engine lag outside the model caps
-    the rate far lower (c172p, ~1.2 s: 0.6 /s at a 3 rad/s corner, ``mission.design``).
+    high as the throttle path allows: a corner far below omega_H leaves the element an
+    undamped integrator (a throttle/airspeed oscillation), a corner near omega_H a limit cycle
+    once a thrust lag is hidden from the controller; at ten times (these defaults, 1.0 / 0.05:
+    rate 196 /s, corner 9.8 rad/s on the 6.4 UAV) the bias weight settles fast enough to act
+    as a proportional term. The price of a high corner is the modification's pull toward zero:
+    a small speed bias that the integrator z removes slowly. ``outer_gains_for`` turns a
+    (rate, corner) into (gamma_o, nu_o) for another airframe; an engine lag outside the model
+    caps the rate far lower (c172p: 0.6 /s at a 3 rad/s corner, ``mission.design``). The
+    measurements behind the rule: the README's results.
     """
 
     omega_H: float = 1.0
