@@ -40,9 +40,9 @@ Decisions where the text is defective or silent:
   gamma_1 so that 7.4.1's numbers (gamma_1 = 10) are what runs unless told otherwise.
 - Eq 7.17 subtracts u_n, Eq 7.16 u_n,f: the filtered u_n,f is the consistent one (the
   identity holds for the filtered signals only) and is used.
-- The filters see the input actually applied (DESIGN.md): u_ad,f filters the commanded u_ad
-  (held) and u_n,f filters u_applied - u_ad, so any saturation or delay is attributed to the
-  nominal part and Y stays exact; the u_n entries of phi_m,f are this same u_n,f.
+- The filters see the input actually applied (``companion.control.law``): u_ad,f filters
+  the commanded u_ad (held) and u_n,f filters u_applied - u_ad, so any saturation or delay
+  is attributed to the nominal part and Y stays exact; the u_n entries of phi_m,f are this u_n,f.
 - B in "P B" of 7.21 is the unknown B_0 Lambda: B_0 is used (Lambda is positive diagonal,
   the law's sign is unchanged); "D" is D_0.
 - Lambda is diagonal (7.2): the Lambda law keeps the diagonal of the m x m rate. Lambda_hat
