@@ -228,7 +228,14 @@ def lqr_gain(A_p, B_p, state_weights, input_weights) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LateralDesign:
-    """Everything the lateral loop is built from (written by ``mission design``)."""
+    """Everything the lateral loop is built from (written by ``mission design``).
+
+    ``max_weight_step``: no single sample may move an adaptive law's weights by more than this
+    per column and step (``control.step_bound``; 0.5 = 25 /s at 50 Hz). Why this value: it is
+    3.6 times the largest step any law takes on the default flight (IR-MRAC 0.14; MRAC, CMRAC
+    and CG-MRAC below 0.025), so it never acts in normal flight, while one implausible sample
+    (a rollspeed of 10 rad/s) asks for steps of 6 (MRAC, CMRAC, CG-MRAC) to 540 (IR-MRAC).
+    """
 
     A_p: np.ndarray
     B_p: np.ndarray
@@ -240,6 +247,7 @@ class LateralDesign:
     rbf_scale: tuple[float, float, float, float] = (0.1, 0.5, 0.3, 0.5)
     rbf_per_axis: int = 2
     rbf_width: float = 1.0
+    max_weight_step: float = 0.5
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -256,6 +264,8 @@ class LateralDesign:
             raise ValueError(f"rbf_scale must be 4 numbers in (0, 100], got {self.rbf_scale}")
         if not 0.0 < self.rbf_width <= 100.0:
             raise ValueError(f"rbf_width must be in (0, 100], got {self.rbf_width}")
+        if not 0.0 < self.max_weight_step <= 100.0:
+            raise ValueError(f"max_weight_step must be in (0, 100], got {self.max_weight_step}")
 
     def design(self) -> Design:
         A, B, E_r = augment(self.A_p, self.B_p)
@@ -283,7 +293,8 @@ class LateralDesign:
                             to_scaled)
         rbf = MappedBasis(RBFBasis(grid_centers([-1.0] * 4, [1.0] * 4, self.rbf_per_axis),
                                    self.rbf_width), to_scaled)
-        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, g.ch7(), self.dt)
+        inner = LateralCGMRAC(ccf.design, ccf.D_0, delta, rbf, rbf, g.ch7(), self.dt,
+                              max_weight_step=self.max_weight_step)
         return CCFLateralLaw(inner, ccf, steady_state_map(self.A_p, self.B_p), self.dt)
 
     def build_law(self) -> Law:
@@ -292,8 +303,9 @@ class LateralDesign:
         registry on the integrator-augmented design and the 3.5.2 basis."""
         if self.law == "cg_mrac":
             return self.build_cg_mrac()
+        options = {} if self.law == "nominal" else {"max_weight_step": self.max_weight_step}
         return build_law(self.law, self.design(), self.basis(), self.dt,
-                         self.gains.of(self.law))
+                         self.gains.of(self.law), **options)
 
 
 class LateralLoop:

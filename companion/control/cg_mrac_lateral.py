@@ -78,6 +78,7 @@ from .filters import FirstOrderLowPass
 from .law import Internals
 from .learning_rate import rank_one_solve
 from .projection import ProjectionBound, projected_step
+from .step_bound import bounded_step, check_max_step
 from .validation import require_finite, require_positive
 
 _TOL = 1e-9
@@ -265,12 +266,15 @@ class LateralCGMRAC(GovernedReferenceLaw):
     ``design``: Design(A_0, B_0, K_x, K_r, Q) in CCF coordinates (E_r = 0).
     ``D``: D_0 with B_0^T D_0 = 0, n x (n - m). ``delta_basis``: phi_delta (known structure of
     delta, Assumption 7.1); ``theta_basis``: phi_theta (RBF); ``unmatched_basis``: phi_u (RBF).
+    ``max_weight_step``: each column's change per step of W_m_hat, W_u_hat (and each entry of
+    Lambda_hat's) bounded (``step_bound``; None: no bound).
     """
 
     name = "cg_mrac_lateral"
 
     def __init__(self, design: Design, D: np.ndarray, delta_basis: Basis, theta_basis: Basis,
-                 unmatched_basis: Basis, gains: GainsCh7, dt: float) -> None:
+                 unmatched_basis: Basis, gains: GainsCh7, dt: float, *,
+                 max_weight_step: float | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         if np.any(design.E_r != 0.0):
             raise ValueError("chapter 7 needs B_r = B_0 K_r (Eq 7.7): the design's E_r must be 0")
@@ -281,6 +285,7 @@ class LateralCGMRAC(GovernedReferenceLaw):
         if np.abs(design.B.T @ D).max() > 1e-9 * max(1.0, float(np.abs(design.B).max())):
             raise ValueError("D must satisfy B_0^T D_0 = 0 (7.2)")
         self.design, self.D, self.gains = design, D, gains
+        self.max_weight_step = check_max_step(max_weight_step)
         self.delta_basis, self.theta_basis = delta_basis, theta_basis
         self.unmatched_basis = unmatched_basis
         self.B_pinv = design.B_pinv
@@ -371,14 +376,18 @@ class LateralCGMRAC(GovernedReferenceLaw):
         # Lambda (diagonal), explicit, projected onto a ball around I
         reg = u_adf + self.W_m.T @ phi_mf
         lam_rate = g.gamma_L * g.Gamma_Lambda * self._e_Y * reg
-        self.Lambda_hat = 1.0 + projected_step(lam - 1.0, lam_rate, dt, g.Lambda_bound)
-        self.W_m = projected_step(self.W_m, (W_m_new - self.W_m) / dt, dt, g.W_m_bound)
+        bound = self.max_weight_step
+        self.Lambda_hat = bounded_step(
+            lam, 1.0 + projected_step(lam - 1.0, lam_rate, dt, g.Lambda_bound), bound)
+        self.W_m = bounded_step(
+            self.W_m, projected_step(self.W_m, (W_m_new - self.W_m) / dt, dt, g.W_m_bound), bound)
         # W_u: Delta~_u,f = Delta_u,f - W_u^T phi_u,f, linear part implicit
         phi_uf = self.f_phi_u.value
         rhs_u = self.W_u + dt * g.Gamma_u * (-np.outer(self._phi_u, self._e @ self.PD)
                                              + g.mu_1 * np.outer(phi_uf, self._delta_uf))
         W_u_new = rank_one_solve(g.Gamma_u, phi_uf, dt * g.mu_1, rhs_u)
-        self.W_u = projected_step(self.W_u, (W_u_new - self.W_u) / dt, dt, g.W_u_bound)
+        self.W_u = bounded_step(
+            self.W_u, projected_step(self.W_u, (W_u_new - self.W_u) / dt, dt, g.W_u_bound), bound)
 
     def _control(self, x, r) -> np.ndarray:
         u_n = self.design.nominal(x, r + self._governor_command())

@@ -19,6 +19,7 @@ from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .projection import ProjectionBound, projected_step
+from .step_bound import bounded_step, check_max_step
 
 Discretization = Literal["implicit", "explicit"]
 
@@ -91,7 +92,7 @@ class FilteredMRAC(Law):
 
     def __init__(self, design: Design, basis: Basis, gains: FilteredGains, dt: float,
                  W0: np.ndarray | None, projection: ProjectionBound | None,
-                 discretization: Discretization) -> None:
+                 discretization: Discretization, max_weight_step: float | None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
@@ -100,6 +101,7 @@ class FilteredMRAC(Law):
         self.Gamma = gain_matrix("Gamma", gains.Gamma, s)
         self.filters = FilterBank(gains.omega_f, dt)
         self.projection = projection
+        self.max_weight_step = check_max_step(max_weight_step)
         self.discretization = check_discretization(discretization)
         self.PB = design.P @ design.B
         self.B_pinv = design.B_pinv
@@ -126,12 +128,13 @@ class FilteredMRAC(Law):
     def _update_weights(self) -> None:
         raise NotImplementedError
 
-    def _projected(self, W_new: np.ndarray) -> np.ndarray:
-        """The step's rate (W+ - W)/dt through Proj column by column (Eq 2.21), in Omega_1."""
-        if self.projection is None:
-            return W_new
-        return projected_step(self.W_hat, (W_new - self.W_hat) / self.dt, self.dt,
-                              self.projection)
+    def _accepted(self, W_new: np.ndarray) -> np.ndarray:
+        """The step's rate (W+ - W)/dt through Proj column by column (Eq 2.21), in Omega_1,
+        then each column's change bounded by ``max_weight_step`` (``step_bound``)."""
+        if self.projection is not None:
+            W_new = projected_step(self.W_hat, (W_new - self.W_hat) / self.dt, self.dt,
+                                   self.projection)
+        return bounded_step(self.W_hat, W_new, self.max_weight_step)
 
     def _advance(self, x, r, u_applied) -> None:
         self._update_weights()
@@ -173,15 +176,18 @@ class CMRAC(FilteredMRAC):
     has the same one-sample latency as StandardMRAC and the laws compare fairly.
 
     Optional ``projection``: the step's rate (W+ - W)/dt goes through Proj column by column
-    (Eq 2.21) and the result is kept inside Omega_1 (``projected_step``).
+    (Eq 2.21) and the result is kept inside Omega_1 (``projected_step``). Optional
+    ``max_weight_step``: each column's change per step bounded (``step_bound``).
     """
 
     name = "cmrac"
 
     def __init__(self, design: Design, basis: Basis, gains: CMRACGains, dt: float, *,
                  W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
-                 discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, gains, dt, W0, projection, discretization)
+                 discretization: Discretization = "implicit",
+                 max_weight_step: float | None = None) -> None:
+        super().__init__(design, basis, gains, dt, W0, projection, discretization,
+                         max_weight_step)
         self.gamma_c = gains.gamma_c
 
     def _update_weights(self) -> None:
@@ -197,4 +203,4 @@ class CMRAC(FilteredMRAC):
             rhs = self.W_hat + dt * Gamma @ (-phi[:, None] * (self._e @ self.PB)[None, :]
                                              + self.gamma_c * np.outer(phi_f, self._delta_f))
             W_new = rank_one_solve(Gamma, phi_f, dt * self.gamma_c, rhs)
-        self.W_hat = self._projected(W_new)
+        self.W_hat = self._accepted(W_new)

@@ -97,7 +97,8 @@ class IRMRAC(FilteredMRAC):
     rule between samples.
 
     Optional ``projection``: the step's rate (W+ - W)/dt goes through Proj column by column
-    (Eq 2.21), kept inside Omega_1 (``projected_step``).
+    (Eq 2.21), kept inside Omega_1 (``projected_step``). Optional ``max_weight_step``: each
+    column's change per step bounded (``step_bound``); Phi and M still integrate the sample.
 
     ``internals()`` is cheap (it runs every control frame); the eigenvalues of Phi and of the
     learning rate, an s x s eigen-decomposition each, are in ``information_diagnostics()``.
@@ -107,8 +108,10 @@ class IRMRAC(FilteredMRAC):
 
     def __init__(self, design: Design, basis: Basis, gains: IRMRACGains, dt: float, *,
                  W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
-                 discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, gains, dt, W0, projection, discretization)
+                 discretization: Discretization = "implicit",
+                 max_weight_step: float | None = None) -> None:
+        super().__init__(design, basis, gains, dt, W0, projection, discretization,
+                         max_weight_step)
         s = basis.size
         self.Gamma_inv = np.linalg.inv(self.Gamma)
         self.Gamma_inv = 0.5 * (self.Gamma_inv + self.Gamma_inv.T)
@@ -140,7 +143,7 @@ class IRMRAC(FilteredMRAC):
         else:
             W_new = information_step(self.W_hat, self.Gamma_inv, data, self._rates, self.dt,
                                      forcing=forcing, ff=self._ff)
-        self.W_hat = self._projected(W_new)
+        self.W_hat = self._accepted(W_new)
 
     def _advance(self, x, r, u_applied) -> None:
         phi_f_prev, delta_f_prev, ff_prev = self._phi_f, self._delta_f, self._ff

@@ -11,6 +11,7 @@ from .design import Design
 from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix
+from .step_bound import bounded_step, check_max_step
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,16 +38,20 @@ class StandardMRAC(Law):
     step over each sample with the regressor and error at the start of the interval. The law
     has no stiff term (its rate does not grow with the weights), so Euler keeps its
     continuous-time behaviour at the thesis's 100 Hz.
+
+    ``max_weight_step``: a bound on each column's change per step (``step_bound``; None, the
+    default: none).
     """
 
     name = "mrac"
 
     def __init__(self, design: Design, basis: Basis, gains: MRACGains, dt: float, *,
-                 W0: np.ndarray | None = None) -> None:
+                 W0: np.ndarray | None = None, max_weight_step: float | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
         self.gains = gains
+        self.max_weight_step = check_max_step(max_weight_step)
         self.Gamma = gain_matrix("Gamma", gains.Gamma, basis.size)
         self.PB = design.P @ design.B
         self.reference = ReferenceModel(design.A_r, design.B_r, dt)
@@ -63,8 +68,8 @@ class StandardMRAC(Law):
 
     def _advance(self, x, r, u_applied) -> None:
         # Eq 2.10 over the last interval, evaluated at its start
-        self.W_hat = self.W_hat - self.dt * self.Gamma @ np.outer(self._phi_prev,
-                                                                   self._e @ self.PB)
+        W_new = self.W_hat - self.dt * self.Gamma @ np.outer(self._phi_prev, self._e @ self.PB)
+        self.W_hat = bounded_step(self.W_hat, W_new, self.max_weight_step)
         self.reference.advance(self._r_prev)
         self._r_prev = r
         self._phi_prev = self.basis(x)
