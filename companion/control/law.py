@@ -20,6 +20,7 @@ I/O itself.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Mapping
 from dataclasses import fields
@@ -94,10 +95,15 @@ class Law(ABC):
         self.t = 0.0
 
     def step(self, x, r, u_applied) -> np.ndarray:
-        x = require_shape("x", require_finite("state x", x), (self.n,))
-        r = require_shape("r", require_finite("command r", r), (self.q,))
-        u_applied = require_shape("u_applied",
-                                  require_finite("applied input", u_applied), (self.m,))
+        x, r = np.asarray(x, dtype=float), np.asarray(r, dtype=float)
+        u_applied = np.asarray(u_applied, dtype=float)
+        # one cheap test on the hot path (a sum is finite only if every entry is); the
+        # detailed checks, which name the offender, only when it fails
+        if x.shape != (self.n,) or r.shape != (self.q,) or u_applied.shape != (self.m,) \
+                or not math.isfinite(x.sum() + r.sum() + u_applied.sum()):
+            require_shape("x", require_finite("state x", x), (self.n,))
+            require_shape("r", require_finite("command r", r), (self.q,))
+            require_shape("u_applied", require_finite("applied input", u_applied), (self.m,))
         if not self.initialized:
             self._initialize(x, r, u_applied)
             self.initialized = True
@@ -105,7 +111,9 @@ class Law(ABC):
             self.t += self.dt
             self._advance(x, r, u_applied)
         u = self._control(x, r)
-        return require_finite(f"{self.name} control output", u)
+        if not math.isfinite(u.sum()):
+            require_finite(f"{self.name} control output", u)
+        return u
 
     @abstractmethod
     def _initialize(self, x: np.ndarray, r: np.ndarray, u0: np.ndarray) -> None:

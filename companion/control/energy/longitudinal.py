@@ -24,7 +24,7 @@ without it, a climb command ramp beyond the throttle's reach traded airspeed dow
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -58,13 +58,17 @@ class LongitudinalInputs:
     altitude_cmd_m: float
 
     def check(self) -> None:
-        for name, value in asdict(self).items():
+        for name in _INPUT_NAMES:
+            value = getattr(self, name)
             if not math.isfinite(value):
                 raise NonFiniteError(f"longitudinal input {name} is not finite: {value}")
         if self.airspeed_mps <= 0.0:
             raise ValueError(f"airspeed_mps must be positive, got {self.airspeed_mps}")
         if self.airspeed_cmd_mps <= 0.0:
             raise ValueError(f"airspeed_cmd_mps must be positive, got {self.airspeed_cmd_mps}")
+
+
+_INPUT_NAMES = tuple(f.name for f in fields(LongitudinalInputs))
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,10 @@ Discretization: the gradient term by an explicit Euler step with the regressor a
 the start of the interval; the damping term implicitly (backward Euler in W_hat), so that a
 large Gamma nu ||phi||^2 cannot make the discrete update overshoot zero and oscillate: the
 "high adaptation gains without high-frequency oscillations" of Remark 6.2 survives sampling.
+The implicit step ``W+ - a phi^T W+ M = R`` (a = dt nu Gamma phi) has a rank-one left side,
+so it is solved in closed form (Sherman-Morrison): with y = phi^T W+ (1 x m),
+``y (I - kappa M) = phi^T R``, kappa = phi^T a, then ``W+ = R + a y M`` (an m x m solve, m
+the element's inputs, instead of the (s m) x (s m) system of its vec form).
 
 Anti-windup: ``freeze=True`` skips the update over that interval (used while the actuator
 the element drives is saturated, so that an error the actuator cannot remove is not integrated
@@ -21,10 +25,12 @@ reported as ``bound_active``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..learning_rate import gain_matrix
-from ..validation import require_finite, require_positive
+from ..validation import NonFiniteError, require_finite, require_positive
 
 
 class OptimalControlModification:
@@ -43,7 +49,9 @@ class OptimalControlModification:
         self.bound = require_positive("weight_bound", weight_bound)
         self.W_hat = np.zeros((n_basis, m))
         self.bound_active = False
-        self._eye = np.eye(n_basis * m)
+        self._eye_m = np.eye(m)
+        self._single_input = m == 1
+        self._M_scalar = float(self.M[0, 0])
 
     def control(self, phi: np.ndarray) -> np.ndarray:
         """u_ad = -W_hat^T phi (Eq 6.8)."""
@@ -54,16 +62,22 @@ class OptimalControlModification:
         if freeze:
             return
         G_phi = self.Gamma @ phi
-        rhs = self.W_hat - self.dt * np.outer(G_phi, e @ self.PB)
-        # implicit damping: W+ - dt nu Gamma phi phi^T W+ M = rhs, solved in vec form
-        # (vec(X W M) = (M^T kron X) vec W, column-major vec)
-        X = self.dt * self.nu * np.outer(G_phi, phi)
-        lhs = self._eye - np.kron(self.M.T, X)
-        w = np.linalg.solve(lhs, rhs.reshape(-1, order="F"))
-        W = w.reshape(self.W_hat.shape, order="F")
-        norms = np.linalg.norm(W, axis=0)
+        R = self.W_hat - self.dt * np.outer(G_phi, e @ self.PB)
+        # implicit damping: W+ - a phi^T W+ M = R, closed form (module docstring)
+        a = (self.dt * self.nu) * G_phi
+        kappa = float(phi @ a)
+        if self._single_input:  # the usual element: y and M are scalars
+            M = self._M_scalar
+            yM = (phi @ R) * (M / (1.0 - kappa * M))
+            W = R + a[:, None] * yM[None, :]
+        else:
+            y = np.linalg.solve((self._eye_m - kappa * self.M).T, phi @ R)
+            W = R + np.outer(a, y @ self.M)
+        norms = np.sqrt(np.einsum("ij,ij->j", W, W))
         over = norms > self.bound
-        self.bound_active = bool(np.any(over))
+        self.bound_active = bool(over.any())
         if self.bound_active:
             W[:, over] *= self.bound / norms[over]
-        self.W_hat = require_finite("adaptive weights", W)
+        if not math.isfinite(norms.sum()):
+            raise NonFiniteError(f"adaptive weights are not finite: {W}")
+        self.W_hat = W
