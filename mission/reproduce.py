@@ -12,29 +12,10 @@ import json
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from .examples import EXAMPLES
-
-
-@dataclass
-class ExampleContext:
-    """What an example gets: where to write its plots, and how to report progress."""
-
-    name: str
-    out_dir: Path
-    progress: Callable[[str], None]
-
-
-@dataclass
-class ExampleResult:
-    """What an example returns: figures for results.json and a section of report.md."""
-
-    figures: dict
-    how: dict[str, str]
-    report_md: str
-    plots: list[Path] = field(default_factory=list)
+from .examples.context import ExampleContext, ExampleResult
 
 
 def _progress_printer(name: str, t_start: float) -> Callable[[str], None]:

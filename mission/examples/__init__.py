@@ -1,7 +1,7 @@
 """The thesis's numerical examples that ``mission reproduce`` runs, by name.
 
 Each example module exposes ``KEY`` (its section in results.json) and
-``run(ctx: ExampleContext) -> ExampleResult``.
+``run(ctx: ExampleContext) -> ExampleResult`` (``mission.examples.context``).
 """
 
 from __future__ import annotations

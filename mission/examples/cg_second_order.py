@@ -43,7 +43,7 @@ from companion.control.projection import ProjectionBound
 from companion.control.registry import build_law
 from companion.control.validation import NonFiniteError
 from mission.examples import save_figure
-from mission.reproduce import ExampleContext, ExampleResult
+from mission.examples.context import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.unmatched import UnmatchedSystem, second_order_system
 
 KEY = "cg_second_order"

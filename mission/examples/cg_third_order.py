@@ -23,7 +23,7 @@ from companion.control.cg_mrac import CGMRACGains
 from companion.control.design import Design
 from companion.control.projection import ProjectionBound
 from mission.examples.cg_second_order import CGExample, diagonal_rbf_bias, run_example
-from mission.reproduce import ExampleContext, ExampleResult
+from mission.examples.context import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.unmatched import third_order_system
 
 KEY = "cg_third_order"

@@ -44,7 +44,7 @@ from companion.control.law import ReferenceModel
 from companion.control.nominal import NominalLaw
 from companion.control.registry import build_law
 from mission.examples import save_figure
-from mission.reproduce import ExampleContext, ExampleResult
+from mission.examples.context import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.f4_lateral import (
     K_PRINTED,
     F4LateralPlant,

@@ -55,7 +55,7 @@ from companion.control.projection import ProjectionBound
 from companion.control.registry import build_law
 from companion.control.validation import NonFiniteError
 from mission.examples import save_figure
-from mission.reproduce import ExampleContext, ExampleResult
+from mission.examples.context import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.lateral_lpv import (
     NOMINAL_A_P0,
     NOMINAL_B_P0,

@@ -19,6 +19,7 @@ import numpy as np
 from companion.control.cmrac_lambda import ideal_weights
 from companion.control.design import Design
 from mission.examples import save_figure
+from mission.examples.context import ExampleContext, ExampleResult
 from mission.examples.roll_lambda import (
     DT,
     T_FINAL,
@@ -33,7 +34,6 @@ from mission.examples.roll_lambda import (
     staircase,
     tracking_figures,
 )
-from mission.reproduce import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.roll import (
     LAMBDA_LOSS,
     W_TRUE,

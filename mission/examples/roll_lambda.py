@@ -31,7 +31,7 @@ from companion.control.law import Law
 from companion.control.projection import ProjectionBound, projected_step
 from companion.control.registry import build_law
 from mission.examples import save_figure
-from mission.reproduce import ExampleContext, ExampleResult
+from mission.examples.context import ExampleContext, ExampleResult
 from plant_bridge.thesis_plants.roll import (
     LAMBDA_LOSS,
     ROLL_PHI_W_NAMES,

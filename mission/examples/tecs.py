@@ -283,7 +283,7 @@ def _plot_case(case: str, runs: dict[str, Run], out_dir: Path) -> Path:
 
 
 def run(ctx) -> object:
-    from mission.reproduce import ExampleResult
+    from mission.examples.context import ExampleResult
 
     results = run_cases(DURATION_S, progress=ctx.progress)
     figures = {case: r["metrics"] for case, r in results.items()}

@@ -307,7 +307,7 @@ FIG_3_6_S = 60.0
 
 
 def run(ctx) -> object:
-    from mission.reproduce import ExampleResult
+    from mission.examples.context import ExampleResult
 
     figures: dict = {}
     how: dict[str, str] = {}

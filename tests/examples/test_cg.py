@@ -16,7 +16,7 @@ import pytest
 
 from mission.examples.cg_second_order import CGExample, run_example, second_order_example
 from mission.examples.cg_third_order import third_order_example
-from mission.reproduce import ExampleContext
+from mission.examples.context import ExampleContext
 from plant_bridge.thesis_plants.unmatched import second_order_system, third_order_system
 
 HORIZON_S = 24.0
