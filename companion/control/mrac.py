@@ -26,7 +26,7 @@ class MRACInternals(Internals):
 
 @dataclass(frozen=True)
 class MRACGains(RangedGains):
-    """Eq 2.10: the learning rate Gamma (a scalar times I)."""
+    """Eq 2.10: the learning rate Gamma (a positive scalar times I, or an SPD matrix)."""
 
     Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
 
