@@ -50,7 +50,13 @@ from .command_governor import CommandGovernor
 from .design import Design, left_pinv, null_complement
 from .filters import FilterBank
 from .law import Internals, Law, ReferenceModel
-from .learning_rate import gain_matrix, information_step, rank_one_solve
+from .learning_rate import (
+    InformationData,
+    InformationGains,
+    gain_matrix,
+    information_step,
+    rank_one_solve,
+)
 from .projection import ProjectionBound, projected_step
 from .validation import require_finite, require_positive
 
@@ -163,6 +169,29 @@ class GovernedReferenceLaw(Law):
         return self.z
 
 
+@dataclass(frozen=True, eq=False)
+class CGMRACInternals(Internals):
+    """W_hat, W_u_hat (Eq 5.13, 5.14); x_r (Eq 5.7), x_m (Eq 5.9), e = x_m - x, e_m = x_r -
+    x_m; z (the governor's command, Eq 5.17) and its zeta, q_tilde; Delta_hat = W_hat^T phi,
+    Delta_u_hat = W_u_hat^T psi; Delta_f, Delta_uf and Delta_uf_hat (the filtered matched and
+    unmatched terms and the latter's estimate)."""
+
+    W_hat: np.ndarray
+    W_u_hat: np.ndarray
+    x_r: np.ndarray
+    x_m: np.ndarray
+    e: np.ndarray
+    e_m: np.ndarray
+    z: np.ndarray
+    Delta_hat: np.ndarray
+    Delta_u_hat: np.ndarray
+    Delta_f: np.ndarray
+    Delta_uf: np.ndarray
+    Delta_uf_hat: np.ndarray
+    zeta: np.ndarray
+    q_tilde: np.ndarray
+
+
 class CGMRAC(GovernedReferenceLaw):
     """CG-MRAC of chapter 5 (Theorem 5.1 with the governor of 5.5).
 
@@ -176,7 +205,7 @@ class CGMRAC(GovernedReferenceLaw):
     name = "cg_mrac"
 
     def __init__(self, design: Design, basis: Basis, unmatched_basis: Basis,
-                 governor: CommandGovernor, gains: CGMRACGains, dt: float,
+                 governor: CommandGovernor, gains: CGMRACGains, dt: float, *,
                  D: np.ndarray | None = None, W0: np.ndarray | None = None,
                  W_u0: np.ndarray | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
@@ -270,9 +299,10 @@ class CGMRAC(GovernedReferenceLaw):
         phi_f, dphi_f = self.filters.phi.value, self.filters.phi.rate
         ff = phi_f[:, None] * phi_f[None, :]
         forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
-        self.W_hat = information_step(self.W_hat, self.Gamma_inv, phi_f, dphi_f, self._delta_f,
-                                      self.Phi, self.M, g.gamma_m, g.gamma_1, g.gamma_2,
-                                      self.dt, forcing=forcing, ff=ff)
+        self.W_hat = information_step(
+            self.W_hat, self.Gamma_inv,
+            InformationData(phi_f, dphi_f, self._delta_f, self.Phi, self.M),
+            InformationGains(g.gamma_m, g.gamma_1, g.gamma_2), self.dt, forcing=forcing, ff=ff)
         self.Phi += self.dt * ff
         self.M += self.dt * phi_f[:, None] * self._delta_f[None, :]
 
@@ -291,12 +321,12 @@ class CGMRAC(GovernedReferenceLaw):
         z = self._governor_command()
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi + self.design.K_r @ z
 
-    def internals(self) -> Internals:
+    def internals(self) -> CGMRACInternals:
         gov = self.governor.internals()
-        return {"W_hat": self.W_hat.copy(), "W_u_hat": self.W_u_hat.copy(),
-                "x_r": self.reference.x_r.copy(), "x_m": self.auxiliary.x_m.copy(),
-                "e": self._e.copy(), "e_m": self._e_m.copy(), "z": self.z.copy(),
-                "Delta_hat": self.W_hat.T @ self._phi, "Delta_u_hat": self._delta_u_hat.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_uf": self._delta_uf.copy(),
-                "Delta_uf_hat": self.W_u_hat.T @ self.filters.psi.value,
-                "zeta": np.array(gov["zeta"]), "q_tilde": np.array(gov["q_tilde"])}
+        return CGMRACInternals(
+            W_hat=self.W_hat.copy(), W_u_hat=self.W_u_hat.copy(),
+            x_r=self.reference.x_r.copy(), x_m=self.auxiliary.x_m.copy(), e=self._e.copy(),
+            e_m=self._e_m.copy(), z=self.z.copy(), Delta_hat=self.W_hat.T @ self._phi,
+            Delta_u_hat=self._delta_u_hat.copy(), Delta_f=self._delta_f.copy(),
+            Delta_uf=self._delta_uf.copy(), Delta_uf_hat=self.W_u_hat.T @ self.filters.psi.value,
+            zeta=np.array(gov["zeta"]), q_tilde=np.array(gov["q_tilde"]))

@@ -40,9 +40,9 @@ Decisions where the text is defective or silent:
   gamma_1 so that 7.4.1's numbers (gamma_1 = 10) are what runs unless told otherwise.
 - Eq 7.17 subtracts u_n, Eq 7.16 u_n,f: the filtered u_n,f is the consistent one (the
   identity holds for the filtered signals only) and is used.
-- The filters see the input actually applied (DESIGN.md): u_ad,f filters the commanded u_ad
-  (held) and u_n,f filters u_applied - u_ad, so any saturation or delay is attributed to the
-  nominal part and Y stays exact; the u_n entries of phi_m,f are this same u_n,f.
+- The filters see the input actually applied (``companion.control.law``): u_ad,f filters
+  the commanded u_ad (held) and u_n,f filters u_applied - u_ad, so any saturation or delay
+  is attributed to the nominal part and Y stays exact; the u_n entries of phi_m,f are this u_n,f.
 - B in "P B" of 7.21 is the unknown B_0 Lambda: B_0 is used (Lambda is positive diagonal,
   the law's sign is unchanged); "D" is D_0.
 - Lambda is diagonal (7.2): the Lambda law keeps the diagonal of the m x m rate. Lambda_hat
@@ -78,6 +78,7 @@ from .filters import FirstOrderLowPass
 from .law import Internals
 from .learning_rate import rank_one_solve
 from .projection import ProjectionBound, projected_step
+from .step_bound import bounded_step, check_max_step
 from .validation import require_finite, require_positive
 
 _TOL = 1e-9
@@ -195,7 +196,8 @@ class GainsCh7:
     """Tunables of Eq 7.13, 7.18, 7.21 (names of 7.4.1) and the projection bounds.
 
     gamma_lambda=None means gamma_1 (Eq 7.21 as printed). Gamma_m, Gamma_u, Gamma_Lambda are
-    positive scalars (7.4.1 gives scalars).
+    positive scalars (7.4.1 gives scalars). ``governor_gammas``: (Gamma_0, Gamma_1) of 5.5.1,
+    ``Gamma_f``: the governors' cascade gain of Eq 5.17 (7.4.1: 5, 15 and 10).
     """
 
     Gamma_m: float
@@ -209,11 +211,14 @@ class GainsCh7:
     W_u_bound: ProjectionBound
     Lambda_bound: ProjectionBound
     gamma_lambda: float | None = None
+    governor_gammas: tuple[float, float] = (5.0, 15.0)
+    Gamma_f: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("Gamma_m", "Gamma_u", "Gamma_Lambda", "gamma_1", "mu_1", "omega_f",
                      "k_lambda"):
             require_positive(name, getattr(self, name))
+        require_positive("Gamma_f", self.Gamma_f)
         if self.gamma_lambda is not None:
             require_positive("gamma_lambda", self.gamma_lambda)
         for name in ("W_m_bound", "W_u_bound", "Lambda_bound"):
@@ -228,20 +233,48 @@ class GainsCh7:
         return self.gamma_1 if self.gamma_lambda is None else self.gamma_lambda
 
 
+@dataclass(frozen=True, eq=False)
+class LateralCGMRACInternals(Internals):
+    """Chapter 7's, in CCF coordinates: W_m_hat, W_u_hat, Lambda_hat (Eq 7.21); x_r (7.7),
+    x_m (7.13), e = x_m - x, e_m = x_r - x_m; z (Eq 7.30); u_n, u_ad (7.5, 7.6); Delta_m_hat =
+    W_m_hat^T phi_m, Delta_u_hat = W_u_hat^T phi_u; Delta_uf (7.19) and its estimate; Y (7.17),
+    Y_hat, e_Y (7.22); Delta_mf_hat = W_m_hat^T phi_m,f."""
+
+    W_m_hat: np.ndarray
+    W_u_hat: np.ndarray
+    Lambda_hat: np.ndarray
+    x_r: np.ndarray
+    x_m: np.ndarray
+    e: np.ndarray
+    e_m: np.ndarray
+    z: np.ndarray
+    u_n: np.ndarray
+    u_ad: np.ndarray
+    Delta_m_hat: np.ndarray
+    Delta_u_hat: np.ndarray
+    Delta_uf: np.ndarray
+    Delta_uf_hat: np.ndarray
+    Y: np.ndarray
+    Y_hat: np.ndarray
+    e_Y: np.ndarray
+    Delta_mf_hat: np.ndarray
+
+
 class LateralCGMRAC(GovernedReferenceLaw):
     """Chapter 7's CG-MRAC (Theorem 7.1 with the governors of 7.3.1), on CCF states.
 
     ``design``: Design(A_0, B_0, K_x, K_r, Q) in CCF coordinates (E_r = 0).
     ``D``: D_0 with B_0^T D_0 = 0, n x (n - m). ``delta_basis``: phi_delta (known structure of
     delta, Assumption 7.1); ``theta_basis``: phi_theta (RBF); ``unmatched_basis``: phi_u (RBF).
-    ``governor_gammas``: (Gamma_0, Gamma_1) of 5.5.1; ``Gamma_f``: the cascade gain of Eq 5.17.
+    ``max_weight_step``: each column's change per step of W_m_hat, W_u_hat (and each entry of
+    Lambda_hat's) bounded (``step_bound``; None: no bound).
     """
 
     name = "cg_mrac_lateral"
 
     def __init__(self, design: Design, D: np.ndarray, delta_basis: Basis, theta_basis: Basis,
-                 unmatched_basis: Basis, gains: GainsCh7, governor_gammas: tuple[float, float],
-                 Gamma_f: float, dt: float) -> None:
+                 unmatched_basis: Basis, gains: GainsCh7, dt: float, *,
+                 max_weight_step: float | None = None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         if np.any(design.E_r != 0.0):
             raise ValueError("chapter 7 needs B_r = B_0 K_r (Eq 7.7): the design's E_r must be 0")
@@ -252,6 +285,7 @@ class LateralCGMRAC(GovernedReferenceLaw):
         if np.abs(design.B.T @ D).max() > 1e-9 * max(1.0, float(np.abs(design.B).max())):
             raise ValueError("D must satisfy B_0^T D_0 = 0 (7.2)")
         self.design, self.D, self.gains = design, D, gains
+        self.max_weight_step = check_max_step(max_weight_step)
         self.delta_basis, self.theta_basis = delta_basis, theta_basis
         self.unmatched_basis = unmatched_basis
         self.B_pinv = design.B_pinv
@@ -259,7 +293,8 @@ class LateralCGMRAC(GovernedReferenceLaw):
         self.PB = design.P @ design.B
         self.PD = design.P @ D
         self._init_references(design, D, decoupled_governors(
-            design.A_r, design.B_r, D, governor_gammas, Gamma_f, gains.k_lambda, dt),
+            design.A_r, design.B_r, D, gains.governor_gammas, gains.Gamma_f, gains.k_lambda,
+            dt),
             gains.k_lambda, dt)
         self.s_delta, self.s_theta = delta_basis.size, theta_basis.size
         s_m = self.s_delta + m + self.s_theta
@@ -341,14 +376,18 @@ class LateralCGMRAC(GovernedReferenceLaw):
         # Lambda (diagonal), explicit, projected onto a ball around I
         reg = u_adf + self.W_m.T @ phi_mf
         lam_rate = g.gamma_L * g.Gamma_Lambda * self._e_Y * reg
-        self.Lambda_hat = 1.0 + projected_step(lam - 1.0, lam_rate, dt, g.Lambda_bound)
-        self.W_m = projected_step(self.W_m, (W_m_new - self.W_m) / dt, dt, g.W_m_bound)
+        bound = self.max_weight_step
+        self.Lambda_hat = bounded_step(
+            lam, 1.0 + projected_step(lam - 1.0, lam_rate, dt, g.Lambda_bound), bound)
+        self.W_m = bounded_step(
+            self.W_m, projected_step(self.W_m, (W_m_new - self.W_m) / dt, dt, g.W_m_bound), bound)
         # W_u: Delta~_u,f = Delta_u,f - W_u^T phi_u,f, linear part implicit
         phi_uf = self.f_phi_u.value
         rhs_u = self.W_u + dt * g.Gamma_u * (-np.outer(self._phi_u, self._e @ self.PD)
                                              + g.mu_1 * np.outer(phi_uf, self._delta_uf))
         W_u_new = rank_one_solve(g.Gamma_u, phi_uf, dt * g.mu_1, rhs_u)
-        self.W_u = projected_step(self.W_u, (W_u_new - self.W_u) / dt, dt, g.W_u_bound)
+        self.W_u = bounded_step(
+            self.W_u, projected_step(self.W_u, (W_u_new - self.W_u) / dt, dt, g.W_u_bound), bound)
 
     def _control(self, x, r) -> np.ndarray:
         u_n = self.design.nominal(x, r + self._governor_command())
@@ -356,16 +395,13 @@ class LateralCGMRAC(GovernedReferenceLaw):
         self._u_ad = -self.W_m.T @ self._phi_m(self._phi_x, u_n)
         return u_n + self._u_ad
 
-    def internals(self) -> Internals:
+    def internals(self) -> LateralCGMRACInternals:
         phi_mf = self._phi_m_f()
-        return {"W_m_hat": self.W_m.copy(), "W_u_hat": self.W_u.copy(),
-                "Lambda_hat": self.Lambda_hat.copy(),
-                "x_r": self.reference.x_r.copy(), "x_m": self.auxiliary.x_m.copy(),
-                "e": self._e.copy(), "e_m": self._e_m.copy(), "z": self.z.copy(),
-                "u_n": self._u_n.copy(), "u_ad": self._u_ad.copy(),
-                "Delta_m_hat": self.W_m.T @ self._phi_m(self._phi_x, self._u_n),
-                "Delta_u_hat": self._delta_u_hat.copy(),
-                "Delta_uf": self._delta_uf.copy(),
-                "Delta_uf_hat": self.W_u.T @ self.f_phi_u.value,
-                "Y": self._Y.copy(), "Y_hat": self._Y - self._e_Y, "e_Y": self._e_Y.copy(),
-                "Delta_mf_hat": self.W_m.T @ phi_mf}
+        return LateralCGMRACInternals(
+            W_m_hat=self.W_m.copy(), W_u_hat=self.W_u.copy(), Lambda_hat=self.Lambda_hat.copy(),
+            x_r=self.reference.x_r.copy(), x_m=self.auxiliary.x_m.copy(), e=self._e.copy(),
+            e_m=self._e_m.copy(), z=self.z.copy(), u_n=self._u_n.copy(), u_ad=self._u_ad.copy(),
+            Delta_m_hat=self.W_m.T @ self._phi_m(self._phi_x, self._u_n),
+            Delta_u_hat=self._delta_u_hat.copy(), Delta_uf=self._delta_uf.copy(),
+            Delta_uf_hat=self.W_u.T @ self.f_phi_u.value, Y=self._Y.copy(),
+            Y_hat=self._Y - self._e_Y, e_Y=self._e_Y.copy(), Delta_mf_hat=self.W_m.T @ phi_mf)

@@ -7,19 +7,54 @@ u = u_n - W_hat^T phi(x), with e = x_r - x and W~ = W - W_hat (INDEX.md).
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Literal, Protocol
 
 import numpy as np
 
 from .bases import Basis
 from .design import Design
 from .filters import FilterBank
+from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .projection import ProjectionBound, projected_step
-from .validation import require_positive
+from .step_bound import bounded_step, check_max_step
 
 Discretization = Literal["implicit", "explicit"]
+
+
+@dataclass(frozen=True)
+class CMRACGains(RangedGains):
+    """Eq 2.16: learning rate Gamma, composite gain gamma_c, filter corner omega_f (rad/s,
+    Eq 2.12)."""
+
+    Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
+    gamma_c: float = gain(1.0, 0.0, 1e3)
+    omega_f: float = gain(8.0, 0.0, 1e3)
+
+
+@dataclass(frozen=True, eq=False)
+class FilteredInternals(Internals):
+    """CMRAC's and IR-MRAC's: W_hat (s x m), e = x_r - x, x_r; Delta_f (Eq 2.13), its estimate
+    Delta_f_hat = W_hat^T phi_f and Delta_f_tilde = Delta_f - Delta_f_hat; Delta_hat = W_hat^T
+    phi(x); phi_f (s)."""
+
+    W_hat: np.ndarray
+    e: np.ndarray
+    x_r: np.ndarray
+    Delta_f: np.ndarray
+    Delta_f_hat: np.ndarray
+    Delta_f_tilde: np.ndarray
+    Delta_hat: np.ndarray
+    phi_f: np.ndarray
+
+
+class FilteredGains(Protocol):
+    """What the filtered laws' common part reads from their gains."""
+
+    Gamma: float
+    omega_f: float
 
 
 def filtered_uncertainty(design: Design, filters: FilterBank,
@@ -55,16 +90,18 @@ class FilteredMRAC(Law):
     advance over the interval, then Delta_f is read (``_read_filters``).
     """
 
-    def __init__(self, design: Design, basis: Basis, Gamma, omega_f: float, dt: float,
+    def __init__(self, design: Design, basis: Basis, gains: FilteredGains, dt: float,
                  W0: np.ndarray | None, projection: ProjectionBound | None,
-                 discretization: Discretization) -> None:
+                 discretization: Discretization, max_weight_step: float | None) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.basis = basis
+        self.gains = gains
         s = basis.size
-        self.Gamma = gain_matrix("Gamma", Gamma, s)
-        self.filters = FilterBank(omega_f, dt)
+        self.Gamma = gain_matrix("Gamma", gains.Gamma, s)
+        self.filters = FilterBank(gains.omega_f, dt)
         self.projection = projection
+        self.max_weight_step = check_max_step(max_weight_step)
         self.discretization = check_discretization(discretization)
         self.PB = design.P @ design.B
         self.B_pinv = design.B_pinv
@@ -91,12 +128,13 @@ class FilteredMRAC(Law):
     def _update_weights(self) -> None:
         raise NotImplementedError
 
-    def _projected(self, W_new: np.ndarray) -> np.ndarray:
-        """The step's rate (W+ - W)/dt through Proj column by column (Eq 2.21), in Omega_1."""
-        if self.projection is None:
-            return W_new
-        return projected_step(self.W_hat, (W_new - self.W_hat) / self.dt, self.dt,
-                              self.projection)
+    def _accepted(self, W_new: np.ndarray) -> np.ndarray:
+        """The step's rate (W+ - W)/dt through Proj column by column (Eq 2.21), in Omega_1,
+        then each column's change bounded by ``max_weight_step`` (``step_bound``)."""
+        if self.projection is not None:
+            W_new = projected_step(self.W_hat, (W_new - self.W_hat) / self.dt, self.dt,
+                                   self.projection)
+        return bounded_step(self.W_hat, W_new, self.max_weight_step)
 
     def _advance(self, x, r, u_applied) -> None:
         self._update_weights()
@@ -110,15 +148,16 @@ class FilteredMRAC(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi
 
-    def internals(self) -> Internals:
+    def internals(self) -> FilteredInternals:
+        return FilteredInternals(**self._filtered_internals())
+
+    def _filtered_internals(self) -> dict[str, np.ndarray]:
         phi_f = self.filters.phi.value
         delta_f_hat = self.W_hat.T @ phi_f
-        return {"W_hat": self.W_hat.copy(), "e": self._e.copy(),
-                "x_r": self.reference.x_r.copy(),
-                "Delta_f": self._delta_f.copy(), "Delta_f_hat": delta_f_hat,
-                "Delta_f_tilde": self._delta_f - delta_f_hat,
-                "Delta_hat": self.W_hat.T @ self._phi,
-                "phi_f": phi_f.copy()}
+        return dict(W_hat=self.W_hat.copy(), e=self._e.copy(), x_r=self.reference.x_r.copy(),
+                    Delta_f=self._delta_f.copy(), Delta_f_hat=delta_f_hat,
+                    Delta_f_tilde=self._delta_f - delta_f_hat,
+                    Delta_hat=self.W_hat.T @ self._phi, phi_f=phi_f.copy())
 
 
 class CMRAC(FilteredMRAC):
@@ -137,17 +176,19 @@ class CMRAC(FilteredMRAC):
     has the same one-sample latency as StandardMRAC and the laws compare fairly.
 
     Optional ``projection``: the step's rate (W+ - W)/dt goes through Proj column by column
-    (Eq 2.21) and the result is kept inside Omega_1 (``projected_step``).
+    (Eq 2.21) and the result is kept inside Omega_1 (``projected_step``). Optional
+    ``max_weight_step``: each column's change per step bounded (``step_bound``).
     """
 
     name = "cmrac"
 
-    def __init__(self, design: Design, basis: Basis, Gamma, gamma_c: float, omega_f: float,
-                 dt: float, W0: np.ndarray | None = None,
-                 projection: ProjectionBound | None = None,
-                 discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
-        self.gamma_c = require_positive("gamma_c", gamma_c)
+    def __init__(self, design: Design, basis: Basis, gains: CMRACGains, dt: float, *,
+                 W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
+                 discretization: Discretization = "implicit",
+                 max_weight_step: float | None = None) -> None:
+        super().__init__(design, basis, gains, dt, W0, projection, discretization,
+                         max_weight_step)
+        self.gamma_c = gains.gamma_c
 
     def _update_weights(self) -> None:
         phi, phi_f = self._phi, self.filters.phi.value
@@ -162,4 +203,4 @@ class CMRAC(FilteredMRAC):
             rhs = self.W_hat + dt * Gamma @ (-phi[:, None] * (self._e @ self.PB)[None, :]
                                              + self.gamma_c * np.outer(phi_f, self._delta_f))
             W_new = rank_one_solve(Gamma, phi_f, dt * self.gamma_c, rhs)
-        self.W_hat = self._projected(W_new)
+        self.W_hat = self._accepted(W_new)

@@ -24,6 +24,7 @@ import numpy as np
 from .bases import Basis
 from .design import Design
 from .filters import FilterBank
+from .gains import RangedGains, gain
 from .law import Internals, Law, ReferenceModel
 from .learning_rate import gain_matrix, rank_one_solve
 from .validation import NonFiniteError, require_finite, require_positive
@@ -183,6 +184,22 @@ def implicit_lambda(lam: np.ndarray, g: np.ndarray, Y: np.ndarray, v: np.ndarray
 
 
 
+@dataclass(frozen=True, eq=False)
+class LambdaInternals(Internals):
+    """The Lambda-adaptive laws' (``LambdaAdaptiveLaw``, its docstring says what each is)."""
+
+    W_hat: np.ndarray
+    Lambda_hat: np.ndarray
+    e: np.ndarray
+    e_Y: np.ndarray
+    x_r: np.ndarray
+    Y: np.ndarray
+    Y_hat: np.ndarray
+    Lambda_regressor: np.ndarray
+    Delta_f: np.ndarray
+    Delta_f_hat: np.ndarray
+
+
 class LambdaAdaptiveLaw(Law):
     """What CMRAC (Eq 2.19) and IR-CMRAC (chapter 4) share: the aggregated regressor,
     u = -W_hat^T phi (Eq 4.6), the reference model, the filters, W_hat and a diagonal
@@ -199,8 +216,8 @@ class LambdaAdaptiveLaw(Law):
     """
 
     def __init__(self, design: Design, basis: Basis, dt: float, omega_f: float,
-                 lambda_bounds: LambdaBox | Sequence[float], Lambda0, W0,
-                 Gamma_Lambda) -> None:
+                 Gamma_Lambda: float, lambda_bounds: LambdaBox | Sequence[float], Lambda0,
+                 W0) -> None:
         super().__init__(design.n, design.m, design.q, dt)
         self.design = design
         self.regressor = AggregatedRegressor(design, basis)
@@ -266,14 +283,27 @@ class LambdaAdaptiveLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return -self.W_hat.T @ self.filters.phi
 
-    def internals(self) -> Internals:
+    def internals(self) -> LambdaInternals:
+        return LambdaInternals(**self._lambda_internals())
+
+    def _lambda_internals(self) -> dict[str, np.ndarray]:
         f = self.filters
-        return {"W_hat": self.W_hat.copy(), "Lambda_hat": self.Lambda_hat.copy(),
-                "e": self._e.copy(), "e_Y": self._e_Y.copy(),
-                "x_r": self.reference.x_r.copy(), "Y": f.Y.copy(),
-                "Y_hat": self.Lambda_hat * self._v, "Lambda_regressor": self._v.copy(),
-                "Delta_f": f.Y / self.Lambda_hat - f.u_f,
-                "Delta_f_hat": self.W_hat.T @ f.phi_f}
+        return dict(W_hat=self.W_hat.copy(), Lambda_hat=self.Lambda_hat.copy(),
+                    e=self._e.copy(), e_Y=self._e_Y.copy(), x_r=self.reference.x_r.copy(),
+                    Y=f.Y.copy(), Y_hat=self.Lambda_hat * self._v,
+                    Lambda_regressor=self._v.copy(), Delta_f=f.Y / self.Lambda_hat - f.u_f,
+                    Delta_f_hat=self.W_hat.T @ f.phi_f)
+
+
+@dataclass(frozen=True)
+class CMRACLambdaGains(RangedGains):
+    """Eq 2.19; defaults: Table 4.2's CMRAC column (it names gamma_c "gamma_lambda" = 10).
+    gamma_c = 0 is standard MRAC on the aggregated regressor (Lambda_hat then frozen)."""
+
+    Gamma: float = gain(1.0, 0.0, 1e4, matrix=True)
+    gamma_c: float = gain(10.0, 0.0, 1e3, include_low=True)
+    Gamma_Lambda: float = gain(1.0, 0.0, 1e4, matrix=True)
+    omega_f: float = gain(1.0, 0.0, 1e3)
 
 
 class CMRACLambda(LambdaAdaptiveLaw):
@@ -304,18 +334,15 @@ class CMRACLambda(LambdaAdaptiveLaw):
 
     name = "cmrac_lambda"
 
-    def __init__(self, design: Design, basis: Basis, dt: float, *, Gamma=1.0,
-                 gamma_c: float = 10.0, Gamma_Lambda=1.0, omega_f: float = 1.0,
+    def __init__(self, design: Design, basis: Basis, gains: CMRACLambdaGains, dt: float, *,
                  lambda_bounds: LambdaBox | Sequence[float] = (0.01, 10.0),
                  Lambda0=None, W0: np.ndarray | None = None) -> None:
-        super().__init__(design, basis, dt, omega_f, lambda_bounds, Lambda0, W0,
-                         Gamma_Lambda)
-        self.Gamma = gain_matrix("Gamma", Gamma, self.regressor.size)
+        super().__init__(design, basis, dt, gains.omega_f, gains.Gamma_Lambda, lambda_bounds,
+                         Lambda0, W0)
+        self.gains = gains
+        self.Gamma = gain_matrix("Gamma", gains.Gamma, self.regressor.size)
         self.Gamma_inv = np.linalg.inv(self.Gamma)
-        gamma_c = float(gamma_c)
-        if not np.isfinite(gamma_c) or gamma_c < 0:
-            raise ValueError(f"gamma_c must be >= 0 and finite, got {gamma_c}")
-        self.gamma_c = gamma_c
+        self.gamma_c = gains.gamma_c
 
     def _update(self) -> None:
         dt, gc, lam, f = self.dt, self.gamma_c, self.Lambda_hat, self.filters

@@ -11,22 +11,45 @@ Eq 3.15c drops terms, Eq 3.4 is the law; e = x_r - x and W~ = W - W_hat.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .bases import Basis
-from .cmrac import Discretization, FilteredMRAC
+from .cmrac import Discretization, FilteredInternals, FilteredMRAC
 from .design import Design
-from .law import Internals
+from .gains import RangedGains, gain
 from .learning_rate import (
+    InformationData,
+    InformationGains,
     explicit_information_step,
     information_step,
     inverse_free_rate,
     lemma_3_3,
 )
 from .projection import ProjectionBound
-from .validation import require_positive
 
-__all__ = ["IRMRAC", "inverse_free_rate"]
+__all__ = ["IRMRAC", "IRMRACGains", "inverse_free_rate"]
+
+
+@dataclass(frozen=True, eq=False)
+class IRMRACInternals(FilteredInternals):
+    """CMRAC's, and trace(Phi) and ||M~|| = ||M - Phi W_hat|| (Eq 3.2)."""
+
+    Phi_trace: float
+    M_tilde_norm: float
+
+
+@dataclass(frozen=True)
+class IRMRACGains(RangedGains):
+    """Eq 3.4: learning rate Gamma, gamma_1 (Delta_f~), gamma_2 (M~), gamma_m (the learning
+    rate's phi_f phi_f^T), filter corner omega_f (rad/s, Eq 2.12); defaults of 3.5.5."""
+
+    Gamma: float = gain(2.0, 0.0, 1e4, matrix=True)
+    gamma_1: float = gain(1.0, 0.0, 1e3)
+    gamma_2: float = gain(20.0, 0.0, 1e4)
+    gamma_m: float = gain(20.0, 0.0, 1e4)
+    omega_f: float = gain(8.0, 0.0, 1e3)
 
 
 class IRMRAC(FilteredMRAC):
@@ -74,7 +97,8 @@ class IRMRAC(FilteredMRAC):
     rule between samples.
 
     Optional ``projection``: the step's rate (W+ - W)/dt goes through Proj column by column
-    (Eq 2.21), kept inside Omega_1 (``projected_step``).
+    (Eq 2.21), kept inside Omega_1 (``projected_step``). Optional ``max_weight_step``: each
+    column's change per step bounded (``step_bound``); Phi and M still integrate the sample.
 
     ``internals()`` is cheap (it runs every control frame); the eigenvalues of Phi and of the
     learning rate, an s x s eigen-decomposition each, are in ``information_diagnostics()``.
@@ -82,17 +106,17 @@ class IRMRAC(FilteredMRAC):
 
     name = "ir_mrac"
 
-    def __init__(self, design: Design, basis: Basis, Gamma, gamma_1: float, gamma_2: float,
-                 gamma_m: float, omega_f: float, dt: float, W0: np.ndarray | None = None,
-                 projection: ProjectionBound | None = None,
-                 discretization: Discretization = "implicit") -> None:
-        super().__init__(design, basis, Gamma, omega_f, dt, W0, projection, discretization)
+    def __init__(self, design: Design, basis: Basis, gains: IRMRACGains, dt: float, *,
+                 W0: np.ndarray | None = None, projection: ProjectionBound | None = None,
+                 discretization: Discretization = "implicit",
+                 max_weight_step: float | None = None) -> None:
+        super().__init__(design, basis, gains, dt, W0, projection, discretization,
+                         max_weight_step)
         s = basis.size
         self.Gamma_inv = np.linalg.inv(self.Gamma)
         self.Gamma_inv = 0.5 * (self.Gamma_inv + self.Gamma_inv.T)
-        self.gamma_1 = require_positive("gamma_1", gamma_1)
-        self.gamma_2 = require_positive("gamma_2", gamma_2)
-        self.gamma_m = require_positive("gamma_m", gamma_m)
+        self.gamma_1, self.gamma_2, self.gamma_m = gains.gamma_1, gains.gamma_2, gains.gamma_m
+        self._rates = InformationGains(gains.gamma_m, gains.gamma_1, gains.gamma_2)
         self.Phi = np.zeros((s, s))
         self.M = np.zeros((s, design.m))
         self._phi_f = np.zeros(s)
@@ -112,14 +136,14 @@ class IRMRAC(FilteredMRAC):
 
     def _update_weights(self) -> None:
         forcing = -self._phi[:, None] * (self._e @ self.PB)[None, :]
-        data = (self._phi_f, self._phi_f_rate, self._delta_f, self.Phi, self.M, self.gamma_m,
-                self.gamma_1, self.gamma_2, self.dt)
+        data = InformationData(self._phi_f, self._phi_f_rate, self._delta_f, self.Phi, self.M)
         if self.discretization == "explicit":
-            W_new = explicit_information_step(self.W_hat, self.Gamma, *data, forcing=forcing)
+            W_new = explicit_information_step(self.W_hat, self.Gamma, data, self._rates,
+                                              self.dt, forcing=forcing)
         else:
-            W_new = information_step(self.W_hat, self.Gamma_inv, *data, forcing=forcing,
-                                     ff=self._ff)
-        self.W_hat = self._projected(W_new)
+            W_new = information_step(self.W_hat, self.Gamma_inv, data, self._rates, self.dt,
+                                     forcing=forcing, ff=self._ff)
+        self.W_hat = self._accepted(W_new)
 
     def _advance(self, x, r, u_applied) -> None:
         phi_f_prev, delta_f_prev, ff_prev = self._phi_f, self._delta_f, self._ff
@@ -134,13 +158,12 @@ class IRMRAC(FilteredMRAC):
         """The current L = (Gamma^-1 + gamma_m phi_f phi_f^T)^-1 (Lemma 3.3)."""
         return lemma_3_3(self.Gamma, self._phi_f, self.gamma_m)
 
-    def internals(self) -> Internals:
-        out = super().internals()
-        out["Phi_trace"] = float(np.trace(self.Phi))
-        out["M_tilde_norm"] = float(np.linalg.norm(self.M - self.Phi @ self.W_hat))
-        return out
+    def internals(self) -> IRMRACInternals:
+        return IRMRACInternals(**self._filtered_internals(),
+                               Phi_trace=float(np.trace(self.Phi)),
+                               M_tilde_norm=float(np.linalg.norm(self.M - self.Phi @ self.W_hat)))
 
-    def information_diagnostics(self) -> Internals:
+    def information_diagnostics(self) -> dict[str, float | np.ndarray]:
         """On request (two s x s eigen-decompositions, too costly for every control frame):
         lambda_min(Phi) (Assumption 3.1's excitation, Remark 3.2's beta) and the eigenvalues
         of the learning rate L of Lemma 3.3."""
