@@ -37,10 +37,7 @@ SIZE_EXCEPTIONS = {
 }
 """``path`` (module) or ``path:Class``: why it is longer than the limit. An entry that no
 longer needs its exception fails the test, so the list shrinks as the house does."""
-CYCLE_EXCEPTIONS = {
-    frozenset({"mission.reproduce", "mission.examples"}):
-        "issue 16 item 2: reproduce <-> examples is the control engineer's to break",
-}
+CYCLE_EXCEPTIONS: dict[frozenset[str], str] = {}
 """Import circles known and owned elsewhere (the set of modules in the circle -> why)."""
 
 
