@@ -39,9 +39,10 @@ from pathlib import Path
 from typing import IO
 
 from plant_bridge.aircraft import AircraftPlant, AircraftState
-from plant_bridge.autopilot_face import AutopilotFace, mavlink
+from plant_bridge.autopilot_face import AutopilotFace
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
+from plant_bridge.mavlink_wire import mavlink
 
 
 @dataclass

@@ -137,17 +137,14 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
         raise ValueError(f"--sim-rate-hz must be >= 10, got {args.sim_rate_hz:g}")
 
     # imports here so that --help and argument errors stay fast
-    from plant_bridge.autopilot_face import (
-        MODE_FBWA,
-        MODE_MANUAL,
-        AutopilotFace,
-        check_endpoint,
-        load_signing_key,
-    )
+    from plant_bridge.autopilot_face import AutopilotFace
     from plant_bridge.bridge import Bridge, TruthLog
     from plant_bridge.clock import parse_clock
     from plant_bridge.fault_schedule import FaultSchedule
     from plant_bridge.jsbsim_aircraft import JsbsimAircraft
+    from plant_bridge.mavlink_wire import check_endpoint
+    from plant_bridge.modes import MODE_FBWA, MODE_MANUAL
+    from plant_bridge.signing import load_signing_key
 
     for spec in endpoints:
         if isinstance(spec, str):

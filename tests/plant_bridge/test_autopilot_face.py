@@ -17,23 +17,22 @@ import pytest
 os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 
-from plant_bridge.autopilot_face import (  # noqa: E402
-    MODE_FBWA,
-    MODE_MANUAL,
-    AutopilotFace,
-    ParamTable,
+from plant_bridge.autopilot_face import AutopilotFace  # noqa: E402
+from plant_bridge.bridge import Bridge  # noqa: E402
+from plant_bridge.clock import LockstepClock  # noqa: E402
+from plant_bridge.jsbsim_aircraft import JsbsimAircraft  # noqa: E402
+from plant_bridge.mavlink_wire import check_endpoint  # noqa: E402
+from plant_bridge.modes import MODE_FBWA, MODE_MANUAL  # noqa: E402
+from plant_bridge.params import ParamTable  # noqa: E402
+from plant_bridge.rc import (  # noqa: E402
     RcOverrides,
     RcRange,
     angle_to_pwm,
-    check_endpoint,
-    load_signing_key,
     pwm_to_angle,
     pwm_to_range,
     range_to_pwm,
 )
-from plant_bridge.bridge import Bridge  # noqa: E402
-from plant_bridge.clock import LockstepClock  # noqa: E402
-from plant_bridge.jsbsim_aircraft import JsbsimAircraft  # noqa: E402
+from plant_bridge.signing import load_signing_key  # noqa: E402
 
 M = mavutil.mavlink
 
@@ -97,8 +96,14 @@ def test_signing_key_file_forms(tmp_path):
     assert load_signing_key(tmp_path / "raw") == raw
     assert load_signing_key(tmp_path / "hex") == raw
     assert load_signing_key(tmp_path / "phrase") == hashlib.sha256(b"correct horse").digest()
+    phrase64 = "z" * 64  # 64 characters, not hex: a passphrase
+    (tmp_path / "phrase64").write_text(phrase64)
+    assert load_signing_key(tmp_path / "phrase64") == hashlib.sha256(phrase64.encode()).digest()
     with pytest.raises(ValueError, match="missing"):
         load_signing_key(tmp_path / "missing")
+    (tmp_path / "blank").write_text(" \n")
+    with pytest.raises(ValueError, match="is empty"):
+        load_signing_key(tmp_path / "blank")
 
 
 @pytest.mark.parametrize("spec", ["serial:/dev/ttyS0", "udpout:127.0.0.1", "tcp:host:99999",

@@ -1,0 +1,152 @@
+"""What the fake vehicle does with each message it receives (ArduPilot's ``handle_*``).
+
+- RC_CHANNELS_OVERRIDE only from sysid == SYSID_MYGCS (semantics in ``plant_bridge.rc``).
+- COMMAND_LONG / COMMAND_INT with COMMAND_ACK: ARM_DISARM, DO_SET_MODE, SET_MESSAGE_INTERVAL
+  (unknown message: DENIED), REQUEST_MESSAGE (unknown: FAILED), REQUEST_AUTOPILOT_CAPABILITIES;
+  anything else UNSUPPORTED. SET_MODE is acked with command = 11 (the message id), as ArduPilot.
+- Parameters: PARAM_REQUEST_LIST queues the whole table; PARAM_REQUEST_READ of an unknown
+  name is not answered (as ArduPilot); PARAM_SET replies go to all links with param_index = -1
+  (65535), as ``GCS::send_parameter_value``, with the unchanged value if the set was refused.
+- REQUEST_DATA_STREAM sets the SR parameters of the link it came on.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from plant_bridge.mavlink_wire import Link, mavlink
+from plant_bridge.rc import UINT16_MAX
+from plant_bridge.streams import SENDABLE
+
+if TYPE_CHECKING:
+    from plant_bridge.autopilot_face import AutopilotFace
+
+
+def _param_name(m: object) -> str:
+    pid = m.param_id.decode("ascii", "replace") if isinstance(m.param_id, bytes) else m.param_id
+    return pid.rstrip("\x00")
+
+
+class MessageHandlers:
+    """Dispatches each decoded message to its handler on the face ``v``."""
+
+    def __init__(self, v: AutopilotFace) -> None:
+        self.v = v
+        self._by_type = {
+            "RC_CHANNELS_OVERRIDE": self.handle_rc_override,
+            "COMMAND_LONG": self.handle_command_long,
+            "COMMAND_INT": self.handle_command_int,
+            "SET_MODE": self.handle_set_mode,
+            "PARAM_REQUEST_LIST": self.handle_param_request_list,
+            "PARAM_REQUEST_READ": self.handle_param_request_read,
+            "PARAM_SET": self.handle_param_set,
+            "REQUEST_DATA_STREAM": self.handle_request_data_stream,
+        }
+
+    def handle(self, link: Link, m: object, addr: tuple | None) -> None:
+        handler = self._by_type.get(m.get_type())
+        if handler is not None:
+            handler(link, m, addr)
+
+    def _for_us(self, target_system: int, target_component: int | None = None) -> bool:
+        ok = target_system in (0, self.v.sysid) and (
+            target_component is None or target_component in (0, mavlink.MAV_COMP_ID_AUTOPILOT1))
+        if not ok:
+            self.v.counters.not_for_us += 1
+        return ok
+
+    def _ack(self, link: Link, addr: tuple | None, m: object, command: int, result: int) -> None:
+        link.send(link.mav.command_ack_encode(command, result, 0, 0, m.get_srcSystem(),
+                                              m.get_srcComponent()), addr)
+
+    # ------------------------------------------------------------------ RC
+    def handle_rc_override(self, link: Link, m: object, addr: tuple | None) -> None:
+        v = self.v
+        if m.get_srcSystem() != int(v.params["SYSID_MYGCS"]):
+            v.counters.overrides_wrong_sysid += 1
+            return
+        if not self._for_us(m.target_system, m.target_component):
+            return
+        raw = [getattr(m, f"chan{i}_raw", 0) for i in range(1, 19)]
+        v.overrides.apply(raw, v.t_s)
+        v.last_rc_s = v.t_s
+        v.counters.overrides_accepted += 1
+        v.answers_since_publish += 1
+
+    # ------------------------------------------------------------------ commands
+    def handle_command_long(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            params = (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6, m.param7)
+            self._command(link, addr, m, m.command, params)
+
+    def handle_command_int(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            params = (m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z)
+            self._command(link, addr, m, m.command, params)
+
+    def handle_set_mode(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system):
+            res = self.v.modes.set_mode_common(m.base_mode, m.custom_mode)
+            self._ack(link, addr, m, mavlink.MAVLINK_MSG_ID_SET_MODE, res)
+
+    def _command(self, link: Link, addr: tuple | None, m: object, cmd: int,
+                 p: tuple[float, ...]) -> None:
+        v = self.v
+        if cmd == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            res = v.modes.arm_disarm(p[0], p[1])
+        elif cmd == mavlink.MAV_CMD_DO_SET_MODE:
+            res = v.modes.set_mode_common(int(p[0]) if math.isfinite(p[0]) else 0,
+                                          int(p[1]) if math.isfinite(p[1]) else -1)
+        elif cmd == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
+            res = v.streams.message_interval(link, p[0], p[1])
+        elif cmd == mavlink.MAV_CMD_REQUEST_MESSAGE:
+            res = self._request_message(link, addr, p[0])
+        elif cmd == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            res = self._request_message(link, addr, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        else:
+            res = mavlink.MAV_RESULT_UNSUPPORTED
+        self._ack(link, addr, m, cmd, res)
+
+    def _request_message(self, link: Link, addr: tuple | None, msgid_f: float) -> int:
+        if not math.isfinite(msgid_f) or int(msgid_f) not in SENDABLE:
+            return mavlink.MAV_RESULT_FAILED
+        link.send(self.v.encode(link, int(msgid_f)), addr)
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    # ------------------------------------------------------------------ parameters
+    def param_value(self, link: Link, name: str, index: int) -> object:
+        """PARAM_VALUE of ``name`` (``index`` -1: sent as 65535, an answer to a set)."""
+        params = self.v.params
+        return link.mav.param_value_encode(name.encode(), params[name],
+                                           mavlink.MAV_PARAM_TYPE_REAL32, len(params),
+                                           index if index >= 0 else UINT16_MAX)
+
+    def handle_param_request_list(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            link.param_queue = list(range(len(self.v.params)))
+
+    def handle_param_request_read(self, link: Link, m: object, addr: tuple | None) -> None:
+        if not self._for_us(m.target_system, m.target_component):
+            return
+        params = self.v.params
+        name = params.name_at(m.param_index) if m.param_index >= 0 else _param_name(m)
+        if name is None or name not in params:
+            return  # ArduPilot stays silent for unknown parameters
+        link.send(self.param_value(link, name, params.index(name)), addr)
+
+    def handle_param_set(self, link: Link, m: object, addr: tuple | None) -> None:
+        if not self._for_us(m.target_system, m.target_component):
+            return
+        v = self.v
+        name = _param_name(m)
+        if name not in v.params:
+            return
+        v.params.set(name, float(m.param_value))  # refused: the unchanged value goes back
+        for out in v.links:  # GCS::send_parameter_value: all links, index -1
+            out.send(self.param_value(out, name, -1))
+
+    def handle_request_data_stream(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            self.v.streams.request_data_stream(link, m.req_stream_id, m.req_message_rate,
+                                               m.start_stop != 0)
