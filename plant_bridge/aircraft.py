@@ -12,7 +12,8 @@ Conventions (SI and radians inside):
   noise and bias), attitude as Euler angles (roll right, pitch up, yaw clockwise from north
   positive), body rates p, q, r, calibrated airspeed (what ArduPilot's VFR_HUD reports),
   altitude above mean sea level, NED velocity, angle of attack and sideslip, specific force in
-  body axes, and the surface positions actually reached (after actuator delay and rate limits).
+  body axes, the surface positions actually reached (after actuator delay and rate limits), and
+  whether it touches the ground.
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ class AircraftState:
     ay_mps2: float
     az_mps2: float
     surfaces: Controls
+    on_ground: bool = False
+    """Touching the ground (gear or structure)."""
 
 
 @dataclass(frozen=True)

@@ -62,7 +62,10 @@ class AutopilotFace:
         start_armed: bool = False,
         start_mode: int = MODE_MANUAL,
         input_budget_s: float | None = None,
+        cruise_airspeed_mps: float | None = None,
     ) -> None:
+        """``cruise_airspeed_mps``: the airspeed the stabilizer holds (TRIM_ARSPD_CM); default
+        the plant's airspeed at the start (a start on the ground needs one)."""
         self.plant = plant
         self.rate_hz = float(rate_hz)
         self.frame_us = int(round(1e6 / self.rate_hz))
@@ -85,11 +88,12 @@ class AutopilotFace:
 
         s0 = plant.state()
         self.home = (s0.lat_deg, s0.lon_deg, s0.alt_msl_m - s0.alt_agl_m)
-        self.stabilizer = Stabilizer(plant.trim, s0.airspeed_mps, s0.pitch_rad)
+        cruise = s0.airspeed_mps if cruise_airspeed_mps is None else cruise_airspeed_mps
+        self.stabilizer = Stabilizer(plant.trim, cruise, s0.pitch_rad)
         self.params = ParamTable()
         self.links: list[Link] = []
         self.streams = StreamScheduler(self.params, self.links, lambda: self.t_s)
-        build_vehicle_params(self.params, s0, sysid, self._set_sysid, self.stabilizer)
+        build_vehicle_params(self.params, cruise, sysid, self._set_sysid, self.stabilizer)
         for i in range(2):  # SR0_* and SR1_* always; SRn_* for the n-th endpoint if more
             self.streams.add_sr_params(i)
         add_fault_params(self.params, plant)

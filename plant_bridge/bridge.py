@@ -8,7 +8,9 @@ One control frame (``1/rate_hz`` of sim time):
 4. the plant integrates ``n`` steps of ``plant.dt_s`` (``n`` alternates so that the frame
    boundaries stay on the integration grid on average, e.g. 2, 3, 2, 3, 2 at 50 Hz / 120 Hz:
    step ``k`` ends at integration step ``round(k * sim_rate / rate)``);
-5. the truth log gets one row; the face publishes what is due at the new frame time.
+5. a touchdown is announced by STATUSTEXT (``plant_bridge.ground_contact``); a crash is marked
+   in the truth log (``crashed`` = 1 in its row) and ends the run after this frame;
+6. the truth log gets one row; the face publishes what is due at the new frame time.
 
 Telemetry time stamps are the frame time ``k / rate_hz`` (not wall time) in every clock mode, so
 that the same inputs give the same flight and the same log in real time, speed-up and lockstep.
@@ -42,6 +44,7 @@ from plant_bridge.aircraft import AircraftPlant, AircraftState
 from plant_bridge.autopilot_face import AutopilotFace
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
+from plant_bridge.ground_contact import GroundContact, Touchdown
 from plant_bridge.mavlink_wire import mavlink
 
 
@@ -60,6 +63,9 @@ class RunSummary:
     companion_wait_s: float = 0.0
     """Wall time held at frame 0 waiting for the companion (``wait_for_companion_s``)."""
     companion_arrived: bool = False
+    touchdowns: list[str] = field(default_factory=list)
+    crash: Touchdown | None = None
+    """The touchdown that ended the run, if it crashed."""
 
     @property
     def real_time_factor(self) -> float:
@@ -69,7 +75,8 @@ class RunSummary:
 
 class TruthLog:
     """CSV, one row per frame: frame time, true state and faults (``plant.truth()``), mode,
-    armed flag, RC overrides in force and the controls applied."""
+    armed flag, RC overrides in force, the controls applied, and ``crashed`` (1 in the row of
+    the frame that crashed, the last)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -156,6 +163,7 @@ class Bridge:
         face, plant, clock = self.face, self.plant, self.clock
         wall0 = time.monotonic()
         state: AircraftState = plant.state()
+        contact = GroundContact(state)
         face.publish(state, self.frame_time(self.frame))
         if self.wait_for_companion_s > 0.0:
             self._hold_for_companion(state)
@@ -183,11 +191,16 @@ class Bridge:
                 self.frame += 1
                 self.summary.frames += 1
                 state = plant.state()
+                touchdown = contact.update(state)
+                if touchdown is not None:
+                    self._announce(touchdown)
                 if self.truth_log is not None:
                     self.truth_log.write(self._row(t + 1.0 / self.rate_hz, controls))
                     if self.frame % flush_every == 0:
                         self.truth_log.flush()
                 face.publish(state, self.frame_time(self.frame))
+                if self.summary.crash is not None:
+                    break
         finally:
             if self.truth_log is not None:
                 self.truth_log.close()
@@ -198,6 +211,14 @@ class Bridge:
             s.overruns = getattr(clock, "overruns", 0)
             s.lockstep_timeouts = getattr(clock, "timeouts", 0)
         return self.summary
+
+    def _announce(self, touchdown: Touchdown) -> None:
+        text = touchdown.text()
+        self.summary.touchdowns.append(f"{self.frame_time(self.frame):g}s {text}")
+        if touchdown.crashed:
+            self.summary.crash = touchdown
+        self.face.statustext(mavlink.MAV_SEVERITY_CRITICAL if touchdown.crashed
+                             else mavlink.MAV_SEVERITY_INFO, text)
 
     def _hold_for_companion(self, state: AircraftState) -> None:
         """Hold at frame 0 until an accepted override, the wait's end or a stop request."""
@@ -254,4 +275,5 @@ class Bridge:
         row["cmd_elevator"] = controls.elevator
         row["cmd_rudder"] = controls.rudder
         row["cmd_throttle"] = controls.throttle
+        row["crashed"] = int(self.summary.crash is not None)
         return row

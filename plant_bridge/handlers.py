@@ -8,6 +8,11 @@
   name is not answered (as ArduPilot); PARAM_SET replies go to all links with param_index = -1
   (65535), as ``GCS::send_parameter_value``, with the unchanged value if the set was refused.
 - REQUEST_DATA_STREAM sets the SR parameters of the link it came on.
+- The mission protocol, for every mission type (mission, fence, rally): the vehicle stores no
+  items. MISSION_REQUEST_LIST -> MISSION_COUNT 0; an upload (MISSION_COUNT) of 0 items or a
+  MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED; an upload of items -> MISSION_ACK NO_SPACE (refused:
+  ArduPilot's answer when a mission exceeds its storage); MISSION_REQUEST(_INT) for an item ->
+  MISSION_ACK INVALID_SEQUENCE.
 """
 
 from __future__ import annotations
@@ -42,6 +47,11 @@ class MessageHandlers:
             "PARAM_REQUEST_READ": self.handle_param_request_read,
             "PARAM_SET": self.handle_param_set,
             "REQUEST_DATA_STREAM": self.handle_request_data_stream,
+            "MISSION_REQUEST_LIST": self.handle_mission_request_list,
+            "MISSION_COUNT": self.handle_mission_count,
+            "MISSION_CLEAR_ALL": self.handle_mission_clear_all,
+            "MISSION_REQUEST_INT": self.handle_mission_request,
+            "MISSION_REQUEST": self.handle_mission_request,
         }
 
     def handle(self, link: Link, m: object, addr: tuple | None) -> None:
@@ -150,3 +160,30 @@ class MessageHandlers:
         if self._for_us(m.target_system, m.target_component):
             self.v.streams.request_data_stream(link, m.req_stream_id, m.req_message_rate,
                                                m.start_stop != 0)
+
+    # ------------------------------------------------------------------ missions
+    def _mission_ack(self, link: Link, addr: tuple | None, m: object, result: int) -> None:
+        link.send(link.mav.mission_ack_encode(m.get_srcSystem(), m.get_srcComponent(), result,
+                                              getattr(m, "mission_type", 0)), addr)
+
+    def handle_mission_request_list(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            link.send(link.mav.mission_count_encode(m.get_srcSystem(), m.get_srcComponent(), 0,
+                                                    getattr(m, "mission_type", 0)), addr)
+
+    def handle_mission_count(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            if m.count == 0:
+                self._mission_ack(link, addr, m, mavlink.MAV_MISSION_ACCEPTED)
+            else:
+                self.v.statustext(mavlink.MAV_SEVERITY_WARNING,
+                                  f"Mission of {m.count} items refused: no storage")
+                self._mission_ack(link, addr, m, mavlink.MAV_MISSION_NO_SPACE)
+
+    def handle_mission_clear_all(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            self._mission_ack(link, addr, m, mavlink.MAV_MISSION_ACCEPTED)
+
+    def handle_mission_request(self, link: Link, m: object, addr: tuple | None) -> None:
+        if self._for_us(m.target_system, m.target_component):
+            self._mission_ack(link, addr, m, mavlink.MAV_MISSION_INVALID_SEQUENCE)

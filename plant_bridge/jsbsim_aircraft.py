@@ -26,11 +26,18 @@ keeps the three ``*-trim-cmd-norm`` at their trimmed values and writes
 the trimmed JSBSim inputs exactly and any command goes on top of JSBSim's trim.
 
 Airspeed: ``airspeed_mps`` and ``AircraftState.airspeed_mps`` are *calibrated* airspeed
-(JSBSim ``vc``), which is what ArduPilot's VFR_HUD airspeed reports; :func:`calibrated_from_true`
-converts a true airspeed (e.g. the thesis's F-4 case, 186 m/s TAS at 24000 ft).
+(JSBSim ``vc``), which is what ArduPilot's VFR_HUD airspeed reports;
+``plant_bridge.airdata.calibrated_from_true`` converts a true airspeed (e.g. the thesis's F-4
+case, 186 m/s TAS at 24000 ft).
+
+Start: airborne, trimmed in straight and level flight at ``altitude_m`` (MSL) over ground at
+``ground_elevation_m``; or ``on_ground``: at rest on its gear at the ground (JSBSim's ground
+trim), engine running, every command zero.
 
 Per integration step the plant applies, in order: the actuator transport delay (a FIFO of past
-commands at the integration rate), the surface rate limit, the mapping above, ``FGFDMExec.run``.
+commands at the integration rate), the surface rate limit, the mapping above, the wheel brakes
+(full at zero throttle, as a pilot holding them at idle; released by any throttle),
+``FGFDMExec.run``.
 """
 
 from __future__ import annotations
@@ -39,8 +46,7 @@ import math
 import operator
 import tempfile
 from collections import deque
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import jsbsim
@@ -59,6 +65,7 @@ from plant_bridge.faults import (
     check_fault,
     write_instrumented_copy,
 )
+from plant_bridge.jsbsim_loading import captured_jsbsim_log, resolve_aircraft
 
 FT = 0.3048
 KT = 1852.0 / 3600.0
@@ -84,86 +91,12 @@ _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad
 _TRIM_ACCEL_TOL_FPS2 = 0.1
 _TRIM_ANGACC_TOL_RPS2 = 0.01
 _TRIM_SPEED_TOL = 0.02
+_MAX_CONTACTS = 32
+"""Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
 
 class TrimError(ValueError):
     """The aircraft does not trim in straight and level flight at the requested condition."""
-
-
-class _LogCapture(jsbsim.FGLogger):
-    """Collects JSBSim's log messages (e.g. "udot doesn't appear to be trimmable")."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.lines: list[str] = []
-
-    def set_level(self, level: jsbsim.LogLevel) -> None:
-        pass
-
-    def message(self, message: str) -> None:
-        self.lines.append(message.strip())
-
-    def file_location(self, filename: str, line: int) -> None:
-        pass
-
-    def format(self, format: jsbsim.LogFormat) -> None:  # noqa: A002 (FGLogger's name)
-        pass
-
-    def flush(self) -> None:
-        pass
-
-    def text(self) -> str:
-        return "; ".join(line for line in self.lines if line)
-
-
-@contextmanager
-def _captured_jsbsim_log() -> Iterator[_LogCapture]:
-    """Route JSBSim's console messages into a list for the duration (restoring the logger)."""
-    previous = jsbsim.get_logger()
-    capture = _LogCapture()
-    jsbsim.set_logger(capture)
-    try:
-        yield capture
-    finally:
-        jsbsim.set_logger(previous)
-
-
-def calibrated_from_true(true_mps: float, altitude_m: float) -> float:
-    """Calibrated airspeed for ``true_mps`` at ``altitude_m`` in the ISA (subsonic pitot)."""
-    temperature = 288.15 - 0.0065 * min(altitude_m, 11000.0)
-    pressure = 101325.0 * (temperature / 288.15) ** 5.25588
-    if altitude_m > 11000.0:
-        pressure *= math.exp(-9.80665 * (altitude_m - 11000.0) / (287.053 * 216.65))
-    gamma = 1.4
-    a = math.sqrt(gamma * 287.053 * temperature)
-    impact = pressure * ((1 + 0.2 * (true_mps / a) ** 2) ** 3.5 - 1)
-    a0 = math.sqrt(gamma * 287.053 * 288.15)
-    return a0 * math.sqrt(5 * ((impact / 101325.0 + 1) ** (2 / 7) - 1))
-
-
-def _resolve_aircraft(aircraft: str) -> tuple[str, Path, Path, Path]:
-    """(model name, source XML, engine folder, systems folder) of a model name or path."""
-    package = Path(jsbsim.get_default_root_dir())
-    aircraft = str(aircraft)
-    as_path = Path(aircraft).expanduser()
-    if as_path.is_dir():
-        xml = as_path / f"{as_path.name}.xml"
-    elif "/" in aircraft or "\\" in aircraft or as_path.suffix:
-        xml = as_path
-    else:
-        xml = package / "aircraft" / aircraft / f"{aircraft}.xml"
-    if not xml.is_file() or xml.suffix != ".xml":
-        known = sorted(p.name for p in (package / "aircraft").iterdir() if p.is_dir())
-        raise ValueError(
-            f"unknown JSBSim aircraft {aircraft!r}: not a model of the jsbsim package "
-            f"(e.g. c172p, c172x, F4N, J3Cub; {len(known)} in {package / 'aircraft'}) nor an "
-            f"aircraft folder holding <name>/<name>.xml or an aircraft XML file"
-        )
-    xml = xml.resolve()
-    own_root = xml.parent.parent.parent
-    engine = own_root / "engine" if (own_root / "engine").is_dir() else package / "engine"
-    systems = own_root / "systems" if (own_root / "systems").is_dir() else package / "systems"
-    return xml.stem, xml, engine, systems
 
 
 class JsbsimAircraft:
@@ -184,29 +117,35 @@ class JsbsimAircraft:
         heading_deg: float = 0.0,
         lat_deg: float = -35.363261,
         lon_deg: float = 149.165230,
+        ground_elevation_m: float = 0.0,
+        on_ground: bool = False,
         dt_s: float = 1 / 120,
         seed: int = 0,
     ) -> None:
         for label, value in (("airspeed_mps", airspeed_mps), ("altitude_m", altitude_m),
                              ("heading_deg", heading_deg), ("lat_deg", lat_deg),
-                             ("lon_deg", lon_deg), ("dt_s", dt_s)):
+                             ("lon_deg", lon_deg), ("ground_elevation_m", ground_elevation_m),
+                             ("dt_s", dt_s)):
             if not math.isfinite(value):
                 raise ValueError(f"{label}: expected a finite number, got {value}")
         if airspeed_mps <= 0 or dt_s <= 0 or dt_s > 0.1:
             raise ValueError(f"airspeed_mps must be > 0 and dt_s in (0, 0.1], got "
                              f"{airspeed_mps} and {dt_s}")
+        if not on_ground and altitude_m <= ground_elevation_m:
+            raise ValueError(f"an airborne start at {altitude_m:g} m MSL is not above the ground "
+                             f"at {ground_elevation_m:g} m")
         aircraft = str(aircraft)
         self.aircraft = aircraft
         self.dt_s = float(dt_s)
         self.seed = int(seed)
         self._condition = (f"{aircraft} at {airspeed_mps:g} m/s calibrated, {altitude_m:g} m, "
                            f"heading {heading_deg:g} deg")
-        name, source, engine, systems = _resolve_aircraft(aircraft)
+        name, source, engine, systems = resolve_aircraft(aircraft)
         self.model_name = name
 
         jsbsim.FGJSBBase().debug_lvl = 0  # silence the banner before FGFDMExec is built
         with (tempfile.TemporaryDirectory(prefix="jsbsim-plant-") as scratch,
-              _captured_jsbsim_log() as log):
+              captured_jsbsim_log() as log):
             self.model: InstrumentedModel = write_instrumented_copy(source, Path(scratch), name)
             fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
             fdm.set_debug_level(0)
@@ -228,7 +167,22 @@ class JsbsimAircraft:
         self._n_engines = fdm.get_propulsion().get_num_engines()
 
         self._trim_offsets = (0.0, 0.0, 0.0)
-        self.trim = self._trim(airspeed_mps, altitude_m, heading_deg, lat_deg, lon_deg)
+        fdm["ic/lat-geod-deg"] = lat_deg
+        fdm["ic/long-gc-deg"] = lon_deg
+        fdm["ic/terrain-elevation-ft"] = ground_elevation_m / FT
+        fdm["ic/psi-true-deg"] = heading_deg
+        if on_ground:
+            self._condition = f"{aircraft} on the ground at {ground_elevation_m:g} m"
+            self.trim = self._rest_on_ground()
+        else:
+            self.trim = self._trim(airspeed_mps, altitude_m)
+        self._brake_nodes = [self._pm.get_node(f"fcs/{side}-brake-cmd-norm")
+                             for side in ("left", "right")
+                             if self._pm.hasNode(f"fcs/{side}-brake-cmd-norm")]
+        self._brake = 0.0
+        self._wow_nodes = [self._pm.get_node(path) for path in (
+            ["gear/wow"] + [f"contact/unit[{i}]/WOW" for i in range(_MAX_CONTACTS)])
+            if self._pm.hasNode(path)]
 
         self._faults: dict[str, float] = {n: s.default for n, s in FAULTS.items()}
         self._mass_ref_kg = fdm["inertia/mass-slugs"] * SLUG
@@ -286,14 +240,27 @@ class JsbsimAircraft:
                 return self._pm.get_node(path)
         return None
 
-    def _trim(self, airspeed_mps: float, altitude_m: float, heading_deg: float,
-              lat_deg: float, lon_deg: float) -> Controls:
+    def _rest_on_ground(self) -> Controls:
+        """JSBSim's ground trim (at rest on the gear), engine running, all commands zero."""
         fdm = self._fdm
-        # Position first: setting the latitude re-derives vc from vt, so the airspeed goes last.
-        fdm["ic/lat-geod-deg"] = lat_deg
-        fdm["ic/long-gc-deg"] = lon_deg
+        fdm["ic/h-agl-ft"] = 0.0
+        fdm["ic/vc-kts"] = 0.0
+        if not fdm.run_ic():
+            raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
+        fdm["propulsion/set-running"] = -1
+        with captured_jsbsim_log() as log:
+            try:
+                fdm["simulation/do_simple_trim"] = 2
+            except jsbsim.BaseError as error:
+                raise TrimError(f"no rest on the gear for {self._condition}: {error} "
+                                f"({log.text()})") from None
+        return Controls()
+
+    def _trim(self, airspeed_mps: float, altitude_m: float) -> Controls:
+        fdm = self._fdm
+        # Position first (set by the caller): setting the latitude re-derives vc from vt, so the
+        # airspeed goes last.
         fdm["ic/h-sl-ft"] = altitude_m / FT
-        fdm["ic/psi-true-deg"] = heading_deg
         fdm["ic/vc-kts"] = airspeed_mps / KT
         for gear in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
             if self._pm.hasNode(gear):
@@ -301,7 +268,7 @@ class JsbsimAircraft:
         if not fdm.run_ic():
             raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
         fdm["propulsion/set-running"] = -1
-        with _captured_jsbsim_log() as log:
+        with captured_jsbsim_log() as log:
             try:
                 fdm["simulation/do_simple_trim"] = 1
             except jsbsim.BaseError as error:
@@ -365,6 +332,11 @@ class JsbsimAircraft:
             else:
                 self._actuator[:3] = target[:3]
             self._actuator[3] = target[3]
+            brake = 1.0 if self._actuator[3] <= 0.0 else 0.0
+            if brake != self._brake:
+                for node in self._brake_nodes:
+                    node.set_double_value(brake)
+                self._brake = brake
             ail.set_double_value(self._actuator[0] - roll_t)
             elev.set_double_value(-self._actuator[1] - pitch_t)
             rud.set_double_value(-self._actuator[2] - yaw_t)
@@ -421,7 +393,12 @@ class JsbsimAircraft:
             ay_mps2=v("forces/fby-total-lbs") / mass * FT,
             az_mps2=v("forces/fbz-total-lbs") / mass * FT,
             surfaces=self._surfaces(),
+            on_ground=self.on_ground(),
         )
+
+    def on_ground(self) -> bool:
+        """Weight on a wheel or any structure contact point touching the ground."""
+        return any(node.get_double_value() > 0.5 for node in self._wow_nodes)
 
     def faults(self) -> dict[str, FaultSpec]:
         """Every fault of :data:`plant_bridge.faults.FAULTS`, by parameter name."""

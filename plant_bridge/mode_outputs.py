@@ -18,7 +18,8 @@ def mode_controls(mode: int, armed: bool, norm: Inputs, p: ParamTable, st: Stabi
                   state: AircraftState, dt_s: float) -> Controls:
     """FBWA: the inputs are bank and pitch demands (LIM_ROLL_CD, LIM_PITCH_MAX/MIN) for the
     stabilizer. MANUAL: overridden channels drive the surfaces, the stabilizer holds the rest.
-    Disarmed: throttle 0."""
+    On the ground without a throttle input, or disarmed: throttle 0 (idle, as a pilot's stick at
+    its bottom; the stabilizer's speed hold is for the air)."""
     if mode == MODE_FBWA:
         roll_dem = 0.0
         if norm["ROLL"] is not None:
@@ -44,6 +45,6 @@ def mode_controls(mode: int, armed: bool, norm: Inputs, p: ParamTable, st: Stabi
             rudder=held.rudder if norm["YAW"] is None else norm["YAW"],
             throttle=held.throttle if norm["THROTTLE"] is None else norm["THROTTLE"],
         )
-    if not armed:
+    if not armed or (state.on_ground and norm["THROTTLE"] is None):
         out = Controls(out.aileron, out.elevator, out.rudder, 0.0)
     return out

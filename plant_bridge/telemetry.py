@@ -3,10 +3,14 @@
 SYS_STATUS bits as ``GCS::update_sensor_status_flags`` + ``GCS_Plane``: gyro, accel, mag, baro,
 GPS, airspeed, AHRS, battery (present), motor outputs, pre-arm, RC receiver (healthy while RC
 input, i.e. an override, arrived in the last 200 ms), rate control and attitude stabilization
-enabled in every mode but MANUAL. HEARTBEAT: MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA,
-custom_mode = ArduPlane mode number, base_mode = CUSTOM_MODE_ENABLED | MANUAL_INPUT_ENABLED
-(stick mixing) | STABILIZE_ENABLED (every mode but MANUAL) | SAFETY_ARMED; system_status STANDBY
-disarmed, ACTIVE armed (flying).
+enabled in every mode but MANUAL. The geofence is neither present nor enabled but healthy, as
+ArduPilot reports a fence that has not failed (AC_Fence ``sys_status_failed``): a ground station
+that watches the health bit (MAVProxy's fence module) sees no breach.
+
+HEARTBEAT: MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, custom_mode = ArduPlane mode
+number, base_mode = CUSTOM_MODE_ENABLED | MANUAL_INPUT_ENABLED (stick mixing) |
+STABILIZE_ENABLED (every mode but MANUAL) | SAFETY_ARMED; system_status STANDBY disarmed, ACTIVE
+armed (flying).
 """
 
 from __future__ import annotations
@@ -126,7 +130,7 @@ def _sys_status(mav: object, v: VehicleView, s: AircraftState) -> object:
     present = SENSOR_ALWAYS | SENSOR_CONTROLLERS | M.MAV_SYS_STATUS_SENSOR_BATTERY \
         | M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
     enabled = SENSOR_ALWAYS | M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
-    health = SENSOR_ALWAYS | M.MAV_SYS_STATUS_SENSOR_BATTERY
+    health = SENSOR_ALWAYS | M.MAV_SYS_STATUS_SENSOR_BATTERY | M.MAV_SYS_STATUS_GEOFENCE
     if v.mode != MODE_MANUAL:
         ctl = M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL \
             | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from plant_bridge.aircraft import AircraftPlant, AircraftState
+from plant_bridge.aircraft import AircraftPlant
 from plant_bridge.modes import MODE_MANUAL
 from plant_bridge.params import ParamTable
 from plant_bridge.rc import RcRange
@@ -16,7 +16,7 @@ SERVO_FUNCTIONS = ((1, 4), (2, 19), (3, 70), (4, 21), (5, 0), (6, 0), (7, 0), (8
 on an ArduPlane using four: a ground station or companion reading SERVO1..8 gets an answer."""
 
 
-def build_vehicle_params(p: ParamTable, s0: AircraftState, sysid: int,
+def build_vehicle_params(p: ParamTable, cruise_mps: float, sysid: int,
                          set_sysid: Callable[[float], None], st: Stabilizer) -> None:
     """Add the autopilot's own parameters (not the SRn_* stream rates nor the faults); the
     pitch limits and trim airspeed drive the stabilizer ``st``."""
@@ -50,7 +50,7 @@ def build_vehicle_params(p: ParamTable, s0: AircraftState, sysid: int,
           on_set=lambda v: pitch_limits(max_cd=v))
     p.add("LIM_PITCH_MIN", -2500, -9000, 0, "FBWA min pitch, centidegrees",
           on_set=lambda v: pitch_limits(min_cd=v))
-    p.add("TRIM_ARSPD_CM", round(s0.airspeed_mps * 100), 100, 50000,
+    p.add("TRIM_ARSPD_CM", round(cruise_mps * 100), 100, 50000,
           "airspeed the stabilizer holds, cm/s",
           on_set=lambda v: setattr(st, "airspeed_ref_mps", v / 100.0))
     p.add("INITIAL_MODE", MODE_MANUAL, 0, 25, "mode at boot (informational)")

@@ -9,9 +9,10 @@ import math
 import numpy as np
 import pytest
 
+from plant_bridge.airdata import calibrated_from_true
 from plant_bridge.fault_schedule import FaultEvent, FaultSchedule
 from plant_bridge.faults import FAULTS, check_fault
-from plant_bridge.jsbsim_aircraft import JsbsimAircraft, calibrated_from_true
+from plant_bridge.jsbsim_aircraft import JsbsimAircraft
 
 F4N_ALT_M = 24000 * 0.3048
 F4N_CAS_MPS = calibrated_from_true(186.0, F4N_ALT_M)

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from plant_bridge.aircraft import Controls
-from plant_bridge.jsbsim_aircraft import JsbsimAircraft, TrimError, calibrated_from_true
+from plant_bridge.airdata import calibrated_from_true
+from plant_bridge.jsbsim_aircraft import JsbsimAircraft, TrimError
 
 F4N_ALT_M = 24000 * 0.3048
 F4N_CAS_MPS = calibrated_from_true(186.0, F4N_ALT_M)  # the thesis F-4 case: 186 m/s TAS
