@@ -55,15 +55,27 @@ def parse_connection(connection: str) -> tuple[str, int | None]:
 
 
 def load_signing_key(path: str | Path) -> bytes:
-    """A 32-byte MAVLink 2 signing key: the file's bytes if it holds exactly 32, else the
-    SHA-256 of its text (MAVProxy's ``signing setup PASSPHRASE`` convention)."""
-    data = Path(path).read_bytes()
+    """The 32-byte MAVLink 2 signing key in the file at ``path`` (the fake vehicle's rule too):
+    exactly 32 raw bytes; or 64 hex digits; else the SHA-256 of the stripped UTF-8 text, as
+    MAVProxy's ``signing setup PASSPHRASE``. LinkError (one line) for an unreadable, empty or
+    non-UTF-8 file."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise LinkError(f"signing key file {str(p)!r}: {exc.strerror}") from None
     if len(data) == 32:
         return data
-    text = data.decode("utf-8", errors="strict").strip()
+    try:
+        text = data.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        raise LinkError(f"signing key file {str(p)!r} is neither 32 bytes nor UTF-8 "
+                        "text") from None
     if not text:
-        raise LinkError(f"signing key file {path} is empty")
-    return hashlib.sha256(text.encode()).digest()
+        raise LinkError(f"signing key file {str(p)!r} is empty")
+    if len(text) == 64 and all(c in "0123456789abcdefABCDEF" for c in text):
+        return bytes.fromhex(text)
+    return hashlib.sha256(text.encode("utf-8")).digest()
 
 
 class Link:

@@ -2,7 +2,7 @@
 
 A key file holds exactly 32 raw bytes (the key), or 64 hex digits (the key written out), or a
 passphrase whose SHA-256 is the key: the stripped UTF-8 text, as MAVProxy's ``signing setup
-PASSPHRASE``. An empty (or blank) or unreadable file is an error.
+PASSPHRASE``. An unreadable, empty (or blank) or non-UTF-8 file is an error.
 """
 
 from __future__ import annotations
@@ -25,7 +25,11 @@ def load_signing_key(path: str | os.PathLike[str]) -> bytes:
         raise ValueError(f"signing key file {str(p)!r}: {e.strerror}") from None
     if len(data) == KEY_BYTES:
         return data
-    text = data.decode("utf-8", "replace").strip()
+    try:
+        text = data.decode("utf-8").strip()
+    except UnicodeDecodeError:
+        raise ValueError(f"signing key file {str(p)!r} is neither {KEY_BYTES} bytes nor UTF-8 "
+                         "text") from None
     if not text:
         raise ValueError(f"signing key file {str(p)!r} is empty")
     if len(text) == 2 * KEY_BYTES and all(c in string.hexdigits for c in text):
