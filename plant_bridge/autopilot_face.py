@@ -26,7 +26,13 @@ from collections.abc import Iterable
 from plant_bridge.aircraft import AircraftPlant, AircraftState, Controls
 from plant_bridge.handlers import MessageHandlers
 from plant_bridge.link_counters import Counters
-from plant_bridge.mavlink_wire import Link, open_link
+from plant_bridge.link_impairment import (
+    GCS_REQUEST_PERIOD_S,
+    LINK_PARAMS,
+    ImpairedDirection,
+    Impairment,
+)
+from plant_bridge.mavlink_wire import Link, mavlink, open_link
 from plant_bridge.mode_outputs import mode_controls
 from plant_bridge.modes import MODE_MANUAL, ModesAndArming
 from plant_bridge.params import ParamTable
@@ -63,9 +69,11 @@ class AutopilotFace:
         start_mode: int = MODE_MANUAL,
         input_budget_s: float | None = None,
         cruise_airspeed_mps: float | None = None,
+        seed: int = 0,
     ) -> None:
         """``cruise_airspeed_mps``: the airspeed the stabilizer holds (TRIM_ARSPD_CM); default
-        the plant's airspeed at the start (a start on the ground needs one)."""
+        the plant's airspeed at the start (a start on the ground needs one). ``seed`` seeds the
+        link impairments."""
         self.plant = plant
         self.rate_hz = float(rate_hz)
         self.frame_us = int(round(1e6 / self.rate_hz))
@@ -77,6 +85,12 @@ class AutopilotFace:
                                     is_airborne=self._airborne)
         self.t_s = 0.0
         self.answers_since_publish = 0
+        self.answers = 0
+        """RC overrides heard from our ground station (before any uplink impairment)."""
+        self.impairment = Impairment()
+        self._uplinks: dict[int, ImpairedDirection] = {}
+        self._awaiting_answer = False
+        self._gcs_next_s: float | None = None
         self.last_rc_s = -math.inf
         self.overrides = RcOverrides()
         self.applied = plant.trim
@@ -97,10 +111,15 @@ class AutopilotFace:
         for i in range(2):  # SR0_* and SR1_* always; SRn_* for the n-th endpoint if more
             self.streams.add_sr_params(i)
         add_fault_params(self.params, plant)
+        for name, spec in LINK_PARAMS.items():
+            self.params.add(name, spec.default, spec.minimum, spec.maximum, spec.doc,
+                            on_set=lambda v, n=name: self._set_link_param(n, v))
         self.handlers = MessageHandlers(self)
         try:
             for i, spec in enumerate(endpoints):
                 link = open_link(spec, i, sysid, self.counters)
+                link.downlink = ImpairedDirection(self.impairment, f"{seed}/{i}/down")
+                self._uplinks[i] = ImpairedDirection(self.impairment, f"{seed}/{i}/up")
                 self.links.append(link)
                 self.streams.init_link(link)
                 if signing_key is not None:
@@ -139,6 +158,32 @@ class AutopilotFace:
         self.sysid = int(v)
         for link in self.links:
             link.mav.srcSystem = self.sysid
+
+    def _set_link_param(self, name: str, v: float) -> None:
+        if name == "SIM_GCS_STRMRATE":
+            self._gcs_next_s = self.t_s if v > 0 else None
+        else:
+            self.impairment.set(name, v)
+
+    def set_link_param(self, name: str, value: float) -> None:
+        """Set a ``LINK_PARAMS`` parameter (ValueError, one line, for a bad value)."""
+        spec = LINK_PARAMS[name]
+        if not self.params.set(name, value):
+            raise ValueError(f"{name} = {value:g} is outside {spec.minimum:g}..{spec.maximum:g}")
+
+    def answered(self) -> bool:
+        """The companion has answered the last frame it could see (lockstep pacing): an
+        override since the last publish; on an impaired link, since the last ATTITUDE that
+        left the vehicle (or none left since)."""
+        if self.impairment.active:
+            return not self._awaiting_answer
+        return self.answers_since_publish > 0
+
+    def heard_override(self, m: object) -> bool:
+        """``m`` is an RC override from our ground station, for us."""
+        return (m.get_type() == "RC_CHANNELS_OVERRIDE"
+                and m.get_srcSystem() == int(self.params["SYSID_MYGCS"])
+                and m.target_system in (0, self.sysid))
 
     def truth(self) -> dict[str, float]:
         return self.plant.truth()
@@ -201,17 +246,32 @@ class AutopilotFace:
                 return
             self.counters.datagrams += 1
             for m in link.parse(data):
-                try:
-                    self.handlers.handle(link, m, addr)
-                except Exception:  # noqa: BLE001 - malformed field values must never stop it
-                    self.counters.parser_exceptions += 1
+                if self.impairment.active and m.get_type() != "HEARTBEAT":
+                    if self.heard_override(m):
+                        self.answers += 1
+                        self._awaiting_answer = False
+                    self._uplinks[link.index].submit(self.t_s, len(m.get_msgbuf()),
+                                                     (link, m, addr))
+                else:
+                    self._handle(link, m, addr)
             if link.kind in ("tcp", "tcpin") and len(data) < 4096:
                 return
 
+    def _handle(self, link: Link, m: object, addr: tuple | None) -> None:
+        try:
+            self.handlers.handle(link, m, addr)
+        except Exception:  # noqa: BLE001 - malformed field values must never stop the vehicle
+            self.counters.parser_exceptions += 1
+
     # ----------------------------------------------------------------- control
     def controls(self, state: AircraftState, dt_s: float) -> Controls:
-        """Commands for the next frame from mode, overrides and the stabilizer."""
+        """Commands for the next frame from mode, overrides and the stabilizer (after the
+        impaired uplink delivered what is due)."""
         self._last_state = state
+        due_by = self.t_s + self.frame_us / 2e6
+        for uplink in self._uplinks.values():
+            for link, m, addr in uplink.due(due_by):
+                self._handle(link, m, addr)
         norm = {}
         for fn in RC_FUNCTIONS:
             pwm = self.overridden(fn)
@@ -232,8 +292,14 @@ class AutopilotFace:
         self.answers_since_publish = 0
         t_us = int(round(t_s * 1e6))
         half = self.frame_us // 2
+        if self._gcs_next_s is not None and t_s >= self._gcs_next_s:
+            self._gcs_next_s = t_s + GCS_REQUEST_PERIOD_S
+            rate = int(self.params["SIM_GCS_STRMRATE"])
+            for link in self.links:
+                self.streams.request_data_stream(link, mavlink.MAV_DATA_STREAM_ALL, rate, 1)
         texts, self._statustexts = self._statustexts, []
         for link in self.links:
+            link.clock_s = t_s
             if not link.alive:
                 continue
             for sev, text in texts:
@@ -246,6 +312,9 @@ class AutopilotFace:
                 if name is not None:
                     link.send(self.handlers.param_value(link, name, i))
         self._publish_truth(t_s)
+        for link in self.links:
+            if mavlink.MAVLINK_MSG_ID_ATTITUDE in link.flush(t_s + half / 1e6):
+                self._awaiting_answer = True
 
     def _publish_truth(self, t_s: float) -> None:
         """The plant's truth for reviews, as SITL does: every fault in force as

@@ -45,6 +45,7 @@ from plant_bridge.autopilot_face import AutopilotFace
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
 from plant_bridge.ground_contact import GroundContact, Touchdown
+from plant_bridge.link_impairment import LINK_PARAMS
 from plant_bridge.mavlink_wire import mavlink
 
 
@@ -115,6 +116,19 @@ FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 _NOT_DUE_US = 1 << 62
 
 
+class _FaultTarget:
+    """Where a scheduled fault goes: the link impairments to the face, the rest to the plant."""
+
+    def __init__(self, plant: AircraftPlant, face: AutopilotFace) -> None:
+        self.plant, self.face = plant, face
+
+    def set_fault(self, name: str, value: float) -> None:
+        if name in LINK_PARAMS:
+            self.face.set_link_param(name, value)
+        else:
+            self.plant.set_fault(name, value)
+
+
 class Bridge:
     """Runs the fake vehicle until ``duration_s`` of sim time or ``request_stop``."""
 
@@ -147,6 +161,7 @@ class Bridge:
         self._stop = False
         self.frame = 0
         self.summary = RunSummary()
+        self._fault_target = _FaultTarget(plant, face)
 
     def request_stop(self) -> None:
         """End the run at the next frame boundary (safe from a signal handler)."""
@@ -175,12 +190,12 @@ class Bridge:
                     break
                 if max_frames is not None and self.summary.frames >= max_frames:
                     break
-                clock.wait_frame(face.poll, lambda: face.answers_since_publish > 0)
+                clock.wait_frame(face.poll, face.answered)
                 if self._stop:
                     break
                 t = self.frame_time(self.frame)
                 if self.schedule is not None:
-                    for ev in self.schedule.apply_due(plant, t):
+                    for ev in self.schedule.apply_due(self._fault_target, t):
                         self.summary.faults_applied.append(f"{ev.t_s:g}s {ev.name}={ev.value:g}")
                         face.statustext(6, f"SIM fault {ev.name}={ev.value:g}")
                 controls = face.controls(state, 1.0 / self.rate_hz)
@@ -225,7 +240,7 @@ class Bridge:
         face = self.face
         t0 = time.monotonic()
         end = t0 + self.wait_for_companion_s
-        accepted0 = face.counters.overrides_accepted
+        answers0 = face.answers
         heard0 = face.counters.messages + face.counters.ignored
 
         def streams() -> list[dict[int, int]]:
@@ -235,9 +250,9 @@ class Bridge:
         last_resend = t0
         while not self._stop:
             now = time.monotonic()
-            if face.counters.overrides_accepted > accepted0:
+            if face.answers > answers0:
                 self.summary.companion_arrived = True
-                break  # answers_since_publish > 0: frame 1 starts at once
+                break  # face.answered(): frame 1 starts at once
             if now >= end:
                 break
             since = now - last_resend

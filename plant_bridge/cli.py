@@ -144,7 +144,8 @@ def build_parser(require_out: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--duration-s", type=_finite("duration", 0, True), default=None, metavar="S",
                    help="sim seconds to fly (default: until stopped)")
     p.add_argument("--seed", type=int, default=0,
-                   help="seed of sensor noise and turbulence (default: %(default)s)")
+                   help="seed of sensor noise, turbulence and link impairments "
+                        "(default: %(default)s)")
     p.add_argument("--mode", choices=("MANUAL", "FBWA"), default="MANUAL",
                    help="mode at start, as ArduPlane boots in MANUAL (default: %(default)s)")
     p.add_argument("--armed", action="store_true",
@@ -216,6 +217,7 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
     from plant_bridge.clock import parse_clock
     from plant_bridge.fault_schedule import FaultSchedule
     from plant_bridge.jsbsim_aircraft import JsbsimAircraft
+    from plant_bridge.link_impairment import LINK_PARAMS
     from plant_bridge.mavlink_wire import check_endpoint
     from plant_bridge.modes import MODE_FBWA, MODE_MANUAL
     from plant_bridge.param_file import load_parm
@@ -240,7 +242,8 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
     except ValueError as e:
         raise ValueError(f"aircraft: {e}".replace("\n", " ")) from None
     try:
-        schedule = FaultSchedule.from_toml(args.scenario, plant.faults()) if args.scenario \
+        known = {**plant.faults(), **LINK_PARAMS}
+        schedule = FaultSchedule.from_toml(args.scenario, known) if args.scenario \
             else None
     except ValueError as e:
         raise ValueError(str(e).replace("\n", " ")) from None
@@ -252,7 +255,7 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
                              start_armed=args.armed,
                              start_mode=MODE_FBWA if args.mode == "FBWA" else MODE_MANUAL,
                              cruise_airspeed_mps=args.airspeed_mps if args.start == "ground"
-                             else None)
+                             else None, seed=args.seed)
         if args.defaults:
             load_parm(args.defaults, face.params)
         log = TruthLog(args.truth_log) if args.truth_log else None

@@ -7,10 +7,12 @@ A scenario file (or a file of its own) holds::
     name = "SIM_AIL_LOSS"
     value = 0.8
 
-Every entry is checked on load against the fault set (:data:`plant_bridge.faults.FAULTS` by
-default): an unknown name, a non-finite or out-of-range value, a negative or non-finite time, a
-missing or extra key stop with ``ValueError`` naming the file, the entry index, the key and what
-was expected. Entries at the same time are applied in file order.
+Every entry is checked on load against the fault set (by default the plant's
+:data:`plant_bridge.faults.FAULTS` and the link impairments
+:data:`plant_bridge.link_impairment.LINK_PARAMS`): an unknown name, a non-finite or
+out-of-range value, a negative or non-finite time, a missing or extra key stop with
+``ValueError`` naming the file, the entry index, the key and what was expected. Entries at the
+same time are applied in file order.
 """
 
 from __future__ import annotations
@@ -24,8 +26,10 @@ from typing import Any, Protocol
 
 from plant_bridge.aircraft import FaultSpec
 from plant_bridge.faults import FAULTS, check_fault
+from plant_bridge.link_impairment import LINK_PARAMS
 
 _KEYS = ("t_s", "name", "value")
+DEFAULT_KNOWN: dict[str, FaultSpec] = {**FAULTS, **LINK_PARAMS}
 
 
 class FaultSettable(Protocol):
@@ -73,7 +77,7 @@ class FaultSchedule:
         if not isinstance(entries, list):
             raise ValueError(f"{source}: 'fault' must be an array of tables ([[fault]]), "
                              f"got {type(entries).__name__}")
-        return cls(_parse_entry(entry, index, source, known or FAULTS)
+        return cls(_parse_entry(entry, index, source, known or DEFAULT_KNOWN)
                    for index, entry in enumerate(entries))
 
     def apply_due(self, plant: FaultSettable, t_s: float) -> list[FaultEvent]:

@@ -83,6 +83,8 @@ class MessageHandlers:
         v.last_rc_s = v.t_s
         v.counters.overrides_accepted += 1
         v.answers_since_publish += 1
+        if not v.impairment.active:
+            v.answers += 1
 
     # ------------------------------------------------------------------ commands
     def handle_command_long(self, link: Link, m: object, addr: tuple | None) -> None:
@@ -159,7 +161,7 @@ class MessageHandlers:
     def handle_request_data_stream(self, link: Link, m: object, addr: tuple | None) -> None:
         if self._for_us(m.target_system, m.target_component):
             self.v.streams.request_data_stream(link, m.req_stream_id, m.req_message_rate,
-                                               m.start_stop != 0)
+                                               m.start_stop)
 
     # ------------------------------------------------------------------ missions
     def _mission_ack(self, link: Link, addr: tuple | None, m: object, result: int) -> None:

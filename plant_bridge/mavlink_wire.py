@@ -30,6 +30,7 @@ mavutil.set_dialect("ardupilotmega")
 mavlink = mavutil.mavlink
 
 from plant_bridge.link_counters import Counters  # noqa: E402
+from plant_bridge.link_impairment import ImpairedDirection  # noqa: E402
 
 UNSIGNED_ACCEPT = (mavlink.MAVLINK_MSG_ID_RADIO_STATUS, mavlink.MAVLINK_MSG_ID_RADIO)
 HANDLED_IDS = frozenset({
@@ -71,6 +72,10 @@ class Link:
     next_due_us: dict[int, int] = field(default_factory=dict)
     param_queue: list[int] = field(default_factory=list)
     alive: bool = True
+    downlink: ImpairedDirection | None = None
+    """When set and active, what this link sends waits in it (``flush`` sends what is due)."""
+    clock_s: float = 0.0
+    """The sim time at which what is sent now enters ``downlink``."""
 
     @property
     def mav(self):  # noqa: ANN201 - pymavlink MAVLink codec
@@ -84,12 +89,32 @@ class Link:
 
     # ------------------------------------------------------------------ transport
     def send(self, msg: object, addr: tuple | None = None) -> None:
-        """Send ``msg``: to ``addr`` (a udpin client), or to all this link's peers."""
+        """Send ``msg``: to ``addr`` (a udpin client), or to all this link's peers; through the
+        impaired downlink if there is one."""
+        if not self.alive:
+            return
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        if self.downlink is not None and self.downlink.settings.active:
+            self.downlink.submit(self.clock_s, len(buf), (buf, addr, msg.get_msgId()))
+        else:
+            self.write(buf, addr)
+
+    def flush(self, t_s: float) -> list[int]:
+        """Send what the impaired downlink holds due by ``t_s``; the message ids sent."""
+        if self.downlink is None:
+            return []
+        sent = []
+        for buf, addr, msgid in self.downlink.due(t_s):
+            self.write(buf, addr)
+            sent.append(msgid)
+        return sent
+
+    def write(self, buf: bytes, addr: tuple | None = None) -> None:
+        """Put one datagram on the wire."""
         if not self.alive:
             return
         try:
-            buf = msg.pack(self.mav)
-            self.mav.seq = (self.mav.seq + 1) % 256
             if self.kind == "udpin":
                 targets = [addr] if addr is not None else list(self.clients)
                 for a in targets:

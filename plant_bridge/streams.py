@@ -103,12 +103,19 @@ class StreamScheduler:
         self.set_interval(link, msgid, max(0, interval_us))
         return mavlink.MAV_RESULT_ACCEPTED
 
-    def request_data_stream(self, link: Link, stream_id: int, rate_hz: int, start: bool) -> None:
-        """REQUEST_DATA_STREAM: set the SR parameter of one group (or all) on ``link``."""
-        rate = max(0, min(50, int(rate_hz) if start else 0))
+    def request_data_stream(self, link: Link, stream_id: int, rate_hz: int,
+                            start_stop: int) -> None:
+        """REQUEST_DATA_STREAM as ``GCS_MAVLINK::handle_request_data_stream``: start_stop 1
+        sets the rate, 0 stops, anything else is ignored; MAV_DATA_STREAM_ALL sets every group
+        but PARAMS. Setting a group's SR parameter re-initialises the interval of each of its
+        messages (``initialise_message_intervals_for_stream``): a stream request overrides an
+        earlier SET_MESSAGE_INTERVAL of a message in that group, and a later
+        SET_MESSAGE_INTERVAL overrides the stream rate for its message."""
+        if start_stop not in (0, 1):
+            return
+        rate = max(0, min(50, int(rate_hz))) if start_stop == 1 else 0
         for group, (group_id, _) in STREAM_GROUPS.items():
-            if stream_id in (mavlink.MAV_DATA_STREAM_ALL, group_id) and \
-                    group not in ("PARAMS", "ADSB"):
+            if stream_id in (mavlink.MAV_DATA_STREAM_ALL, group_id) and group != "PARAMS":
                 self.params.set(f"SR{link.index}_{group}", rate)
 
     @staticmethod
