@@ -111,6 +111,7 @@ class AutopilotFace:
         for i in range(2):  # SR0_* and SR1_* always; SRn_* for the n-th endpoint if more
             self.streams.add_sr_params(i)
         add_fault_params(self.params, plant)
+        self._fault_names = tuple(plant.faults())
         for name, spec in LINK_PARAMS.items():
             self.params.add(name, spec.default, spec.minimum, spec.maximum, spec.doc,
                             on_set=lambda v, n=name: self._set_link_param(n, v))
@@ -322,7 +323,7 @@ class AutopilotFace:
         true sideslip, angle of attack and true airspeed (T_BETA, T_ALPHA rad; T_TAS m/s),
         once a second of sim time and at once when a fault changes."""
         truth = self.plant.truth()
-        faults = {name: truth[name] for name in self.plant.faults() if name in truth}
+        faults = {name: truth[name] for name in self._fault_names if name in truth}
         if int(t_s) == self._truth_second and faults == self._truth_faults:
             return
         self._truth_second, self._truth_faults = int(t_s), faults

@@ -35,12 +35,13 @@ re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
 from __future__ import annotations
 
 import csv
+import io
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from plant_bridge.aircraft import AircraftPlant, AircraftState
+from plant_bridge.aircraft import AircraftPlant, AircraftState, Controls
 from plant_bridge.autopilot_face import AutopilotFace
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
@@ -82,19 +83,21 @@ class TruthLog:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         try:
-            self._fh: IO[str] | None = self.path.open("w", newline="")
+            self._fh: IO[str] | None = self.path.open("w", newline="",
+                                                      buffering=BUFFER_BYTES)
         except OSError as e:
             raise ValueError(f"truth log {str(self.path)!r}: {e.strerror}") from None
-        self._writer: csv.DictWriter | None = None
+        self._writer = csv.writer(self._fh) if self._fh is not None else None
+        self.columns: list[str] | None = None
 
-    def write(self, row: dict[str, float | int | str]) -> None:
+    def write(self, columns: list[str], values: list[float | int | str]) -> None:
+        """One row; ``columns`` (the header, written before the first row) name ``values``."""
         if self._fh is None:
             return
-        if self._writer is None:
-            self._writer = csv.DictWriter(self._fh, fieldnames=list(row), extrasaction="ignore",
-                                          restval="")
-            self._writer.writeheader()
-        self._writer.writerow(row)
+        if self.columns is None:
+            self.columns = columns
+            self._writer.writerow(columns)
+        self._writer.writerow(values)
 
     def flush(self) -> None:
         if self._fh is not None:
@@ -107,6 +110,8 @@ class TruthLog:
             self._fh = None
 
 
+BUFFER_BYTES = io.DEFAULT_BUFFER_SIZE * 64
+"""The truth log's write buffer (flushed every second of sim time)."""
 HOLD_RESEND_S = 0.2
 """Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
 HOLD_IDLE_RESEND_S = 1.0
@@ -114,6 +119,8 @@ HOLD_IDLE_RESEND_S = 1.0
 FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 """The message a companion runs its frame on: re-sent last during the hold."""
 _NOT_DUE_US = 1 << 62
+_ROW_TAIL = ("mode", "armed", "rc_roll_pwm", "rc_pitch_pwm", "rc_throttle_pwm", "rc_yaw_pwm",
+             "cmd_aileron", "cmd_elevator", "cmd_rudder", "cmd_throttle", "crashed")
 
 
 class _FaultTarget:
@@ -162,6 +169,7 @@ class Bridge:
         self.frame = 0
         self.summary = RunSummary()
         self._fault_target = _FaultTarget(plant, face)
+        self._columns: list[str] | None = None
 
     def request_stop(self) -> None:
         """End the run at the next frame boundary (safe from a signal handler)."""
@@ -210,7 +218,7 @@ class Bridge:
                 if touchdown is not None:
                     self._announce(touchdown)
                 if self.truth_log is not None:
-                    self.truth_log.write(self._row(t + 1.0 / self.rate_hz, controls))
+                    self.truth_log.write(*self._row(t + 1.0 / self.rate_hz, controls))
                     if self.frame % flush_every == 0:
                         self.truth_log.flush()
                 face.publish(state, self.frame_time(self.frame))
@@ -277,18 +285,15 @@ class Bridge:
                 link.next_due_us[FRAME_MESSAGE] = 0
         face.publish(state, self.frame_time(0))
 
-    def _row(self, t_s: float, controls: object) -> dict[str, float | int | str]:
+    def _row(self, t_s: float, controls: Controls) -> tuple[list[str], list[float | int | str]]:
+        """The truth log's columns (built once) and this frame's values."""
         face = self.face
-        row: dict[str, float | int | str] = {"frame": self.frame, "t_s": round(t_s, 6)}
-        for k, v in self.plant.truth().items():
-            row["sim_t_s" if k == "t_s" else k] = v
-        row["mode"] = face.mode
-        row["armed"] = int(face.armed)
-        for fn in ("ROLL", "PITCH", "THROTTLE", "YAW"):
-            row[f"rc_{fn.lower()}_pwm"] = face.overridden(fn) or 0
-        row["cmd_aileron"] = controls.aileron
-        row["cmd_elevator"] = controls.elevator
-        row["cmd_rudder"] = controls.rudder
-        row["cmd_throttle"] = controls.throttle
-        row["crashed"] = int(self.summary.crash is not None)
-        return row
+        truth = self.plant.truth()
+        if self._columns is None or len(self._columns) != len(truth) + len(_ROW_TAIL) + 2:
+            self._columns = ["frame", "t_s", *("sim_t_s" if k == "t_s" else k for k in truth),
+                             *_ROW_TAIL]
+        return self._columns, [
+            self.frame, round(t_s, 6), *truth.values(), face.mode, int(face.armed),
+            *(face.overridden(fn) or 0 for fn in ("ROLL", "PITCH", "THROTTLE", "YAW")),
+            controls.aileron, controls.elevator, controls.rudder, controls.throttle,
+            int(self.summary.crash is not None)]

@@ -20,7 +20,6 @@ CRASH_SINK_MPS = 10 * 0.3048
 class Touchdown:
     """One touchdown: the speed over the ground's frame (NED, m/s) and the sink rate."""
 
-    t_s: float
     speed_mps: float
     sink_mps: float
 
@@ -46,4 +45,4 @@ class GroundContact:
         if not touched:
             return None
         speed = math.sqrt(s.v_north_mps ** 2 + s.v_east_mps ** 2 + s.v_down_mps ** 2)
-        return Touchdown(s.t_s, speed, s.v_down_mps)
+        return Touchdown(speed, s.v_down_mps)

@@ -202,13 +202,14 @@ class JsbsimAircraft:
             ("fcs/left-aileron-pos-norm", "fcs/aileron-pos-norm"),
             ("fcs/elevator-pos-norm",), ("fcs/rudder-pos-norm",), ("fcs/throttle-pos-norm",))]
 
-        trim_vector = np.array([self.trim.aileron, self.trim.elevator, self.trim.rudder,
-                                self.trim.throttle])
-        self._command = trim_vector.copy()
-        self._actuator = trim_vector.copy()
-        self._history: deque[np.ndarray] = deque(
-            [trim_vector.copy()] * (math.ceil(_MAX_DELAY_S / self.dt_s) + 1),
+        trim_vector = (self.trim.aileron, self.trim.elevator, self.trim.rudder,
+                       self.trim.throttle)
+        self._command: tuple[float, float, float, float] = trim_vector
+        self._actuator = list(trim_vector)
+        self._history: deque[tuple[float, float, float, float]] = deque(
+            [trim_vector] * (math.ceil(_MAX_DELAY_S / self.dt_s) + 1),
             maxlen=math.ceil(_MAX_DELAY_S / self.dt_s) + 1)
+        self._truth_cache: tuple[int, dict[str, float]] | None = None
         self._delay_steps = 0
         self._steps = 0
         self._rng = np.random.default_rng(self.seed)
@@ -240,20 +241,24 @@ class JsbsimAircraft:
                 return self._pm.get_node(path)
         return None
 
-    def _rest_on_ground(self) -> Controls:
-        """JSBSim's ground trim (at rest on the gear), engine running, all commands zero."""
+    def _run_trim(self, mode: int, what: str) -> None:
+        """Apply the initial condition, start the engines and run JSBSim's trim ``mode``."""
         fdm = self._fdm
-        fdm["ic/h-agl-ft"] = 0.0
-        fdm["ic/vc-kts"] = 0.0
         if not fdm.run_ic():
             raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
         fdm["propulsion/set-running"] = -1
         with captured_jsbsim_log() as log:
             try:
-                fdm["simulation/do_simple_trim"] = 2
+                fdm["simulation/do_simple_trim"] = mode
             except jsbsim.BaseError as error:
-                raise TrimError(f"no rest on the gear for {self._condition}: {error} "
+                raise TrimError(f"no {what} for {self._condition}: {error} "
                                 f"({log.text()})") from None
+
+    def _rest_on_ground(self) -> Controls:
+        """JSBSim's ground trim (at rest on the gear), engine running, all commands zero."""
+        self._fdm["ic/h-agl-ft"] = 0.0
+        self._fdm["ic/vc-kts"] = 0.0
+        self._run_trim(2, "rest on the gear")
         return Controls()
 
     def _trim(self, airspeed_mps: float, altitude_m: float) -> Controls:
@@ -265,15 +270,7 @@ class JsbsimAircraft:
         for gear in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
             if self._pm.hasNode(gear):
                 fdm[gear] = 0.0
-        if not fdm.run_ic():
-            raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
-        fdm["propulsion/set-running"] = -1
-        with captured_jsbsim_log() as log:
-            try:
-                fdm["simulation/do_simple_trim"] = 1
-            except jsbsim.BaseError as error:
-                raise TrimError(f"no straight and level trim for {self._condition}: {error} "
-                                f"({log.text()})") from None
+        self._run_trim(1, "straight and level trim")
         residual = {name: fdm[f"accelerations/{name}"] for name in (
             "udot-ft_sec2", "vdot-ft_sec2", "wdot-ft_sec2",
             "pdot-rad_sec2", "qdot-rad_sec2", "rdot-rad_sec2")}
@@ -306,9 +303,8 @@ class JsbsimAircraft:
         values = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"non-finite control command {controls}")
-        self._command = np.array([
-            min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
-            min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0)])
+        self._command = (min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
+                         min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0))
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` integration steps (delay, rate limit, mapping, JSBSim run each step)."""
@@ -323,26 +319,29 @@ class JsbsimAircraft:
                           ("aileron", "elevator", "rudder"))
         rate = self._faults["SIM_ACT_RATE"]
         max_move = rate * self.dt_s
+        act, history, lag = self._actuator, self._history, -1 - self._delay_steps
+        run = self._fdm.run
         for _ in range(n):
-            self._history.append(self._command)
-            target = self._history[-1 - self._delay_steps]
+            history.append(self._command)
+            target = history[lag]
             if rate > 0:
-                move = np.clip(target[:3] - self._actuator[:3], -max_move, max_move)
-                self._actuator[:3] += move
+                for i in range(3):
+                    d = target[i] - act[i]
+                    act[i] += max(-max_move, min(max_move, d))
             else:
-                self._actuator[:3] = target[:3]
-            self._actuator[3] = target[3]
-            brake = 1.0 if self._actuator[3] <= 0.0 else 0.0
+                act[0], act[1], act[2] = target[0], target[1], target[2]
+            act[3] = target[3]
+            brake = 1.0 if act[3] <= 0.0 else 0.0
             if brake != self._brake:
                 for node in self._brake_nodes:
                     node.set_double_value(brake)
                 self._brake = brake
-            ail.set_double_value(self._actuator[0] - roll_t)
-            elev.set_double_value(-self._actuator[1] - pitch_t)
-            rud.set_double_value(-self._actuator[2] - yaw_t)
+            ail.set_double_value(act[0] - roll_t)
+            elev.set_double_value(-act[1] - pitch_t)
+            rud.set_double_value(-act[2] - yaw_t)
             for node in self._throttle_nodes:
-                node.set_double_value(self._actuator[3])
-            if not self._fdm.run():
+                node.set_double_value(act[3])
+            if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
         if n and not all(math.isfinite(self._value(p)) for p in _HEALTH_PROPERTIES):
@@ -407,6 +406,7 @@ class JsbsimAircraft:
     def set_fault(self, name: str, value: float) -> None:
         """Set one fault now (``ValueError`` for an unknown name or a bad value)."""
         value = check_fault(name, value)
+        self._truth_cache = None
         if name in SURFACE_LOSS_FAULTS:
             surface = SURFACE_LOSS_FAULTS[name]
             if value and surface not in self.model.surfaces_with_loss():
@@ -451,7 +451,11 @@ class JsbsimAircraft:
         self._write(f"inertia/pointmass-weight-lbs[{removed}]", -ballast_kg / LB)
 
     def truth(self) -> dict[str, float]:
-        """True state, wind, mass properties, surface positions and every fault in force."""
+        """True state, wind, mass properties, surface positions and every fault in force: one
+        dict per integration step and fault setting (the same object until either changes; read
+        it, do not change it)."""
+        if self._truth_cache is not None and self._truth_cache[0] == self._steps:
+            return self._truth_cache[1]
         v = self._value
         surfaces = self._surfaces()
         truth = {
@@ -483,6 +487,7 @@ class JsbsimAircraft:
             "actuator_throttle": float(self._actuator[3]),
         }
         truth.update(self._faults)
+        self._truth_cache = (self._steps, truth)
         return truth
 
     # --- analysis -----------------------------------------------------------------------------

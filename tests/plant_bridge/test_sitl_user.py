@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -266,29 +267,49 @@ def _mavproxy() -> str:
 
 
 def test_mavproxy_wp_list_answers_and_no_false_fence_breach(tmp_path):
+    """MAVProxy 1.8.75 as a user starts it: ``wp list`` is answered, and its fence module, which
+    reads SYS_STATUS, does not announce a breach (it did on the first SYS_STATUS before)."""
     port = free_udp_port()
     mp = subprocess.Popen([sys.executable, _mavproxy(), "--master", f"udpin:127.0.0.1:{port}",
                            "--state-basedir", str(tmp_path), "--no-state"], cwd=tmp_path,
                           stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(mp.stdout.readline, "")),
+                              daemon=True)
+    reader.start()
+
+    def wait_for(text: str, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if any(text in line for line in lines):
+                return True
+            time.sleep(0.1)
+        return False
+
     bridge = None
     try:
         time.sleep(2.0)  # MAVProxy binds its port while it loads its modules
         bridge = subprocess.Popen(
             [sys.executable, "-m", "plant_bridge.cli", "--out", f"udpout:127.0.0.1:{port}",
-             "--clock", "speedup=4", "--duration-s", "40"],
+             "--clock", "speedup=4", "--duration-s", "120"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(4.0)  # heartbeats and SYS_STATUS reach MAVProxy
-        mp.stdin.write("wp list\nfence list\n")
+        assert wait_for("Detected vehicle", 30), "".join(lines)
+        time.sleep(2.0)  # 8 s of sim: SYS_STATUS at 1 Hz reaches the fence module
+        mp.stdin.write("wp list\n")
         mp.stdin.flush()
-        time.sleep(3.0)
+        assert wait_for("Requesting 0 waypoints", 30), "".join(lines)
     finally:
         if bridge is not None:
             bridge.terminate()
             bridge.wait(timeout=20)
-        out, _ = mp.communicate(input="exit\n", timeout=20) if mp.poll() is None else ("", "")
         if mp.poll() is None:
-            mp.kill()
-            mp.wait()
-    assert "Requesting 0 waypoints" in out, out
-    assert "fence breach" not in out, out
+            mp.stdin.write("exit\n")
+            mp.stdin.close()
+            try:
+                mp.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                mp.kill()
+                mp.wait()
+        reader.join(timeout=5)
+    assert not any("fence breach" in line for line in lines), "".join(lines)
