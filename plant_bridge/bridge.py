@@ -87,7 +87,7 @@ class TruthLog:
                                                       buffering=BUFFER_BYTES)
         except OSError as e:
             raise ValueError(f"truth log {str(self.path)!r}: {e.strerror}") from None
-        self._writer = csv.writer(self._fh) if self._fh is not None else None
+        self._writer = csv.writer(self._fh)
         self.columns: list[str] | None = None
 
     def write(self, columns: list[str], values: list[float | int | str]) -> None:

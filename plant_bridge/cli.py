@@ -47,11 +47,17 @@ ground) when no --home is given."""
 class _Parser(argparse.ArgumentParser):
     def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201
         # SITL users write --home -35.36,149.16,584,353: a value that starts with "-"
-        args = list(sys.argv[1:] if args is None else args)
-        for i in range(len(args) - 1):
-            if args[i] == "--home" and args[i + 1].startswith("-"):
-                args[i:i + 2] = [f"--home={args[i + 1]}", ""]
-        return super().parse_known_args([a for a in args if a != ""], namespace)
+        given = list(sys.argv[1:] if args is None else args)
+        joined: list[str] = []
+        i = 0
+        while i < len(given):
+            if given[i] == "--home" and i + 1 < len(given) and given[i + 1].startswith("-"):
+                joined.append(f"--home={given[i + 1]}")
+                i += 2
+            else:
+                joined.append(given[i])
+                i += 1
+        return super().parse_known_args(joined, namespace)
 
     def error(self, message: str) -> None:  # one line, no usage dump
         sys.stderr.write(f"{PROG}: error: {message}\n")
