@@ -53,34 +53,13 @@ import jsbsim
 import numpy as np
 
 from plant_bridge.aircraft import AircraftState, Controls, FaultSpec
-from plant_bridge.faults import (
-    EFFECTIVENESS_PROPERTY,
-    FAULTS,
-    FORCE_FAULTS,
-    FORCE_MAGNITUDE_PROPERTY,
-    MOMENT_FAULTS,
-    MOMENT_MAGNITUDE_PROPERTY,
-    SURFACE_LOSS_FAULTS,
-    InstrumentedModel,
-    check_fault,
-    write_instrumented_copy,
-)
+from plant_bridge.faults import FAULTS, InstrumentedModel, write_instrumented_copy
+from plant_bridge.jsbsim_faults import FT, INCH, SLUG, JsbsimFaults
 from plant_bridge.jsbsim_loading import captured_jsbsim_log, resolve_aircraft
+from plant_bridge.jsbsim_trim import TrimError, linearize, rest_on_ground, trim_level
 
-FT = 0.3048
-KT = 1852.0 / 3600.0
-LBF = 4.4482216152605
-LBF_FT = LBF * FT
-LB = 0.45359237
-SLUG = LB * 9.80665 / FT
-INCH = 0.0254
+__all__ = ["JsbsimAircraft", "TrimError"]
 
-_TURB_MILSPEC = 3
-"""``atmosphere/turb-type`` of JSBSim's MIL-F-8785C Dryden model (ttMilspec; checked: with type 3
-and severity 0 the air is still, type 2 (Culp) is not)."""
-_TURB_WIND20_KT = {0: 0.0, 1: 15.0, 2: 15.0, 3: 15.0, 4: 30.0, 5: 30.0, 6: 45.0, 7: 45.0}
-"""Wind at 20 ft AGL per severity index: JSBSim's reference pairs are 3 light / 15 kt,
-4 moderate / 30 kt, 6 severe / 45 kt (FGWinds.h, after MIL-F-8785C figures 7 and 9)."""
 _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
 _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad",
@@ -88,15 +67,8 @@ _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad
                       "velocities/r-rad_sec")
 """Checked after every ``step`` call, so that a diverged simulation raises, not NaN silently."""
 
-_TRIM_ACCEL_TOL_FPS2 = 0.1
-_TRIM_ANGACC_TOL_RPS2 = 0.01
-_TRIM_SPEED_TOL = 0.02
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
-
-
-class TrimError(ValueError):
-    """The aircraft does not trim in straight and level flight at the requested condition."""
 
 
 class JsbsimAircraft:
@@ -173,9 +145,10 @@ class JsbsimAircraft:
         fdm["ic/psi-true-deg"] = heading_deg
         if on_ground:
             self._condition = f"{aircraft} on the ground at {ground_elevation_m:g} m"
-            self.trim = self._rest_on_ground()
+            self.trim = rest_on_ground(fdm, self._condition)
         else:
-            self.trim = self._trim(airspeed_mps, altitude_m)
+            self.trim, self._trim_offsets = trim_level(fdm, self._pm, self._condition,
+                                                       airspeed_mps, altitude_m)
         self._brake_nodes = [self._pm.get_node(f"fcs/{side}-brake-cmd-norm")
                              for side in ("left", "right")
                              if self._pm.hasNode(f"fcs/{side}-brake-cmd-norm")]
@@ -184,15 +157,9 @@ class JsbsimAircraft:
             ["gear/wow"] + [f"contact/unit[{i}]/WOW" for i in range(_MAX_CONTACTS)])
             if self._pm.hasNode(path)]
 
-        self._faults: dict[str, float] = {n: s.default for n, s in FAULTS.items()}
-        self._mass_ref_kg = fdm["inertia/mass-slugs"] * SLUG
-        self._cg_ref_in = tuple(fdm[f"inertia/cg-{a}-in"] for a in "xyz")
-        for index in self.model.point_mass_index.values():
-            for axis, value in zip("XYZ", self._cg_ref_in, strict=True):
-                fdm[f"inertia/pointmass-location-{axis}-inches[{index}]"] = value
-        for axis in FORCE_FAULTS.values():
-            for coord, value in zip("xyz", self._cg_ref_in, strict=True):
-                fdm[f"external_reactions/fault-force-{axis}/location-{coord}-in"] = value
+        self._fault_set = JsbsimFaults(fdm, self.model, aircraft, self._write)
+        self._faults = self._fault_set.values
+        self._cg_ref_in = self._fault_set.cg_ref_in
 
         self._nodes = {p: self._node(p) for p in (
             "fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm")}
@@ -240,61 +207,6 @@ class JsbsimAircraft:
             if self._pm.hasNode(path):
                 return self._pm.get_node(path)
         return None
-
-    def _run_trim(self, mode: int, what: str) -> None:
-        """Apply the initial condition, start the engines and run JSBSim's trim ``mode``."""
-        fdm = self._fdm
-        if not fdm.run_ic():
-            raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
-        fdm["propulsion/set-running"] = -1
-        with captured_jsbsim_log() as log:
-            try:
-                fdm["simulation/do_simple_trim"] = mode
-            except jsbsim.BaseError as error:
-                raise TrimError(f"no {what} for {self._condition}: {error} "
-                                f"({log.text()})") from None
-
-    def _rest_on_ground(self) -> Controls:
-        """JSBSim's ground trim (at rest on the gear), engine running, all commands zero."""
-        self._fdm["ic/h-agl-ft"] = 0.0
-        self._fdm["ic/vc-kts"] = 0.0
-        self._run_trim(2, "rest on the gear")
-        return Controls()
-
-    def _trim(self, airspeed_mps: float, altitude_m: float) -> Controls:
-        fdm = self._fdm
-        # Position first (set by the caller): setting the latitude re-derives vc from vt, so the
-        # airspeed goes last.
-        fdm["ic/h-sl-ft"] = altitude_m / FT
-        fdm["ic/vc-kts"] = airspeed_mps / KT
-        for gear in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
-            if self._pm.hasNode(gear):
-                fdm[gear] = 0.0
-        self._run_trim(1, "straight and level trim")
-        residual = {name: fdm[f"accelerations/{name}"] for name in (
-            "udot-ft_sec2", "vdot-ft_sec2", "wdot-ft_sec2",
-            "pdot-rad_sec2", "qdot-rad_sec2", "rdot-rad_sec2")}
-        linear = max(abs(v) for k, v in residual.items() if "ft" in k)
-        angular = max(abs(v) for k, v in residual.items() if "rad" in k)
-        speed_error = abs(fdm["velocities/vc-fps"] * FT - airspeed_mps) / airspeed_mps
-        if (linear > _TRIM_ACCEL_TOL_FPS2 or angular > _TRIM_ANGACC_TOL_RPS2
-                or speed_error > _TRIM_SPEED_TOL):
-            raise TrimError(f"no straight and level trim for {self._condition}: residual "
-                            f"accelerations {residual}, airspeed error {speed_error:.1%}")
-        roll_t, pitch_t, yaw_t = (fdm[f"fcs/{a}-trim-cmd-norm"] if self._pm.hasNode(
-            f"fcs/{a}-trim-cmd-norm") else 0.0 for a in ("roll", "pitch", "yaw"))
-        self._trim_offsets = (roll_t, pitch_t, yaw_t)
-        trim = Controls(
-            aileron=fdm["fcs/aileron-cmd-norm"] + roll_t,
-            elevator=-(fdm["fcs/elevator-cmd-norm"] + pitch_t),
-            rudder=-(fdm["fcs/rudder-cmd-norm"] + yaw_t),
-            throttle=fdm["fcs/throttle-cmd-norm[0]"] if self._n_engines else 0.0,
-        )
-        surfaces = (trim.aileron, trim.elevator, trim.rudder)
-        if max(abs(s) for s in surfaces) >= 1.0 or not 0.0 <= trim.throttle < 1.0:
-            raise TrimError(f"no straight and level trim for {self._condition}: controls "
-                            f"saturate ({trim})")
-        return trim
 
     # --- AircraftPlant ------------------------------------------------------------------------
 
@@ -405,50 +317,10 @@ class JsbsimAircraft:
 
     def set_fault(self, name: str, value: float) -> None:
         """Set one fault now (``ValueError`` for an unknown name or a bad value)."""
-        value = check_fault(name, value)
+        value = self._fault_set.set(name, value)
         self._truth_cache = None
-        if name in SURFACE_LOSS_FAULTS:
-            surface = SURFACE_LOSS_FAULTS[name]
-            if value and surface not in self.model.surfaces_with_loss():
-                raise ValueError(f"{name}: aircraft {self.aircraft!r} has no aerodynamic "
-                                 f"function of the {surface} deflection to scale")
-            self._write(EFFECTIVENESS_PROPERTY.format(surface=surface), 1.0 - value)
-        elif name in MOMENT_FAULTS:
-            self._write(MOMENT_MAGNITUDE_PROPERTY.format(axis=MOMENT_FAULTS[name]), value / LBF_FT)
-        elif name in FORCE_FAULTS:
-            self._write(FORCE_MAGNITUDE_PROPERTY.format(axis=FORCE_FAULTS[name]), value / LBF)
-        self._faults[name] = value
-        if name in ("SIM_MASS_ADD", "SIM_CG_X"):
-            self._apply_mass()
-        elif name == "SIM_ACT_DELAY":
+        if name == "SIM_ACT_DELAY":
             self._delay_steps = round(value / self.dt_s)
-        elif name in ("SIM_WIND_SPD", "SIM_WIND_DIR"):
-            speed = self._faults["SIM_WIND_SPD"]
-            from_rad = math.radians(self._faults["SIM_WIND_DIR"])
-            self._write("atmosphere/wind-north-fps", -speed * math.cos(from_rad) / FT)
-            self._write("atmosphere/wind-east-fps", -speed * math.sin(from_rad) / FT)
-            self._write("atmosphere/wind-down-fps", 0.0)
-        elif name == "SIM_TURB":
-            severity = round(value)
-            self._write("atmosphere/turb-type", _TURB_MILSPEC if severity else 0)
-            self._write("atmosphere/turbulence/milspec/severity", severity)
-            self._write("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
-                        _TURB_WIND20_KT[severity] * KT / FT)
-
-    def _apply_mass(self) -> None:
-        """Write the SIM_MASS_ADD point mass and the SIM_CG_X ballast pair (faults.py)."""
-        index = self.model.point_mass_index
-        added_kg, shift_m = self._faults["SIM_MASS_ADD"], self._faults["SIM_CG_X"]
-        self._write(f"inertia/pointmass-weight-lbs[{index['fault-mass-add']}]", added_kg / LB)
-        # The pair +M at CG + dx, -M at CG: the CG moves by dx, the inertia about it is kept.
-        ballast_kg = (self._mass_ref_kg + added_kg) if shift_m else 0.0
-        moved = index["fault-cg-ballast-moved"]
-        removed = index["fault-cg-ballast-removed"]
-        # Structural frame: x positive aft, so a forward shift moves the ballast to smaller x.
-        self._write(f"inertia/pointmass-location-X-inches[{moved}]",
-                    self._cg_ref_in[0] - shift_m / INCH)
-        self._write(f"inertia/pointmass-weight-lbs[{moved}]", ballast_kg / LB)
-        self._write(f"inertia/pointmass-weight-lbs[{removed}]", -ballast_kg / LB)
 
     def truth(self) -> dict[str, float]:
         """True state, wind, mass properties, surface positions and every fault in force: one
@@ -493,29 +365,5 @@ class JsbsimAircraft:
     # --- analysis -----------------------------------------------------------------------------
 
     def linearize(self) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
-        """JSBSim's FGLinearization at the current state (the trim point right after build).
-
-        Returns ``(A, B, state_names, input_names)`` with SI units (ft -> m) and inputs in the
-        aircraft.py signs (``throttle, aileron, elevator, rudder``: JSBSim's elevator and rudder
-        columns negated). Fault hooks are part of the model, so a fault in force is linearized
-        too; plant-side delay and rate limit are not. FGLinearization leaves dt at 0: reset here.
-        """
-        linearization = jsbsim.FGLinearization(self._fdm)
-        self._fdm.set_dt(self.dt_s)
-        A = np.array(linearization.system_matrix, dtype=float)
-        B = np.array(linearization.input_matrix, dtype=float)
-        scale = np.array([FT if unit in ("ft", "ft/s") else 1.0
-                          for unit in linearization.x_units])
-        A = scale[:, None] * A / scale[None, :]
-        B = scale[:, None] * B
-        unit_tags = {"ft/s": "mps", "ft": "m", "rad": "rad", "rad/s": "rps", "rev/min": "rpm"}
-        names = [f"{n.lower()}_{unit_tags.get(u, u.replace('/', 'p'))}"
-                 for n, u in zip(linearization.x_names, linearization.x_units, strict=True)]
-        input_signs = {"ThtlCmd": ("throttle", 1.0), "DaCmd": ("aileron", 1.0),
-                       "DeCmd": ("elevator", -1.0), "DrCmd": ("rudder", -1.0)}
-        inputs = []
-        for column, name in enumerate(linearization.u_names):
-            label, sign = input_signs.get(name, (name.lower(), 1.0))
-            B[:, column] *= sign
-            inputs.append(label)
-        return A, B, names, inputs
+        """JSBSim's FGLinearization at the current state (``plant_bridge.jsbsim_trim``)."""
+        return linearize(self._fdm, self.dt_s)
