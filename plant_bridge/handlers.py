@@ -18,14 +18,35 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+from plant_bridge.link_counters import Counters
+from plant_bridge.link_impairment import Impairment
 from plant_bridge.mavlink_wire import Link, mavlink
-from plant_bridge.rc import UINT16_MAX
-from plant_bridge.streams import SENDABLE
+from plant_bridge.modes import ModesAndArming
+from plant_bridge.params import ParamTable
+from plant_bridge.rc import UINT16_MAX, RcOverrides
+from plant_bridge.streams import SENDABLE, StreamScheduler
 
-if TYPE_CHECKING:
-    from plant_bridge.autopilot_face import AutopilotFace
+
+class Vehicle(Protocol):
+    """What the handlers read and change of the vehicle (the autopilot face)."""
+
+    params: ParamTable
+    counters: Counters
+    modes: ModesAndArming
+    streams: StreamScheduler
+    overrides: RcOverrides
+    impairment: Impairment
+    links: list[Link]
+    sysid: int
+    t_s: float
+    last_rc_s: float
+    answers: int
+    answers_since_publish: int
+
+    def encode(self, link: Link, msgid: int) -> object: ...
+    def statustext(self, severity: int, text: str) -> None: ...
 
 
 def _param_name(m: object) -> str:
@@ -36,7 +57,7 @@ def _param_name(m: object) -> str:
 class MessageHandlers:
     """Dispatches each decoded message to its handler on the face ``v``."""
 
-    def __init__(self, v: AutopilotFace) -> None:
+    def __init__(self, v: Vehicle) -> None:
         self.v = v
         self._by_type = {
             "RC_CHANNELS_OVERRIDE": self.handle_rc_override,
