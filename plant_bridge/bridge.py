@@ -8,7 +8,9 @@ One control frame (``1/rate_hz`` of sim time):
 4. the plant integrates ``n`` steps of ``plant.dt_s`` (``n`` alternates so that the frame
    boundaries stay on the integration grid on average, e.g. 2, 3, 2, 3, 2 at 50 Hz / 120 Hz:
    step ``k`` ends at integration step ``round(k * sim_rate / rate)``);
-5. the truth log gets one row; the face publishes what is due at the new frame time.
+5. a touchdown is announced by STATUSTEXT (``plant_bridge.ground_contact``); a crash is marked
+   in the truth log (``crashed`` = 1 in its row) and ends the run after this frame;
+6. the truth log gets one row; the face publishes what is due at the new frame time.
 
 Telemetry time stamps are the frame time ``k / rate_hz`` (not wall time) in every clock mode, so
 that the same inputs give the same flight and the same log in real time, speed-up and lockstep.
@@ -33,15 +35,19 @@ re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
 from __future__ import annotations
 
 import csv
+import io
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
-from plant_bridge.aircraft import AircraftPlant, AircraftState
-from plant_bridge.autopilot_face import AutopilotFace, mavlink
+from plant_bridge.aircraft import AircraftPlant, AircraftState, Controls
+from plant_bridge.autopilot_face import AutopilotFace
 from plant_bridge.clock import FrameClock
 from plant_bridge.fault_schedule import FaultSchedule
+from plant_bridge.ground_contact import GroundContact, Touchdown
+from plant_bridge.link_impairment import LINK_PARAMS
+from plant_bridge.mavlink_wire import mavlink
 
 
 @dataclass
@@ -59,6 +65,9 @@ class RunSummary:
     companion_wait_s: float = 0.0
     """Wall time held at frame 0 waiting for the companion (``wait_for_companion_s``)."""
     companion_arrived: bool = False
+    touchdowns: list[str] = field(default_factory=list)
+    crash: Touchdown | None = None
+    """The touchdown that ended the run, if it crashed."""
 
     @property
     def real_time_factor(self) -> float:
@@ -68,24 +77,27 @@ class RunSummary:
 
 class TruthLog:
     """CSV, one row per frame: frame time, true state and faults (``plant.truth()``), mode,
-    armed flag, RC overrides in force and the controls applied."""
+    armed flag, RC overrides in force, the controls applied, and ``crashed`` (1 in the row of
+    the frame that crashed, the last)."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         try:
-            self._fh: IO[str] | None = self.path.open("w", newline="")
+            self._fh: IO[str] | None = self.path.open("w", newline="",
+                                                      buffering=BUFFER_BYTES)
         except OSError as e:
             raise ValueError(f"truth log {str(self.path)!r}: {e.strerror}") from None
-        self._writer: csv.DictWriter | None = None
+        self._writer = csv.writer(self._fh)
+        self.columns: list[str] | None = None
 
-    def write(self, row: dict[str, float | int | str]) -> None:
+    def write(self, columns: list[str], values: list[float | int | str]) -> None:
+        """One row; ``columns`` (the header, written before the first row) name ``values``."""
         if self._fh is None:
             return
-        if self._writer is None:
-            self._writer = csv.DictWriter(self._fh, fieldnames=list(row), extrasaction="ignore",
-                                          restval="")
-            self._writer.writeheader()
-        self._writer.writerow(row)
+        if self.columns is None:
+            self.columns = columns
+            self._writer.writerow(columns)
+        self._writer.writerow(values)
 
     def flush(self) -> None:
         if self._fh is not None:
@@ -98,6 +110,8 @@ class TruthLog:
             self._fh = None
 
 
+BUFFER_BYTES = io.DEFAULT_BUFFER_SIZE * 64
+"""The truth log's write buffer (flushed every second of sim time)."""
 HOLD_RESEND_S = 0.2
 """Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
 HOLD_IDLE_RESEND_S = 1.0
@@ -105,6 +119,21 @@ HOLD_IDLE_RESEND_S = 1.0
 FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
 """The message a companion runs its frame on: re-sent last during the hold."""
 _NOT_DUE_US = 1 << 62
+_ROW_TAIL = ("mode", "armed", "rc_roll_pwm", "rc_pitch_pwm", "rc_throttle_pwm", "rc_yaw_pwm",
+             "cmd_aileron", "cmd_elevator", "cmd_rudder", "cmd_throttle", "crashed")
+
+
+class _FaultTarget:
+    """Where a scheduled fault goes: the link impairments to the face, the rest to the plant."""
+
+    def __init__(self, plant: AircraftPlant, face: AutopilotFace) -> None:
+        self.plant, self.face = plant, face
+
+    def set_fault(self, name: str, value: float) -> None:
+        if name in LINK_PARAMS:
+            self.face.set_link_param(name, value)
+        else:
+            self.plant.set_fault(name, value)
 
 
 class Bridge:
@@ -139,6 +168,8 @@ class Bridge:
         self._stop = False
         self.frame = 0
         self.summary = RunSummary()
+        self._fault_target = _FaultTarget(plant, face)
+        self._columns: list[str] | None = None
 
     def request_stop(self) -> None:
         """End the run at the next frame boundary (safe from a signal handler)."""
@@ -155,6 +186,7 @@ class Bridge:
         face, plant, clock = self.face, self.plant, self.clock
         wall0 = time.monotonic()
         state: AircraftState = plant.state()
+        contact = GroundContact(state)
         face.publish(state, self.frame_time(self.frame))
         if self.wait_for_companion_s > 0.0:
             self._hold_for_companion(state)
@@ -166,12 +198,12 @@ class Bridge:
                     break
                 if max_frames is not None and self.summary.frames >= max_frames:
                     break
-                clock.wait_frame(face.poll, lambda: face.answers_since_publish > 0)
+                clock.wait_frame(face.poll, face.answered)
                 if self._stop:
                     break
                 t = self.frame_time(self.frame)
                 if self.schedule is not None:
-                    for ev in self.schedule.apply_due(plant, t):
+                    for ev in self.schedule.apply_due(self._fault_target, t):
                         self.summary.faults_applied.append(f"{ev.t_s:g}s {ev.name}={ev.value:g}")
                         face.statustext(6, f"SIM fault {ev.name}={ev.value:g}")
                 controls = face.controls(state, 1.0 / self.rate_hz)
@@ -182,11 +214,16 @@ class Bridge:
                 self.frame += 1
                 self.summary.frames += 1
                 state = plant.state()
+                touchdown = contact.update(state)
+                if touchdown is not None:
+                    self._announce(touchdown)
                 if self.truth_log is not None:
-                    self.truth_log.write(self._row(t + 1.0 / self.rate_hz, controls))
+                    self.truth_log.write(*self._row(t + 1.0 / self.rate_hz, controls))
                     if self.frame % flush_every == 0:
                         self.truth_log.flush()
                 face.publish(state, self.frame_time(self.frame))
+                if self.summary.crash is not None:
+                    break
         finally:
             if self.truth_log is not None:
                 self.truth_log.close()
@@ -198,12 +235,20 @@ class Bridge:
             s.lockstep_timeouts = getattr(clock, "timeouts", 0)
         return self.summary
 
+    def _announce(self, touchdown: Touchdown) -> None:
+        text = touchdown.text()
+        self.summary.touchdowns.append(f"{self.frame_time(self.frame):g}s {text}")
+        if touchdown.crashed:
+            self.summary.crash = touchdown
+        self.face.statustext(mavlink.MAV_SEVERITY_CRITICAL if touchdown.crashed
+                             else mavlink.MAV_SEVERITY_INFO, text)
+
     def _hold_for_companion(self, state: AircraftState) -> None:
         """Hold at frame 0 until an accepted override, the wait's end or a stop request."""
         face = self.face
         t0 = time.monotonic()
         end = t0 + self.wait_for_companion_s
-        accepted0 = face.counters.overrides_accepted
+        answers0 = face.answers
         heard0 = face.counters.messages + face.counters.ignored
 
         def streams() -> list[dict[int, int]]:
@@ -213,9 +258,9 @@ class Bridge:
         last_resend = t0
         while not self._stop:
             now = time.monotonic()
-            if face.counters.overrides_accepted > accepted0:
+            if face.answers > answers0:
                 self.summary.companion_arrived = True
-                break  # answers_since_publish > 0: frame 1 starts at once
+                break  # face.answered(): frame 1 starts at once
             if now >= end:
                 break
             since = now - last_resend
@@ -240,17 +285,15 @@ class Bridge:
                 link.next_due_us[FRAME_MESSAGE] = 0
         face.publish(state, self.frame_time(0))
 
-    def _row(self, t_s: float, controls: object) -> dict[str, float | int | str]:
+    def _row(self, t_s: float, controls: Controls) -> tuple[list[str], list[float | int | str]]:
+        """The truth log's columns (built once) and this frame's values."""
         face = self.face
-        row: dict[str, float | int | str] = {"frame": self.frame, "t_s": round(t_s, 6)}
-        for k, v in self.plant.truth().items():
-            row["sim_t_s" if k == "t_s" else k] = v
-        row["mode"] = face.mode
-        row["armed"] = int(face.armed)
-        for fn in ("ROLL", "PITCH", "THROTTLE", "YAW"):
-            row[f"rc_{fn.lower()}_pwm"] = face.overridden(fn) or 0
-        row["cmd_aileron"] = controls.aileron
-        row["cmd_elevator"] = controls.elevator
-        row["cmd_rudder"] = controls.rudder
-        row["cmd_throttle"] = controls.throttle
-        return row
+        truth = self.plant.truth()
+        if self._columns is None or len(self._columns) != len(truth) + len(_ROW_TAIL) + 2:
+            self._columns = ["frame", "t_s", *("sim_t_s" if k == "t_s" else k for k in truth),
+                             *_ROW_TAIL]
+        return self._columns, [
+            self.frame, round(t_s, 6), *truth.values(), face.mode, int(face.armed),
+            *(face.overridden(fn) or 0 for fn in ("ROLL", "PITCH", "THROTTLE", "YAW")),
+            controls.aileron, controls.elevator, controls.rudder, controls.throttle,
+            int(self.summary.crash is not None)]

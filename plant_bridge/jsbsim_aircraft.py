@@ -26,11 +26,18 @@ keeps the three ``*-trim-cmd-norm`` at their trimmed values and writes
 the trimmed JSBSim inputs exactly and any command goes on top of JSBSim's trim.
 
 Airspeed: ``airspeed_mps`` and ``AircraftState.airspeed_mps`` are *calibrated* airspeed
-(JSBSim ``vc``), which is what ArduPilot's VFR_HUD airspeed reports; :func:`calibrated_from_true`
-converts a true airspeed (e.g. the thesis's F-4 case, 186 m/s TAS at 24000 ft).
+(JSBSim ``vc``), which is what ArduPilot's VFR_HUD airspeed reports;
+``plant_bridge.airdata.calibrated_from_true`` converts a true airspeed (e.g. the thesis's F-4
+case, 186 m/s TAS at 24000 ft).
+
+Start: airborne, trimmed in straight and level flight at ``altitude_m`` (MSL) over ground at
+``ground_elevation_m``; or ``on_ground``: at rest on its gear at the ground (JSBSim's ground
+trim), engine running, every command zero.
 
 Per integration step the plant applies, in order: the actuator transport delay (a FIFO of past
-commands at the integration rate), the surface rate limit, the mapping above, ``FGFDMExec.run``.
+commands at the integration rate), the surface rate limit, the mapping above, the wheel brakes
+(full at zero throttle, as a pilot holding them at idle; released by any throttle),
+``FGFDMExec.run``.
 """
 
 from __future__ import annotations
@@ -39,41 +46,20 @@ import math
 import operator
 import tempfile
 from collections import deque
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import jsbsim
 import numpy as np
 
 from plant_bridge.aircraft import AircraftState, Controls, FaultSpec
-from plant_bridge.faults import (
-    EFFECTIVENESS_PROPERTY,
-    FAULTS,
-    FORCE_FAULTS,
-    FORCE_MAGNITUDE_PROPERTY,
-    MOMENT_FAULTS,
-    MOMENT_MAGNITUDE_PROPERTY,
-    SURFACE_LOSS_FAULTS,
-    InstrumentedModel,
-    check_fault,
-    write_instrumented_copy,
-)
+from plant_bridge.faults import FAULTS, InstrumentedModel, write_instrumented_copy
+from plant_bridge.jsbsim_faults import FT, INCH, SLUG, JsbsimFaults
+from plant_bridge.jsbsim_loading import captured_jsbsim_log, resolve_aircraft
+from plant_bridge.jsbsim_trim import TrimError, linearize, rest_on_ground, trim_level
 
-FT = 0.3048
-KT = 1852.0 / 3600.0
-LBF = 4.4482216152605
-LBF_FT = LBF * FT
-LB = 0.45359237
-SLUG = LB * 9.80665 / FT
-INCH = 0.0254
+__all__ = ["JsbsimAircraft", "TrimError"]
 
-_TURB_MILSPEC = 3
-"""``atmosphere/turb-type`` of JSBSim's MIL-F-8785C Dryden model (ttMilspec; checked: with type 3
-and severity 0 the air is still, type 2 (Culp) is not)."""
-_TURB_WIND20_KT = {0: 0.0, 1: 15.0, 2: 15.0, 3: 15.0, 4: 30.0, 5: 30.0, 6: 45.0, 7: 45.0}
-"""Wind at 20 ft AGL per severity index: JSBSim's reference pairs are 3 light / 15 kt,
-4 moderate / 30 kt, 6 severe / 45 kt (FGWinds.h, after MIL-F-8785C figures 7 and 9)."""
 _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
 _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad",
@@ -81,89 +67,8 @@ _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad
                       "velocities/r-rad_sec")
 """Checked after every ``step`` call, so that a diverged simulation raises, not NaN silently."""
 
-_TRIM_ACCEL_TOL_FPS2 = 0.1
-_TRIM_ANGACC_TOL_RPS2 = 0.01
-_TRIM_SPEED_TOL = 0.02
-
-
-class TrimError(ValueError):
-    """The aircraft does not trim in straight and level flight at the requested condition."""
-
-
-class _LogCapture(jsbsim.FGLogger):
-    """Collects JSBSim's log messages (e.g. "udot doesn't appear to be trimmable")."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.lines: list[str] = []
-
-    def set_level(self, level: jsbsim.LogLevel) -> None:
-        pass
-
-    def message(self, message: str) -> None:
-        self.lines.append(message.strip())
-
-    def file_location(self, filename: str, line: int) -> None:
-        pass
-
-    def format(self, format: jsbsim.LogFormat) -> None:  # noqa: A002 (FGLogger's name)
-        pass
-
-    def flush(self) -> None:
-        pass
-
-    def text(self) -> str:
-        return "; ".join(line for line in self.lines if line)
-
-
-@contextmanager
-def _captured_jsbsim_log() -> Iterator[_LogCapture]:
-    """Route JSBSim's console messages into a list for the duration (restoring the logger)."""
-    previous = jsbsim.get_logger()
-    capture = _LogCapture()
-    jsbsim.set_logger(capture)
-    try:
-        yield capture
-    finally:
-        jsbsim.set_logger(previous)
-
-
-def calibrated_from_true(true_mps: float, altitude_m: float) -> float:
-    """Calibrated airspeed for ``true_mps`` at ``altitude_m`` in the ISA (subsonic pitot)."""
-    temperature = 288.15 - 0.0065 * min(altitude_m, 11000.0)
-    pressure = 101325.0 * (temperature / 288.15) ** 5.25588
-    if altitude_m > 11000.0:
-        pressure *= math.exp(-9.80665 * (altitude_m - 11000.0) / (287.053 * 216.65))
-    gamma = 1.4
-    a = math.sqrt(gamma * 287.053 * temperature)
-    impact = pressure * ((1 + 0.2 * (true_mps / a) ** 2) ** 3.5 - 1)
-    a0 = math.sqrt(gamma * 287.053 * 288.15)
-    return a0 * math.sqrt(5 * ((impact / 101325.0 + 1) ** (2 / 7) - 1))
-
-
-def _resolve_aircraft(aircraft: str) -> tuple[str, Path, Path, Path]:
-    """(model name, source XML, engine folder, systems folder) of a model name or path."""
-    package = Path(jsbsim.get_default_root_dir())
-    aircraft = str(aircraft)
-    as_path = Path(aircraft).expanduser()
-    if as_path.is_dir():
-        xml = as_path / f"{as_path.name}.xml"
-    elif "/" in aircraft or "\\" in aircraft or as_path.suffix:
-        xml = as_path
-    else:
-        xml = package / "aircraft" / aircraft / f"{aircraft}.xml"
-    if not xml.is_file() or xml.suffix != ".xml":
-        known = sorted(p.name for p in (package / "aircraft").iterdir() if p.is_dir())
-        raise ValueError(
-            f"unknown JSBSim aircraft {aircraft!r}: not a model of the jsbsim package "
-            f"(e.g. c172p, c172x, F4N, J3Cub; {len(known)} in {package / 'aircraft'}) nor an "
-            f"aircraft folder holding <name>/<name>.xml or an aircraft XML file"
-        )
-    xml = xml.resolve()
-    own_root = xml.parent.parent.parent
-    engine = own_root / "engine" if (own_root / "engine").is_dir() else package / "engine"
-    systems = own_root / "systems" if (own_root / "systems").is_dir() else package / "systems"
-    return xml.stem, xml, engine, systems
+_MAX_CONTACTS = 32
+"""Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
 
 class JsbsimAircraft:
@@ -184,29 +89,35 @@ class JsbsimAircraft:
         heading_deg: float = 0.0,
         lat_deg: float = -35.363261,
         lon_deg: float = 149.165230,
+        ground_elevation_m: float = 0.0,
+        on_ground: bool = False,
         dt_s: float = 1 / 120,
         seed: int = 0,
     ) -> None:
         for label, value in (("airspeed_mps", airspeed_mps), ("altitude_m", altitude_m),
                              ("heading_deg", heading_deg), ("lat_deg", lat_deg),
-                             ("lon_deg", lon_deg), ("dt_s", dt_s)):
+                             ("lon_deg", lon_deg), ("ground_elevation_m", ground_elevation_m),
+                             ("dt_s", dt_s)):
             if not math.isfinite(value):
                 raise ValueError(f"{label}: expected a finite number, got {value}")
         if airspeed_mps <= 0 or dt_s <= 0 or dt_s > 0.1:
             raise ValueError(f"airspeed_mps must be > 0 and dt_s in (0, 0.1], got "
                              f"{airspeed_mps} and {dt_s}")
+        if not on_ground and altitude_m <= ground_elevation_m:
+            raise ValueError(f"an airborne start at {altitude_m:g} m MSL is not above the ground "
+                             f"at {ground_elevation_m:g} m")
         aircraft = str(aircraft)
         self.aircraft = aircraft
         self.dt_s = float(dt_s)
         self.seed = int(seed)
         self._condition = (f"{aircraft} at {airspeed_mps:g} m/s calibrated, {altitude_m:g} m, "
                            f"heading {heading_deg:g} deg")
-        name, source, engine, systems = _resolve_aircraft(aircraft)
+        name, source, engine, systems = resolve_aircraft(aircraft)
         self.model_name = name
 
         jsbsim.FGJSBBase().debug_lvl = 0  # silence the banner before FGFDMExec is built
         with (tempfile.TemporaryDirectory(prefix="jsbsim-plant-") as scratch,
-              _captured_jsbsim_log() as log):
+              captured_jsbsim_log() as log):
             self.model: InstrumentedModel = write_instrumented_copy(source, Path(scratch), name)
             fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
             fdm.set_debug_level(0)
@@ -228,17 +139,27 @@ class JsbsimAircraft:
         self._n_engines = fdm.get_propulsion().get_num_engines()
 
         self._trim_offsets = (0.0, 0.0, 0.0)
-        self.trim = self._trim(airspeed_mps, altitude_m, heading_deg, lat_deg, lon_deg)
+        fdm["ic/lat-geod-deg"] = lat_deg
+        fdm["ic/long-gc-deg"] = lon_deg
+        fdm["ic/terrain-elevation-ft"] = ground_elevation_m / FT
+        fdm["ic/psi-true-deg"] = heading_deg
+        if on_ground:
+            self._condition = f"{aircraft} on the ground at {ground_elevation_m:g} m"
+            self.trim = rest_on_ground(fdm, self._condition)
+        else:
+            self.trim, self._trim_offsets = trim_level(fdm, self._pm, self._condition,
+                                                       airspeed_mps, altitude_m)
+        self._brake_nodes = [self._pm.get_node(f"fcs/{side}-brake-cmd-norm")
+                             for side in ("left", "right")
+                             if self._pm.hasNode(f"fcs/{side}-brake-cmd-norm")]
+        self._brake = 0.0
+        self._wow_nodes = [self._pm.get_node(path) for path in (
+            ["gear/wow"] + [f"contact/unit[{i}]/WOW" for i in range(_MAX_CONTACTS)])
+            if self._pm.hasNode(path)]
 
-        self._faults: dict[str, float] = {n: s.default for n, s in FAULTS.items()}
-        self._mass_ref_kg = fdm["inertia/mass-slugs"] * SLUG
-        self._cg_ref_in = tuple(fdm[f"inertia/cg-{a}-in"] for a in "xyz")
-        for index in self.model.point_mass_index.values():
-            for axis, value in zip("XYZ", self._cg_ref_in, strict=True):
-                fdm[f"inertia/pointmass-location-{axis}-inches[{index}]"] = value
-        for axis in FORCE_FAULTS.values():
-            for coord, value in zip("xyz", self._cg_ref_in, strict=True):
-                fdm[f"external_reactions/fault-force-{axis}/location-{coord}-in"] = value
+        self._fault_set = JsbsimFaults(fdm, self.model, aircraft, self._write)
+        self._faults = self._fault_set.values
+        self._cg_ref_in = self._fault_set.cg_ref_in
 
         self._nodes = {p: self._node(p) for p in (
             "fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm")}
@@ -248,13 +169,14 @@ class JsbsimAircraft:
             ("fcs/left-aileron-pos-norm", "fcs/aileron-pos-norm"),
             ("fcs/elevator-pos-norm",), ("fcs/rudder-pos-norm",), ("fcs/throttle-pos-norm",))]
 
-        trim_vector = np.array([self.trim.aileron, self.trim.elevator, self.trim.rudder,
-                                self.trim.throttle])
-        self._command = trim_vector.copy()
-        self._actuator = trim_vector.copy()
-        self._history: deque[np.ndarray] = deque(
-            [trim_vector.copy()] * (math.ceil(_MAX_DELAY_S / self.dt_s) + 1),
+        trim_vector = (self.trim.aileron, self.trim.elevator, self.trim.rudder,
+                       self.trim.throttle)
+        self._command: tuple[float, float, float, float] = trim_vector
+        self._actuator = list(trim_vector)
+        self._history: deque[tuple[float, float, float, float]] = deque(
+            [trim_vector] * (math.ceil(_MAX_DELAY_S / self.dt_s) + 1),
             maxlen=math.ceil(_MAX_DELAY_S / self.dt_s) + 1)
+        self._truth_cache: tuple[int, dict[str, float]] | None = None
         self._delay_steps = 0
         self._steps = 0
         self._rng = np.random.default_rng(self.seed)
@@ -286,52 +208,6 @@ class JsbsimAircraft:
                 return self._pm.get_node(path)
         return None
 
-    def _trim(self, airspeed_mps: float, altitude_m: float, heading_deg: float,
-              lat_deg: float, lon_deg: float) -> Controls:
-        fdm = self._fdm
-        # Position first: setting the latitude re-derives vc from vt, so the airspeed goes last.
-        fdm["ic/lat-geod-deg"] = lat_deg
-        fdm["ic/long-gc-deg"] = lon_deg
-        fdm["ic/h-sl-ft"] = altitude_m / FT
-        fdm["ic/psi-true-deg"] = heading_deg
-        fdm["ic/vc-kts"] = airspeed_mps / KT
-        for gear in ("gear/gear-cmd-norm", "gear/gear-pos-norm"):
-            if self._pm.hasNode(gear):
-                fdm[gear] = 0.0
-        if not fdm.run_ic():
-            raise TrimError(f"JSBSim rejected the initial condition: {self._condition}")
-        fdm["propulsion/set-running"] = -1
-        with _captured_jsbsim_log() as log:
-            try:
-                fdm["simulation/do_simple_trim"] = 1
-            except jsbsim.BaseError as error:
-                raise TrimError(f"no straight and level trim for {self._condition}: {error} "
-                                f"({log.text()})") from None
-        residual = {name: fdm[f"accelerations/{name}"] for name in (
-            "udot-ft_sec2", "vdot-ft_sec2", "wdot-ft_sec2",
-            "pdot-rad_sec2", "qdot-rad_sec2", "rdot-rad_sec2")}
-        linear = max(abs(v) for k, v in residual.items() if "ft" in k)
-        angular = max(abs(v) for k, v in residual.items() if "rad" in k)
-        speed_error = abs(fdm["velocities/vc-fps"] * FT - airspeed_mps) / airspeed_mps
-        if (linear > _TRIM_ACCEL_TOL_FPS2 or angular > _TRIM_ANGACC_TOL_RPS2
-                or speed_error > _TRIM_SPEED_TOL):
-            raise TrimError(f"no straight and level trim for {self._condition}: residual "
-                            f"accelerations {residual}, airspeed error {speed_error:.1%}")
-        roll_t, pitch_t, yaw_t = (fdm[f"fcs/{a}-trim-cmd-norm"] if self._pm.hasNode(
-            f"fcs/{a}-trim-cmd-norm") else 0.0 for a in ("roll", "pitch", "yaw"))
-        self._trim_offsets = (roll_t, pitch_t, yaw_t)
-        trim = Controls(
-            aileron=fdm["fcs/aileron-cmd-norm"] + roll_t,
-            elevator=-(fdm["fcs/elevator-cmd-norm"] + pitch_t),
-            rudder=-(fdm["fcs/rudder-cmd-norm"] + yaw_t),
-            throttle=fdm["fcs/throttle-cmd-norm[0]"] if self._n_engines else 0.0,
-        )
-        surfaces = (trim.aileron, trim.elevator, trim.rudder)
-        if max(abs(s) for s in surfaces) >= 1.0 or not 0.0 <= trim.throttle < 1.0:
-            raise TrimError(f"no straight and level trim for {self._condition}: controls "
-                            f"saturate ({trim})")
-        return trim
-
     # --- AircraftPlant ------------------------------------------------------------------------
 
     def set_controls(self, controls: Controls) -> None:
@@ -339,9 +215,8 @@ class JsbsimAircraft:
         values = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
         if not all(math.isfinite(v) for v in values):
             raise ValueError(f"non-finite control command {controls}")
-        self._command = np.array([
-            min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
-            min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0)])
+        self._command = (min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
+                         min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0))
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` integration steps (delay, rate limit, mapping, JSBSim run each step)."""
@@ -356,21 +231,29 @@ class JsbsimAircraft:
                           ("aileron", "elevator", "rudder"))
         rate = self._faults["SIM_ACT_RATE"]
         max_move = rate * self.dt_s
+        act, history, lag = self._actuator, self._history, -1 - self._delay_steps
+        run = self._fdm.run
         for _ in range(n):
-            self._history.append(self._command)
-            target = self._history[-1 - self._delay_steps]
+            history.append(self._command)
+            target = history[lag]
             if rate > 0:
-                move = np.clip(target[:3] - self._actuator[:3], -max_move, max_move)
-                self._actuator[:3] += move
+                for i in range(3):
+                    d = target[i] - act[i]
+                    act[i] += max(-max_move, min(max_move, d))
             else:
-                self._actuator[:3] = target[:3]
-            self._actuator[3] = target[3]
-            ail.set_double_value(self._actuator[0] - roll_t)
-            elev.set_double_value(-self._actuator[1] - pitch_t)
-            rud.set_double_value(-self._actuator[2] - yaw_t)
+                act[0], act[1], act[2] = target[0], target[1], target[2]
+            act[3] = target[3]
+            brake = 1.0 if act[3] <= 0.0 else 0.0
+            if brake != self._brake:
+                for node in self._brake_nodes:
+                    node.set_double_value(brake)
+                self._brake = brake
+            ail.set_double_value(act[0] - roll_t)
+            elev.set_double_value(-act[1] - pitch_t)
+            rud.set_double_value(-act[2] - yaw_t)
             for node in self._throttle_nodes:
-                node.set_double_value(self._actuator[3])
-            if not self._fdm.run():
+                node.set_double_value(act[3])
+            if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
         if n and not all(math.isfinite(self._value(p)) for p in _HEALTH_PROPERTIES):
@@ -421,7 +304,12 @@ class JsbsimAircraft:
             ay_mps2=v("forces/fby-total-lbs") / mass * FT,
             az_mps2=v("forces/fbz-total-lbs") / mass * FT,
             surfaces=self._surfaces(),
+            on_ground=self.on_ground(),
         )
+
+    def on_ground(self) -> bool:
+        """Weight on a wheel or any structure contact point touching the ground."""
+        return any(node.get_double_value() > 0.5 for node in self._wow_nodes)
 
     def faults(self) -> dict[str, FaultSpec]:
         """Every fault of :data:`plant_bridge.faults.FAULTS`, by parameter name."""
@@ -429,52 +317,17 @@ class JsbsimAircraft:
 
     def set_fault(self, name: str, value: float) -> None:
         """Set one fault now (``ValueError`` for an unknown name or a bad value)."""
-        value = check_fault(name, value)
-        if name in SURFACE_LOSS_FAULTS:
-            surface = SURFACE_LOSS_FAULTS[name]
-            if value and surface not in self.model.surfaces_with_loss():
-                raise ValueError(f"{name}: aircraft {self.aircraft!r} has no aerodynamic "
-                                 f"function of the {surface} deflection to scale")
-            self._write(EFFECTIVENESS_PROPERTY.format(surface=surface), 1.0 - value)
-        elif name in MOMENT_FAULTS:
-            self._write(MOMENT_MAGNITUDE_PROPERTY.format(axis=MOMENT_FAULTS[name]), value / LBF_FT)
-        elif name in FORCE_FAULTS:
-            self._write(FORCE_MAGNITUDE_PROPERTY.format(axis=FORCE_FAULTS[name]), value / LBF)
-        self._faults[name] = value
-        if name in ("SIM_MASS_ADD", "SIM_CG_X"):
-            self._apply_mass()
-        elif name == "SIM_ACT_DELAY":
+        value = self._fault_set.set(name, value)
+        self._truth_cache = None
+        if name == "SIM_ACT_DELAY":
             self._delay_steps = round(value / self.dt_s)
-        elif name in ("SIM_WIND_SPD", "SIM_WIND_DIR"):
-            speed = self._faults["SIM_WIND_SPD"]
-            from_rad = math.radians(self._faults["SIM_WIND_DIR"])
-            self._write("atmosphere/wind-north-fps", -speed * math.cos(from_rad) / FT)
-            self._write("atmosphere/wind-east-fps", -speed * math.sin(from_rad) / FT)
-            self._write("atmosphere/wind-down-fps", 0.0)
-        elif name == "SIM_TURB":
-            severity = round(value)
-            self._write("atmosphere/turb-type", _TURB_MILSPEC if severity else 0)
-            self._write("atmosphere/turbulence/milspec/severity", severity)
-            self._write("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
-                        _TURB_WIND20_KT[severity] * KT / FT)
-
-    def _apply_mass(self) -> None:
-        """Write the SIM_MASS_ADD point mass and the SIM_CG_X ballast pair (faults.py)."""
-        index = self.model.point_mass_index
-        added_kg, shift_m = self._faults["SIM_MASS_ADD"], self._faults["SIM_CG_X"]
-        self._write(f"inertia/pointmass-weight-lbs[{index['fault-mass-add']}]", added_kg / LB)
-        # The pair +M at CG + dx, -M at CG: the CG moves by dx, the inertia about it is kept.
-        ballast_kg = (self._mass_ref_kg + added_kg) if shift_m else 0.0
-        moved = index["fault-cg-ballast-moved"]
-        removed = index["fault-cg-ballast-removed"]
-        # Structural frame: x positive aft, so a forward shift moves the ballast to smaller x.
-        self._write(f"inertia/pointmass-location-X-inches[{moved}]",
-                    self._cg_ref_in[0] - shift_m / INCH)
-        self._write(f"inertia/pointmass-weight-lbs[{moved}]", ballast_kg / LB)
-        self._write(f"inertia/pointmass-weight-lbs[{removed}]", -ballast_kg / LB)
 
     def truth(self) -> dict[str, float]:
-        """True state, wind, mass properties, surface positions and every fault in force."""
+        """True state, wind, mass properties, surface positions and every fault in force: one
+        dict per integration step and fault setting (the same object until either changes; read
+        it, do not change it)."""
+        if self._truth_cache is not None and self._truth_cache[0] == self._steps:
+            return self._truth_cache[1]
         v = self._value
         surfaces = self._surfaces()
         truth = {
@@ -506,34 +359,11 @@ class JsbsimAircraft:
             "actuator_throttle": float(self._actuator[3]),
         }
         truth.update(self._faults)
+        self._truth_cache = (self._steps, truth)
         return truth
 
     # --- analysis -----------------------------------------------------------------------------
 
     def linearize(self) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
-        """JSBSim's FGLinearization at the current state (the trim point right after build).
-
-        Returns ``(A, B, state_names, input_names)`` with SI units (ft -> m) and inputs in the
-        aircraft.py signs (``throttle, aileron, elevator, rudder``: JSBSim's elevator and rudder
-        columns negated). Fault hooks are part of the model, so a fault in force is linearized
-        too; plant-side delay and rate limit are not. FGLinearization leaves dt at 0: reset here.
-        """
-        linearization = jsbsim.FGLinearization(self._fdm)
-        self._fdm.set_dt(self.dt_s)
-        A = np.array(linearization.system_matrix, dtype=float)
-        B = np.array(linearization.input_matrix, dtype=float)
-        scale = np.array([FT if unit in ("ft", "ft/s") else 1.0
-                          for unit in linearization.x_units])
-        A = scale[:, None] * A / scale[None, :]
-        B = scale[:, None] * B
-        unit_tags = {"ft/s": "mps", "ft": "m", "rad": "rad", "rad/s": "rps", "rev/min": "rpm"}
-        names = [f"{n.lower()}_{unit_tags.get(u, u.replace('/', 'p'))}"
-                 for n, u in zip(linearization.x_names, linearization.x_units, strict=True)]
-        input_signs = {"ThtlCmd": ("throttle", 1.0), "DaCmd": ("aileron", 1.0),
-                       "DeCmd": ("elevator", -1.0), "DrCmd": ("rudder", -1.0)}
-        inputs = []
-        for column, name in enumerate(linearization.u_names):
-            label, sign = input_signs.get(name, (name.lower(), 1.0))
-            B[:, column] *= sign
-            inputs.append(label)
-        return A, B, names, inputs
+        """JSBSim's FGLinearization at the current state (``plant_bridge.jsbsim_trim``)."""
+        return linearize(self._fdm, self.dt_s)
