@@ -25,16 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("companion", "plant_bridge", "mission")
 MAX_MODULE_LINES = 500
 MAX_CLASS_LINES = 300
-SIZE_EXCEPTIONS = {
-    "plant_bridge/autopilot_face.py": "issue 16 item 1: its split by responsibility is the "
-                                      "plant engineer's, under way in parallel",
-    "plant_bridge/autopilot_face.py:AutopilotFace": "issue 16 item 1, as above",
-    "plant_bridge/jsbsim_aircraft.py": "the plant engineer's: issue 13 item 2 reworks its "
-                                       "per-frame path; split after that",
-    "plant_bridge/jsbsim_aircraft.py:JsbsimAircraft": "as above",
-    "plant_bridge/thesis_plants/uav_longitudinal.py": "the thesis's UAV model and its fit; "
-                                                      "the plant engineer's to split",
-}
+SIZE_EXCEPTIONS: dict[str, str] = {}
 """``path`` (module) or ``path:Class``: why it is longer than the limit. An entry that no
 longer needs its exception fails the test, so the list shrinks as the house does."""
 CYCLE_EXCEPTIONS: dict[frozenset[str], str] = {}

@@ -290,7 +290,7 @@ def run(ctx) -> object:
     ctrl = AdaptiveEnergyController(airframe_model())
     figures["design"] = ctrl.design_summary()
     try:
-        from plant_bridge.thesis_plants.uav_longitudinal import fitted_report
+        from plant_bridge.thesis_plants.uav_fit import fitted_report
         fit = fitted_report()
         figures["plant_fit"] = fit.to_dict()
         fit_md = fit.to_markdown()

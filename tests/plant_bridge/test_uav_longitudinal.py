@@ -10,22 +10,24 @@ import math
 import numpy as np
 import pytest
 
-from plant_bridge.thesis_plants.uav_longitudinal import (
+from plant_bridge.thesis_plants.uav_fit import (
     FIT_FLOOR,
-    FITTED_PARAMETERS,
-    PRINTED_A,
-    PRINTED_B,
-    UNCERTAINTY_BETA,
     FitReport,
-    TrimError,
-    UAVLongitudinal,
-    UAVParameters,
     _entries_residual,
     _with_fitted,
     fit_parameters,
     fitted_report,
-    make_sampled_plant,
     modes_of,
+)
+from plant_bridge.thesis_plants.uav_longitudinal import (
+    FITTED_PARAMETERS,
+    PRINTED_A,
+    PRINTED_B,
+    UNCERTAINTY_BETA,
+    TrimError,
+    UAVLongitudinal,
+    UAVParameters,
+    make_sampled_plant,
 )
 
 
