@@ -2,18 +2,23 @@
 
     companion --connect udpin:0.0.0.0:14550 --controller c172p.toml [--law ir_mrac]
 
-A user's mistake (a bad connection string, a bad controller or schedule file, no vehicle) is
-one line on stderr and exit code 2. SIGINT and SIGTERM disengage, release every channel and
-close the tlog.
+It engages only on a pilot's act after it started (a transition into MANUAL, or the switch
+channel going high), or at once with ``--engage-now`` (CI, scripted flights).
+
+Exit codes: 0 flown; 2 a user's mistake (a bad connection string, option, controller or
+schedule file, no vehicle: one line on stderr); 3 the run ended without the vehicle ever
+following an override (never engaged, or overrides rejected); 1 stopped by a signal before
+the vehicle was found. SIGINT and SIGTERM disengage, release every channel and close the tlog.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 from collections.abc import Callable
-from importlib import resources
+from importlib import metadata, resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,7 +26,7 @@ from .config import ConfigError
 from .controller_config import load_controller
 from .lateral import LAWS
 from .link import Link, LinkError, load_signing_key, parse_connection
-from .loop import Companion
+from .loop import SCHEDULE_CLOCKS, Companion
 from .schedule import CommandSchedule
 
 if TYPE_CHECKING:
@@ -42,22 +47,52 @@ def controller_path(name: str) -> Path:
                       f"{DESIGNS}: {', '.join(sorted(p.stem for p in DESIGNS.glob('*.toml')))}")
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """The module docstring as written, and every option's default in its help."""
+
+
+def positive_seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds above 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds > 0, got {text}")
+    return value
+
+
+def version() -> str:
+    try:
+        return metadata.version("irmrac-companion")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="companion", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="companion", description=__doc__, formatter_class=_Formatter)
+    p.add_argument("--version", action="version", version=f"companion {version()}")
     p.add_argument("--connect", default="udpin:0.0.0.0:14550",
                    help="pymavlink connection string (udpin:, udpout:, tcp:, serial device)")
+    p.add_argument("--target-system", type=int, default=0,
+                   help="the vehicle's sysid (0: the first fixed-wing ArduPilot autopilot)")
     p.add_argument("--controller", default="c172p", help="controller TOML (or a shipped name)")
-    p.add_argument("--law", choices=LAWS, help="lateral law (default: the controller file's)")
+    p.add_argument("--law", choices=LAWS, help="lateral law (none: the controller file's)")
     p.add_argument("--schedule", help="scenario TOML whose [[command]] table to fly")
+    p.add_argument("--schedule-clock", choices=SCHEDULE_CLOCKS, default="engaged",
+                   help="the schedule's t_s counts from the first engagement or vehicle boot")
+    p.add_argument("--engage-now", action="store_true",
+                   help="engage without waiting for a pilot's act (CI and scripted flights)")
     p.add_argument("--no-longitudinal", action="store_true",
                    help="fly only the lateral loop (throttle and elevator left alone)")
     p.add_argument("--tlog", help="telemetry log of every message in and out")
     p.add_argument("--sysid", type=int, default=255, help="our MAVLink sysid (= SYSID_MYGCS)")
     p.add_argument("--compid", type=int, default=191, help="our component id")
     p.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or passphrase)")
-    p.add_argument("--duration-s", type=float, help="stop after this vehicle time")
-    p.add_argument("--connect-timeout-s", type=float, default=30.0)
+    p.add_argument("--duration-s", type=positive_seconds,
+                   help="stop after this much vehicle time (none: run until stopped)")
+    p.add_argument("--connect-timeout-s", type=positive_seconds, default=30.0,
+                   help="give up if no vehicle heartbeat comes within this time")
     return p
 
 
@@ -72,11 +107,14 @@ def make_companion(args: argparse.Namespace, conn: mavfile | None = None,
     if args.law:
         config = config.with_law(args.law)
     schedule = CommandSchedule.from_file(args.schedule) if args.schedule else None
+    if schedule is not None:
+        schedule.check(config.commands)
     key = load_signing_key(args.signing_key) if args.signing_key else None
     link = Link("pipe" if conn is not None else args.connect, sysid=args.sysid,
-                compid=args.compid, signing_key=key, tlog_path=args.tlog, conn=conn)
+                compid=args.compid, signing_key=key, tlog_path=args.tlog, conn=conn,
+                target_system=args.target_system)
     return Companion(link, config, schedule=schedule, longitudinal=not args.no_longitudinal,
-                     say=say)
+                     say=say, engage_now=args.engage_now, schedule_clock=args.schedule_clock)
 
 
 def latency_text(companion: Companion) -> str:
@@ -97,8 +135,17 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, lambda *_: companion.request_stop())
         companion.connect(args.connect_timeout_s)
         companion.run(args.duration_s)
+        if not companion.flew:
+            print("companion: never flew: the vehicle followed none of our overrides"
+                  if companion.frames else "companion: never flew: no frame came",
+                  file=sys.stderr)
+            return 3
         return 0
     except (ConfigError, LinkError, OSError, ValueError) as exc:
+        if companion is not None and companion.link.target_system == 0 \
+                and companion.link.stopped():
+            print("companion: stopped before the vehicle was found", file=sys.stderr)
+            return 1
         print(f"companion: error: {exc}", file=sys.stderr)
         return 2
     finally:

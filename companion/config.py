@@ -20,6 +20,15 @@ class ConfigError(ValueError):
         super().__init__(f"{self.file}: {key}: expected {expected}{got_text}")
 
 
+class FieldError(ValueError):
+    """A dataclass's check of one of its fields (raised in ``__post_init__``): the reader
+    reports it as a ConfigError on that key."""
+
+    def __init__(self, name: str, expected: str, got: Any = None) -> None:
+        self.name, self.expected, self.got = name, expected, got
+        super().__init__(f"{name}: expected {expected}, got {got!r}")
+
+
 def load_toml(path: str | Path) -> dict:
     """Parse a TOML file; a missing file or a syntax error is a ConfigError."""
     path = Path(path)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import ConfigError, Table
+from .config import ConfigError, FieldError, Table
 
 
 def _is_dataclass_type(tp: Any) -> bool:
@@ -49,6 +49,8 @@ def from_table(cls: type, table: Table) -> Any:
     table.done()
     try:
         return cls(**kwargs)
+    except FieldError as exc:
+        raise ConfigError(table.file, table.key(exc.name), exc.expected, exc.got) from None
     except (ValueError, TypeError) as exc:
         raise ConfigError(table.file, table.prefix or "(root)", f"valid values ({exc})") from None
 

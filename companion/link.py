@@ -7,6 +7,16 @@ device (``/dev/ttyUSB0`` or ``/dev/ttyACM0,115200``). MAVLink 2, optionally sign
 The companion identifies as an onboard controller (MAV_TYPE_ONBOARD_CONTROLLER) with a
 configurable sysid/compid; ArduPilot accepts RC overrides only from sysid == SYSID_MYGCS.
 Every frame in and out goes to the tlog (``companion.tlog``).
+
+The link talks to one vehicle (DESIGN.md): the first HEARTBEAT of an ArduPilot fixed-wing
+autopilot (MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, component 1) of the expected
+sysid (``target_system``; 0: any). On ``udpin`` the link then locks onto that sender's address:
+everything goes there only, and datagrams from any other address are dropped unparsed (counted
+in ``foreign``), so a third party can neither become a destination nor feed the loop. A
+``udpin`` port that another process has bound is refused (pymavlink binds with SO_REUSEADDR,
+which on Linux would let a second companion take the traffic silently). With signing, only a
+frame whose signature is valid may advance its stream's timestamp (pymavlink records the
+timestamp first, so one forged frame would make every genuine one a replay).
 """
 
 from __future__ import annotations
@@ -14,6 +24,8 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import socket
+import struct
 import time
 from collections import deque
 from pathlib import Path
@@ -54,6 +66,21 @@ def parse_connection(connection: str) -> tuple[str, int | None]:
         "tcp:HOST:PORT, tcpin:HOST:PORT or a serial device such as /dev/ttyUSB0,57600")
 
 
+def _refuse_port_in_use(connection: str) -> None:
+    """A udpin port another socket is bound to: one clear error, not a silent share."""
+    m = _NET.match(connection)
+    if not m or m.group(1) != "udpin":
+        return
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind((m.group(2), int(m.group(3))))
+    except OSError as exc:
+        raise LinkError(f"cannot listen on {connection}: {exc.strerror} (another companion or "
+                        "ground station on that port?)") from None
+    finally:
+        probe.close()
+
+
 def load_signing_key(path: str | Path) -> bytes:
     """A 32-byte MAVLink 2 signing key: the file's bytes if it holds exactly 32, else the
     SHA-256 of its text (MAVProxy's ``signing setup PASSPHRASE`` convention)."""
@@ -72,14 +99,19 @@ class Link:
     def __init__(self, connection: str, *, sysid: int = 255,
                  compid: int = MAV_COMP_ID_ONBOARD_COMPUTER,
                  signing_key: bytes | None = None, tlog_path: str | Path | None = None,
-                 heartbeat_s: float = 1.0, conn: mavutil.mavfile | None = None) -> None:
+                 heartbeat_s: float = 1.0, conn: mavutil.mavfile | None = None,
+                 target_system: int = 0) -> None:
         """``conn``: an already open pymavlink connection to use instead of opening
         ``connection`` (then only its label), e.g. an end of ``mission.pipe.pipe_pair``; one
-        whose ``datagrams`` attribute is true is parsed datagram by datagram, as UDP is."""
+        whose ``datagrams`` attribute is true is parsed datagram by datagram, as UDP is.
+        ``target_system``: the vehicle's sysid (0: the first fixed-wing autopilot)."""
         if not 1 <= sysid <= 255 or not 1 <= compid <= 255:
             raise LinkError(f"sysid and compid must be 1..255, got {sysid}/{compid}")
+        if not 0 <= target_system <= 255:
+            raise LinkError(f"target system must be 0..255, got {target_system}")
         if conn is None:
             device, baud = parse_connection(connection)
+            _refuse_port_in_use(connection)
             try:
                 conn = mavutil.mavlink_connection(
                     device, baud=baud or 57600, source_system=sysid, source_component=compid,
@@ -93,16 +125,42 @@ class Link:
         self.sysid, self.compid = sysid, compid
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
+            self.conn.mav.check_signature = self._signature_checker(signing_key)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.expected_system = target_system
         self.target_system = 0
         self.target_component = 0
+        self.vehicle_address: tuple | None = None
+        self._server = isinstance(conn, mavutil.mavudp) and conn.udp_server
         self._pending: deque = deque()
         self._heartbeat_s = heartbeat_s
         self._last_heartbeat = -1e9
         self._datagrams = isinstance(conn, mavutil.mavudp) or getattr(conn, "datagrams", False)
+        self.stopped = lambda: False  # a stop request (signal) ends the waits
         self.bad_frames = 0
+        self.foreign = 0
         self.received = 0
         self.sent = 0
+
+    def _signature_checker(self, key: bytes):
+        """MAVLink 2 signature check in ArduPilot's order: the signature first, and only a
+        valid one records the stream's timestamp (a new stream: at most a minute behind)."""
+        signing = self.conn.mav.signing
+
+        def check_signature(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+            if hashlib.sha256(key + bytes(msgbuf[:-6])).digest()[:6] != bytes(msgbuf[-6:]):
+                return False
+            tlow, thigh = struct.unpack("<IH", bytes(msgbuf[-12:-6]))
+            ts = tlow + (thigh << 32)
+            stream = (msgbuf[-13], src_system, src_component)
+            last = signing.stream_timestamps.get(stream)
+            if (ts <= last) if last is not None else (ts + 6000 * 1000 < signing.timestamp):
+                return False
+            signing.stream_timestamps[stream] = ts
+            signing.timestamp = max(signing.timestamp, ts)
+            return True
+
+        return check_signature
 
     # --- sending ------------------------------------------------------------------------
 
@@ -157,7 +215,18 @@ class Link:
         if not self._datagrams:
             msg = self.conn.recv_match(blocking=False)
             return [] if msg is None else [msg]
-        data = self.conn.recv()
+        address = None
+        if self._server:
+            # read the socket ourselves: pymavlink's recv would make every sender a destination
+            try:
+                data, address = self.conn.port.recvfrom(65535)
+            except BlockingIOError:
+                return []
+            if self.vehicle_address is not None and address != self.vehicle_address:
+                self.foreign += 1
+                return []
+        else:
+            data = self.conn.recv()
         if not data:
             return []
         mav = self.conn.mav
@@ -167,7 +236,21 @@ class Link:
             mav.buf = bytearray()
             mav.buf_index = 0
             mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        for msg in msgs:
+            msg.src_address = address
         return msgs
+
+    def _is_vehicle(self, msg) -> bool:
+        return (msg.get_type() == "HEARTBEAT" and msg.type == mavlink.MAV_TYPE_FIXED_WING
+                and msg.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+                and msg.get_srcComponent() == mavlink.MAV_COMP_ID_AUTOPILOT1
+                and self.expected_system in (0, msg.get_srcSystem()))
+
+    def vehicle_text(self) -> str:
+        """Which vehicle the link locked onto, for the user."""
+        where = "" if self.vehicle_address is None else \
+            f" at {self.vehicle_address[0]}:{self.vehicle_address[1]}"
+        return f"vehicle sysid {self.target_system} compid {self.target_component}{where}"
 
     def _accept(self, msg, out: list) -> None:
         if msg.get_type() == "BAD_DATA":
@@ -177,18 +260,28 @@ class Link:
         msg.t_rx = time.monotonic()  # receipt time: freshness is judged from it
         if self.tlog is not None:
             self.tlog.write(msg.get_msgbuf())
-        if (msg.get_type() == "HEARTBEAT" and self.target_system == 0
-                and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID):
+        if self.target_system == 0:
+            if not self._is_vehicle(msg):
+                return  # nothing counts before the vehicle is known
             self.target_system = msg.get_srcSystem()
             self.target_component = msg.get_srcComponent()
+            address = getattr(msg, "src_address", None)
+            if self._server and address is not None:
+                self.vehicle_address = address
+                self.conn.clients = {address}
         out.append(msg)
 
     def wait_vehicle(self, timeout_s: float) -> None:
-        """Wait for an autopilot's heartbeat (sending ours meanwhile, so udpout peers learn us)."""
+        """Wait for the vehicle's heartbeat (sending ours meanwhile, so udpout peers learn
+        us); ``stopped()`` true (a signal) ends the wait with a LinkError."""
         deadline = time.monotonic() + timeout_s
         while self.target_system == 0:
+            if self.stopped():
+                raise LinkError("stopped while waiting for the vehicle")
             if time.monotonic() > deadline:
-                raise LinkError(f"no autopilot heartbeat on {self.connection} within "
+                wanted = f"sysid {self.expected_system}" if self.expected_system else \
+                    "a fixed-wing ArduPilot autopilot"
+                raise LinkError(f"no heartbeat of {wanted} on {self.connection} within "
                                 f"{timeout_s:.0f} s")
             self.heartbeat_if_due()
             self._pending.extend(self.poll(0.05))
@@ -206,7 +299,7 @@ class Link:
         asked = 0
         last_ask = -1e9
         answered_before = -1
-        while wanted - values.keys() and time.monotonic() < deadline:
+        while wanted - values.keys() and time.monotonic() < deadline and not self.stopped():
             if time.monotonic() - last_ask > retry_s:
                 # stop after ``retries`` rounds, or once a round brought nothing new: the
                 # vehicle does not have the rest (ArduPilot answers unknown names with silence)
@@ -237,7 +330,16 @@ class Link:
             self.target_system, self.target_component, *ch))
 
     def statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
-        self.send(self.conn.mav.statustext_encode(severity, text.encode()[:50]))
+        """One STATUSTEXT, or a MAVLink 2 chunked series (id, chunk_seq) if longer than 50
+        bytes, so that no reason is cut."""
+        data = text.encode()
+        if len(data) <= 50:
+            self.send(self.conn.mav.statustext_encode(severity, data))
+            return
+        self._text_id = getattr(self, "_text_id", 0) % 65535 + 1
+        chunks = [data[i:i + 50] for i in range(0, len(data), 50)]
+        for seq, chunk in enumerate(chunks):
+            self.send(self.conn.mav.statustext_encode(severity, chunk, self._text_id, seq))
 
     def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
         if len(name) > 10:

@@ -1,21 +1,33 @@
 """The companion's loop: telemetry in, one control frame per ATTITUDE, overrides out.
 
-At connect: wait for the autopilot's heartbeat, read SYSID_MYGCS, RC_OVERRIDE_TIME, RCMAP_*,
-RCn_* and SERVOn_* (a SYSID_MYGCS different from our sysid is said loudly: ArduPilot would
-ignore every override), and request the streams the loops need with SET_MESSAGE_INTERVAL.
+At connect: wait for the vehicle's heartbeat (``companion.link``: the expected autopilot, and
+say which), read SYSID_MYGCS, RC_OVERRIDE_TIME, RCMAP_*, RCn_* and SERVOn_* (a SYSID_MYGCS
+different from our sysid is said loudly: ArduPilot would ignore every override), and request
+the streams the loops need with SET_MESSAGE_INTERVAL.
 
-Each ATTITUDE from the vehicle is one frame: the supervisor decides whether we fly; engaged, the
-``FlightController`` (built afresh at every engagement) computes the surfaces from the latest
-telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
-RC_CHANNELS_OVERRIDE goes out at once. Disengaged (stale telemetry, envelope, non-finite
-number, pilot switch, mode, disarm, signal), every channel is released (0) for a few frames.
-Engage and disengage are announced in STATUSTEXT (and so in the tlog) with the reason.
+Each ATTITUDE from the vehicle is one frame: every sample passes the gate first
+(``companion.gate``: a rejected one is not folded in; engaged, the last override is held and
+the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Of the frames a read brings,
+only the newest is flown (a backlog after a stall is dropped, and counted); engaged, a frame
+more than ``stale_s`` of vehicle time after the last one flown (the companion stalled while the
+vehicle flew on) disengages. The supervisor decides whether we fly; engaged,
+the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
+latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
+RC_CHANNELS_OVERRIDE goes out at once. Once engaged, SERVO_OUTPUT_RAW must follow the overrides
+(``companion.obedience``). A vehicle restart (its clock back to a low value, confirmed by a
+second frame) disengages, re-reads the parameters and re-requests the streams; only a pilot's
+act engages again. Disengaged, every channel is released (0) for a few frames. Engage and
+disengage are announced in STATUSTEXT (and so in the tlog) with the full reason.
+
+The command schedule runs from the first engagement (``schedule_clock="engaged"``) or on the
+vehicle's clock (``"vehicle"``); ``duration_s`` is a vehicle time (continued across restarts).
 
 Commands come from the scenario's schedule (tests) or from the ground, addressed to our
 sysid/compid: SET_ATTITUDE_TARGET (bank = the quaternion's roll; sideslip = its yaw angle, a
 convention of this companion, since the message has no sideslip field), MAV_CMD_DO_CHANGE_SPEED
 (airspeed, param2 m/s) and MAV_CMD_DO_CHANGE_ALTITUDE (param1 m), each checked against the
-controller file's [commands] limits and acknowledged (ACCEPTED or DENIED).
+controller file's [commands] limits and acknowledged (ACCEPTED or DENIED); refusals are said
+at most once a second, with the count.
 
 Published every frame (NAMED_VALUE_FLOAT, names of at most 10 characters; see ``PUBLISHED``)
 and weight vectors as DEBUG_FLOAT_ARRAY, so that one tlog holds the flight and the controller.
@@ -35,6 +47,8 @@ from .actuators import ChannelMap, needed_params
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .core import Commands, FlightController, Measurement
+from .gate import MAX_CONSECUTIVE, SampleGate
+from .obedience import OverrideMonitor
 from .schedule import CommandSchedule
 from .supervisor import Supervisor
 from .telemetry import VehicleState
@@ -55,6 +69,25 @@ PUBLISHED = {
 }
 STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
 RELEASE_FRAMES = 3
+SCHEDULE_CLOCKS = ("engaged", "vehicle")
+NOTICE_EVERY_S = 1.0
+MAX_EVENTS = 1000
+
+
+class Notices:
+    """At most one line per kind every ``NOTICE_EVERY_S`` (wall), with the count since."""
+
+    def __init__(self) -> None:
+        self._last: dict[str, float] = {}
+        self._count: dict[str, int] = {}
+
+    def due(self, kind: str, now: float) -> int:
+        """0 if this one is to be counted only; else the number of them the line covers."""
+        self._count[kind] = self._count.get(kind, 0) + 1
+        if now - self._last.get(kind, -math.inf) < NOTICE_EVERY_S:
+            return 0
+        self._last[kind] = now
+        return self._count.pop(kind)
 
 
 class Companion:
@@ -62,16 +95,32 @@ class Companion:
 
     def __init__(self, link: mavlink_link.Link, config: ControllerConfig, *,
                  schedule: CommandSchedule | None = None, longitudinal: bool = True,
-                 say: Callable[[str], None] = print) -> None:
+                 say: Callable[[str], None] = print, engage_now: bool = False,
+                 schedule_clock: str = "engaged") -> None:
+        if schedule_clock not in SCHEDULE_CLOCKS:
+            raise ValueError(f"schedule clock must be one of {SCHEDULE_CLOCKS}")
         self.link = link
         self.config = config
         self.schedule = schedule
+        self.schedule_clock = schedule_clock
         self.longitudinal = longitudinal
         self.say = say
         self.state = VehicleState()
-        self.supervisor = Supervisor(config.safety)
+        self.supervisor = Supervisor(config.safety, engage_now=engage_now)
+        lat = config.lateral
+        self.gate = SampleGate(lat.A_p, lat.B_p, config.trim.aileron, config.trim.rudder)
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
+        self.monitor = OverrideMonitor(self.channels)
+        self.notices = Notices()
+        self._flew = False
+        self.dropped_frames = 0
+        self.clock_events = 0  # confirmed restarts and jumps of the vehicle clock
+        self._flight_ms = 0  # vehicle time, continued across restarts
+        self._engaged_at_ms: int | None = None  # flight time of the first engagement
+        self._last_override: list[int] | None = None
+        self._flown_ms = 0  # flight time of the last frame flown
+        self._said_waiting = False
         self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
         self.events: list[tuple[float, str]] = []
@@ -86,10 +135,18 @@ class Companion:
     # --- connection ---------------------------------------------------------------------
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
+        """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
+        for the streams."""
         link = self.link
+        link.stopped = lambda: self._stop
         link.wait_vehicle(timeout_s)
+        self._announce(f"locked onto {link.vehicle_text()}", mavlink.MAV_SEVERITY_INFO)
+        return self._setup(min(10.0, timeout_s))
+
+    def _setup(self, timeout_s: float) -> dict[str, float]:
+        link = self.link
         params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
-                                  timeout_s=min(10.0, timeout_s))
+                                  timeout_s=timeout_s)
         mygcs = params.get("SYSID_MYGCS")
         if mygcs is None:
             self._announce("vehicle did not report SYSID_MYGCS: overrides may be ignored",
@@ -98,6 +155,8 @@ class Companion:
             self._announce(f"SYSID_MYGCS={int(mygcs)} but companion sysid={link.sysid}: "
                            "ArduPilot will ignore our overrides", mavlink.MAV_SEVERITY_CRITICAL)
         self.channels = ChannelMap.from_params(params)
+        self._flew = self.flew
+        self.monitor = OverrideMonitor(self.channels)
         for name in STREAMS:
             link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
                                       self.config.rate_hz)
@@ -106,28 +165,45 @@ class Companion:
 
     # --- running ------------------------------------------------------------------------
 
+    @property
+    def flew(self) -> bool:
+        """True once the vehicle has followed one of our overrides."""
+        return self._flew or self.monitor.followed_at is not None
+
     def request_stop(self) -> None:
         """Safe from a signal handler: the loop ends at its next iteration."""
         self._stop = True
 
     def run(self, duration_s: float | None = None) -> None:
-        """Fly until stopped or until ``duration_s`` of vehicle time has passed."""
+        """Fly until stopped or until the vehicle time (continued across restarts) reaches
+        ``duration_s``."""
         link = self.link
         try:
             while not self._stop:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
+                last = max((i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
+                            and self._from_vehicle(m)), default=-1)
                 framed = False
-                for msg in messages:
-                    # a frame at each new ATTITUDE, with what was folded in before it: the same
-                    # data whatever the batching of the reads (lockstep runs repeat exactly)
-                    if self._receive(msg, now) == "ATTITUDE" and self._new_frame():
+                for i, msg in enumerate(messages):
+                    # a frame at the newest ATTITUDE, with what was folded in before it: the
+                    # same data whatever the batching of the reads (lockstep runs repeat
+                    # exactly); older ATTITUDEs of the same read are a backlog, folded only
+                    verdict = self._receive(msg, now)
+                    if verdict is None:
+                        continue
+                    if i < last:
+                        self.dropped_frames += verdict == "frame"
+                    elif verdict == "frame":
                         self._frame(getattr(msg, "t_rx", now))
+                        framed = True
+                    elif verdict == "rejected":
+                        self._hold(now)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
-                if duration_s is not None and self.vehicle_time() >= duration_s:
+                if duration_s is not None and self._flight_ms / 1000.0 >= duration_s:
                     break
         finally:
             event = self.supervisor.stop()
@@ -136,26 +212,97 @@ class Companion:
             self._release(RELEASE_FRAMES)
 
     def vehicle_time(self) -> float:
-        """Vehicle time in seconds (ATTITUDE.time_boot_ms): the clock of the scenario's
-        command schedule, the same as the plant's fault schedule."""
+        """Vehicle time in seconds (ATTITUDE.time_boot_ms): the clock of the plant's fault
+        schedule, and of the command schedule with ``schedule_clock="vehicle"``."""
         return self.state.vehicle_time_ms / 1000.0
 
+    def _from_vehicle(self, msg) -> bool:
+        return (msg.get_srcSystem(), msg.get_srcComponent()) == (self.link.target_system,
+                                                                 self.link.target_component)
+
     def _receive(self, msg, now: float) -> str | None:
-        if msg.get_type() in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
+        """Fold one message in. For an ATTITUDE: "frame" (a new frame to fly), "rejected"
+        (implausible: hold), "repeat" (a frame already answered), or "restart"."""
+        kind = msg.get_type()
+        if kind in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
             self._ground_command(msg)
             return None
-        if (msg.get_srcSystem(), msg.get_srcComponent()) != (self.link.target_system,
-                                                             self.link.target_component):
+        if not self._from_vehicle(msg):
             return None
-        return self.state.update(msg, getattr(msg, "t_rx", now))
+        t_rx = getattr(msg, "t_rx", now)
+        if kind == "ATTITUDE":
+            return self._attitude(msg, t_rx)
+        if kind in ("VFR_HUD", "AOA_SSA"):
+            verdict = self.gate.air_data(kind, msg, self.state.vehicle_time_ms)
+            if not verdict.ok:
+                self._notice("rejected", f"rejected {verdict.reason}", now)
+                return None
+        if self.state.update(msg, t_rx) == "SERVO_OUTPUT_RAW" and self.supervisor.engaged:
+            self.monitor.servo(self._flight_ms / 1000.0, self.state.servo_pwm)
+        return None
 
-    def _new_frame(self) -> bool:
-        """False for an ATTITUDE whose time stamp is not newer than the last frame we answered
-        (a vehicle repeating its frame-0 telemetry while it waits for us). A repeat of a frame
-        we did not answer (not engaged yet, e.g. its VFR_HUD had not come) is flown: the
-        vehicle is waiting for exactly that answer."""
-        t_ms = self.state.vehicle_time_ms
-        return self._last_frame_ms is None or t_ms > self._last_frame_ms
+    def _attitude(self, msg, t_rx: float) -> str:
+        s = self.state
+        applied = self.channels.applied(s.servo_pwm)
+        verdict = self.gate.attitude(msg, s.beta, (applied["aileron"], applied["rudder"]))
+        if verdict.repeat:
+            # a vehicle repeating a frame we did not answer is waiting for that answer
+            if self._last_frame_ms is None or msg.time_boot_ms > self._last_frame_ms:
+                s.update(msg, t_rx)
+                return "frame"
+            return "repeat"
+        if verdict.clock_event:
+            self._clock_event(verdict.clock_event, msg)
+            s = self.state
+        elif verdict.clock_ok:
+            self._flight_ms = (self._flight_ms + msg.time_boot_ms - s.vehicle_time_ms
+                               if "ATTITUDE" in s.received_vehicle_ms or self.clock_events
+                               else msg.time_boot_ms)
+        if not verdict.ok:
+            if verdict.clock_ok:
+                s.vehicle_time_ms = msg.time_boot_ms
+            self._notice("rejected", f"rejected {verdict.reason}", t_rx)
+            return "rejected"
+        s.update(msg, t_rx)
+        return "frame"
+
+    def _clock_event(self, event: str, msg) -> None:
+        """A confirmed restart or jump of the vehicle's clock: hand back, forget the old
+        clock, ask for parameters and streams again, and wait for the pilot."""
+        reason = (f"vehicle restarted (clock {self.state.vehicle_time_ms} -> "
+                  f"{msg.time_boot_ms} ms)" if event == "restart" else
+                  f"vehicle clock jumped {self.state.vehicle_time_ms} -> {msg.time_boot_ms} ms")
+        self.clock_events += 1
+        self.supervisor.require_act()
+        if self.supervisor.engaged:
+            self._on_event(self.supervisor.update(self.state, time.monotonic(), extra=reason))
+            self._release()
+        else:
+            self._announce(reason, mavlink.MAV_SEVERITY_WARNING)
+        self.state = VehicleState(armed=self.state.armed, custom_mode=self.state.custom_mode)
+        self._last_frame_ms = None
+        self._answered_at = -math.inf
+        self._setup(2.0)
+
+    def _hold(self, now: float) -> None:
+        """An implausible frame: the law is not stepped; engaged, the last override holds
+        (and answers a lockstep vehicle); too many in a row disengage."""
+        if not self.supervisor.engaged:
+            return
+        if self.gate.consecutive >= MAX_CONSECUTIVE:
+            self._on_event(self.supervisor.update(
+                self.state, now, extra=f"{self.gate.consecutive} implausible samples in a row "
+                f"(last: {self.gate.last_reason})"))
+            self._release()
+        elif self._last_override is not None:
+            self.link.rc_override(self._last_override)
+            self._answered_at = time.monotonic()
+
+    def _notice(self, kind: str, text: str, now: float) -> None:
+        n = self.notices.due(kind, now)
+        if n:
+            self._announce(text if n == 1 else f"{text} ({n} since the last notice)",
+                           mavlink.MAV_SEVERITY_WARNING)
 
     def _new_controller(self) -> FlightController:
         """A fresh controller, built (and its first step's one-off costs paid on a throwaway
@@ -183,12 +330,25 @@ class Companion:
 
     def _frame(self, t_rx: float) -> None:
         self.frames += 1
-        event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at)
+        failure = None
+        if self.supervisor.engaged:
+            gap = (self._flight_ms - self._flown_ms) / 1000.0
+            failure = self.monitor.failure(self._flight_ms / 1000.0) or (
+                f"{gap:.2f} s of frames missed (a stall)"
+                if gap > self.config.safety.stale_s else None)
+        self._flown_ms = self._flight_ms
+        event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
+                                       extra=failure)
         if event:
             self._on_event(event)
         if not self.supervisor.engaged:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
+            if self.supervisor.waiting_for_pilot and not self._said_waiting \
+                    and not self.supervisor.blockers(self.state, t_rx, self._answered_at):
+                self._said_waiting = True
+                self._announce("ready: waiting for the pilot to switch into mode "
+                               f"{self.config.safety.engage_mode} (or the switch) to engage")
             return
         commands = self._commands()
         try:
@@ -198,7 +358,9 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
-        self.link.rc_override(self.channels.override_channels(surfaces))
+        self._last_override = self.channels.override_channels(surfaces)
+        self.link.rc_override(self._last_override)
+        self.monitor.sent(self._flight_ms / 1000.0, self._last_override)
         self._answered_at = time.monotonic()
         self._last_frame_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
@@ -208,13 +370,19 @@ class Companion:
     def _on_event(self, event: str) -> None:
         if not event:
             return
+        self._flew = self.flew
         if event == "ENGAGED":
             self.controller, self._spare = self._spare or self._new_controller(), None
+            self.monitor.start(self._flight_ms / 1000.0)
+            self._said_waiting = False
+            if self._engaged_at_ms is None:
+                self._engaged_at_ms = self._flight_ms
             self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
                                   airspeed_mps=self.state.airspeed,
                                   altitude_m=self.state.alt_msl)
         else:
             self._release_left = RELEASE_FRAMES
+            self._last_override = None
         self._announce(event)
         if self._spare is None and not self.supervisor.engaged:
             self._spare = self._new_controller()  # for the next engagement, built now
@@ -226,6 +394,8 @@ class Companion:
         self._release_left = 0
 
     def _announce(self, text: str, severity: int = mavlink.MAV_SEVERITY_NOTICE) -> None:
+        if len(self.events) >= MAX_EVENTS:
+            del self.events[:len(self.events) // 2]
         self.events.append((self.vehicle_time(), text))
         self.link.statustext(f"companion: {text}", severity)
         self.say(f"[{self.vehicle_time():8.2f} s] companion: {text}")
@@ -239,9 +409,15 @@ class Companion:
                            alpha=s.alpha, beta=s.beta,
                            applied=self.channels.applied(s.servo_pwm))
 
+    def schedule_time(self) -> float:
+        """Seconds on the command schedule's clock."""
+        if self.schedule_clock == "vehicle":
+            return self.vehicle_time()
+        return (self._flight_ms - (self._engaged_at_ms or 0)) / 1000.0
+
     def _commands(self) -> Commands:
         if self.schedule is not None:
-            return self.schedule.at(self.vehicle_time(), replace(
+            return self.schedule.at(self.schedule_time(), replace(
                 self.ground, airspeed_mps=self.config.longitudinal.trim_airspeed_cas_mps,
                 altitude_m=self.config.longitudinal.model.altitude_m))
         return self.ground
@@ -257,8 +433,8 @@ class Companion:
             slip = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
             if not (abs(bank) <= math.radians(lim.max_bank_deg)
                     and abs(slip) <= math.radians(lim.max_sideslip_deg)):
-                self._announce(f"refused bank {math.degrees(bank):.0f} / sideslip "
-                               f"{math.degrees(slip):.0f} deg", mavlink.MAV_SEVERITY_WARNING)
+                self._notice("refused", f"refused bank {math.degrees(bank):.0f} / sideslip "
+                             f"{math.degrees(slip):.0f} deg", time.monotonic())
                 return
             self.ground = replace(self.ground, bank_rad=bank, sideslip_rad=slip)
             return

@@ -1,13 +1,21 @@
 """When the companion may fly the aircraft: engage and disengage decisions, each with a reason.
 
-Engage only when the vehicle is armed, in the configured mode, every required telemetry source
-is fresh, the aircraft is inside the envelope and (if configured) the pilot's switch channel is
-high. Disengage (the loop then releases every channel) on stale telemetry, an envelope
-exceedance, a non-finite number anywhere in the loop, the pilot's switch, a mode change,
-disarming, or a stop request (SIGINT/SIGTERM). After a disengagement the companion re-engages
-by itself only if ``auto_reengage`` is set, once every condition has held for
-``reengage_after_s``; by default the pilot re-engages by toggling the switch or the mode. Never
-after a stop.
+Engage only on a pilot's act after the companion is running (a transition into the engage mode,
+or the switch channel going high; ``engage_now`` waives it for the first engagement, for CI and
+scripted flights), when the vehicle is armed, in the configured mode, every required stream is
+fresh, the aircraft is inside the envelope and (if configured) the pilot's switch is high.
+
+Freshness: the clock stream (ATTITUDE) is stale when nothing came for ``stale_s`` on the
+companion's clock (and since our last answer, so that our own computing time is not counted
+against a lockstep vehicle, which waits for it); every other required stream is stale when it
+is ``stale_s`` older than the newest ATTITUDE on the vehicle's clock, by itself.
+
+Disengage (the loop then releases every channel) on stale telemetry, an envelope exceedance, a
+non-finite number anywhere in the loop, the pilot's switch, a mode change, disarming, or a stop
+request (SIGINT/SIGTERM); the loop adds its own reasons (implausible samples, a vehicle not
+obeying, a restart, a stall). After a disengagement the companion re-engages by itself only if
+``auto_reengage`` is set, once every condition has held for ``reengage_after_s``; otherwise the
+pilot re-engages by a new act. Never after a stop.
 """
 
 from __future__ import annotations
@@ -15,18 +23,32 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .config import FieldError
 from .telemetry import VehicleState
 
 REQUIRED_SOURCES = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "SERVO_OUTPUT_RAW")
+CLOCK_SOURCE = "ATTITUDE"
+MANUAL = 0
+# ranges of each [safety] value: (minimum, maximum, what it is)
+RANGES = {
+    "stale_s": (0.02, 1.0, "seconds (one frame to 1 s: overrides must not outlive the data)"),
+    "max_bank_rad": (0.05, math.radians(90.0), "radians, at most pi/2 (90 deg)"),
+    "min_airspeed_mps": (1.0, 150.0, "m/s"),
+    "max_airspeed_mps": (1.0, 150.0, "m/s"),
+    "min_alt_rel_m": (0.0, 10000.0, "m above home"),
+    "switch_channel": (0, 18, "an RC channel, 0 for none"),
+    "switch_pwm": (800, 2200, "PWM"),
+    "reengage_after_s": (0.0, 60.0, "seconds"),
+}
 
 
 @dataclass(frozen=True)
 class SafetyLimits:
     """Engage conditions and envelope; angles in radians, speeds in m/s, heights in m."""
 
-    # ArduPlane MANUAL: only there do RC overrides drive the surfaces directly (in FBWA they
-    # are attitude demands to the autopilot's own stabilizer)
-    engage_mode: int = 0
+    # ArduPlane MANUAL, the only accepted value: only there do RC overrides drive the surfaces
+    # directly (in FBWA they are attitude demands to the autopilot's own stabilizer)
+    engage_mode: int = MANUAL
     stale_s: float = 0.3
     max_bank_rad: float = math.radians(60.0)
     min_airspeed_mps: float = 15.0
@@ -38,34 +60,41 @@ class SafetyLimits:
     reengage_after_s: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("stale_s", "max_bank_rad", "min_airspeed_mps", "max_airspeed_mps"):
+        """Every value in its stated range (``RANGES``): FieldError names the key."""
+        if self.engage_mode != MANUAL:
+            raise FieldError("engage_mode", f"{MANUAL} (ArduPlane MANUAL: the only mode where "
+                             "overrides are surface commands)", self.engage_mode)
+        for name, (lo, hi, what) in RANGES.items():
             value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"safety limit {name} must be positive and finite, got {value}")
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise FieldError(name, f"{lo:g}..{hi:g} {what}", value)
         if self.max_airspeed_mps <= self.min_airspeed_mps:
-            raise ValueError("safety limit max_airspeed_mps must exceed min_airspeed_mps")
-        if not 0 <= self.switch_channel <= 18:
-            raise ValueError(f"switch_channel must be 0..18, got {self.switch_channel}")
+            raise FieldError("max_airspeed_mps", "more than min_airspeed_mps",
+                             self.max_airspeed_mps)
 
 
 class Supervisor:
     """Tracks the engaged flag and says why it changed."""
 
-    def __init__(self, limits: SafetyLimits, required: tuple[str, ...] = REQUIRED_SOURCES):
+    def __init__(self, limits: SafetyLimits, required: tuple[str, ...] = REQUIRED_SOURCES,
+                 engage_now: bool = False) -> None:
         self.limits = limits
         self.required = required
         self.engaged = False
         self.stopped = False
         self._ok_since: float | None = None
-        self._ever_engaged = False
-        self._needs_rearm = False  # after a disengage: wait for a switch/mode toggle
+        self._act = engage_now  # a pilot's act (or --engage-now) not yet used by an engagement
+        self._auto = False  # auto_reengage may re-engage without an act
+        self._last_mode: int | None = None
+        self._last_switch: bool | None = None
+
+    def require_act(self) -> None:
+        """From now on only a new pilot's act engages (e.g. after a vehicle restart)."""
+        self._act = self._auto = False
 
     def blockers(self, state: VehicleState, now: float,
                  answered_at: float = -math.inf) -> list[str]:
-        """Every reason the companion may not fly now (empty: it may). ``answered_at``: when
-        our last override went out; a source is stale when nothing new came for ``stale_s``
-        since its last message *and* since that answer, so that our own frame's computing time
-        is not counted against the vehicle (a vehicle in lockstep waits for the answer)."""
+        """Every reason the companion may not fly now (empty: it may), but the pilot's act."""
         lim = self.limits
         reasons = []
         if self.stopped:
@@ -75,44 +104,72 @@ class Supervisor:
         if state.custom_mode != lim.engage_mode:
             reasons.append(f"mode {state.custom_mode} is not {lim.engage_mode}")
         for source in self.required:
-            if min(state.age(source, now), now - answered_at) > lim.stale_s:
-                reasons.append(f"{source} stale")
+            if source == CLOCK_SOURCE:
+                age = min(state.age(source, now), now - answered_at)
+            else:
+                age = state.vehicle_age(source)
+            if age > lim.stale_s:
+                reasons.append(f"{source} stale" if math.isinf(age)
+                               else f"{source} stale ({age:.2f} s)")
         if abs(state.roll) > lim.max_bank_rad:
             reasons.append(f"bank {math.degrees(state.roll):.0f} deg beyond limit")
         if not lim.min_airspeed_mps <= state.airspeed <= lim.max_airspeed_mps:
             reasons.append(f"airspeed {state.airspeed:.1f} m/s outside envelope")
         if state.alt_rel < lim.min_alt_rel_m and "GLOBAL_POSITION_INT" in state.received:
             reasons.append(f"altitude {state.alt_rel:.0f} m below floor")
-        if lim.switch_channel and state.rc_pwm[lim.switch_channel - 1] < lim.switch_pwm:
+        if lim.switch_channel and not self._switch_on(state):
             reasons.append("pilot switch off")
         return reasons
 
+    def _switch_on(self, state: VehicleState) -> bool:
+        return state.rc_pwm[self.limits.switch_channel - 1] >= self.limits.switch_pwm
+
+    def _watch_acts(self, state: VehicleState) -> None:
+        """A transition into the engage mode, or of the switch to on, is a pilot's act."""
+        mode = state.custom_mode
+        if mode >= 0:
+            if self._last_mode is not None and self._last_mode != mode \
+                    and mode == self.limits.engage_mode:
+                self._act = True
+            self._last_mode = mode
+        if self.limits.switch_channel and "RC_CHANNELS" in state.received:
+            on = self._switch_on(state)
+            if self._last_switch is False and on:
+                self._act = True
+            self._last_switch = on
+
+    @property
+    def waiting_for_pilot(self) -> bool:
+        """True while only the pilot's act is missing (the loop says so once)."""
+        return not self.engaged and not self._act and not self._auto
+
     def update(self, state: VehicleState, now: float, finite: bool = True,
-               answered_at: float = -math.inf) -> str | None:
-        """Re-evaluate; returns 'ENGAGED' or 'DISENGAGED: reason' when the flag changes."""
+               answered_at: float = -math.inf, extra: str | None = None) -> str | None:
+        """Re-evaluate; returns 'ENGAGED' or 'DISENGAGED: reason' when the flag changes.
+        ``extra``: a reason of the loop's own to disengage or not engage."""
+        self._watch_acts(state)
         reasons = self.blockers(state, now, answered_at)
+        if extra:
+            reasons.insert(0, extra)
         if not finite:
             reasons.insert(0, "non-finite or out-of-range number in the loop")
         if self.engaged:
             if reasons:
                 self.engaged = False
-                self._needs_rearm = True
+                self._auto = self.limits.auto_reengage
                 self._ok_since = None
                 return "DISENGAGED: " + reasons[0]
             return None
         if reasons:
             self._ok_since = None
-            # a mode/switch toggle or disarm re-arms the engage logic after a disengagement
-            if any(r.startswith(("mode", "pilot switch", "vehicle disarmed")) for r in reasons):
-                self._needs_rearm = False
             return None
         if self._ok_since is None:
             self._ok_since = now
-        if self._needs_rearm and (not self.limits.auto_reengage
-                                  or now - self._ok_since < self.limits.reengage_after_s):
+        if not self._act and not (self._auto
+                                  and now - self._ok_since >= self.limits.reengage_after_s):
             return None
         self.engaged = True
-        self._needs_rearm = False
+        self._act = self._auto = False
         return "ENGAGED"
 
     def stop(self) -> str | None:

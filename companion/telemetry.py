@@ -11,6 +11,10 @@ Sources and what they give (SI units, radians):
 
 A message carrying a non-finite number is kept out of the state and counted in
 ``rejected``, with the field named in ``last_rejection``, so a NaN never reaches a law.
+
+Each source keeps two receipt times: ``received`` on the companion's monotonic clock and
+``received_vehicle_ms`` on the vehicle's (the ATTITUDE time stamp in force when it came), so
+that a stream is fresh by itself on the vehicle's clock whatever the others do.
 """
 
 from __future__ import annotations
@@ -54,6 +58,7 @@ class VehicleState:
     custom_mode: int = -1
     vehicle_time_ms: int = 0
     received: dict[str, float] = field(default_factory=dict)
+    received_vehicle_ms: dict[str, int] = field(default_factory=dict)
     rejected: int = 0
     last_rejection: str = ""
 
@@ -72,11 +77,18 @@ class VehicleState:
                 return None
         getattr(self, "_" + kind.lower())(msg)
         self.received[kind] = t_rx
+        self.received_vehicle_ms[kind] = self.vehicle_time_ms
         return kind
 
     def age(self, source: str, now: float) -> float:
         """Seconds since ``source`` last arrived (inf if never)."""
         return now - self.received.get(source, -math.inf)
+
+    def vehicle_age(self, source: str) -> float:
+        """Vehicle seconds since ``source`` last arrived (inf if never)."""
+        if source not in self.received_vehicle_ms:
+            return math.inf
+        return (self.vehicle_time_ms - self.received_vehicle_ms[source]) / 1000.0
 
     def _attitude(self, m) -> None:
         self.roll, self.pitch, self.yaw = m.roll, m.pitch, m.yaw

@@ -120,7 +120,7 @@ def companion_args(scn: Scenario, law: str, tlog: Path) -> list[str]:
     args = ["--controller", str(scn.controller_file), "--law", law,
             "--schedule", str(scn.path), "--tlog", str(tlog),
             "--sysid", str(COMPANION_SYSID), "--compid", str(COMPANION_COMPID),
-            "--duration-s", repr(scn.duration_s)]
+            "--duration-s", repr(scn.duration_s), "--engage-now"]
     return args if scn.longitudinal else args + ["--no-longitudinal"]
 
 

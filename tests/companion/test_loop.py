@@ -43,7 +43,7 @@ def fly(controller, port, mygcs, nan_from, tmp_path, seconds=3.0):
     comp = subprocess.Popen([sys.executable, "-m", "companion.cli", "--connect",
                              f"udpin:127.0.0.1:{port}", "--controller", str(controller),
                              "--tlog", str(tmp_path / "c.tlog"), "--duration-s",
-                             str(seconds - 0.5)],
+                             str(seconds - 0.5), "--engage-now"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     peer = subprocess.run([sys.executable, str(PEER), str(port), str(mygcs), str(seconds),
                            str(nan_from), str(out)], timeout=60)
@@ -66,8 +66,9 @@ def test_engages_acks_limits_and_nan_never_reaches_a_surface(controller, udp_por
     assert np.max(np.diff(times)) <= 0.25
     # ground commands: 30 m/s is inside the [commands] limits (25..70), 500 m/s is not
     assert [178, 0] in rec["acks"] and [178, 2] in rec["acks"]  # ACCEPTED, DENIED
-    # NaN roll from 3.5 s: the companion stops flying within the staleness limit (0.3 s,
-    # plus a frame) and releases every channel; no override after that carries a surface.
+    # NaN roll from 3.5 s: the gate rejects it, the last override is held and after three in
+    # a row the companion hands back, within the staleness limit (0.3 s, plus a frame) at
+    # the latest, and releases every channel; no override after that carries a surface.
     # Timed on the companion's own clock (its tlog): the peer's frame clock lags when the
     # shared machine starves it, which is not the companion's doing
     log = [(t, m) for t, m in tlog_messages(tmp_path / "c.tlog", wanted=(30, 70))]
@@ -79,7 +80,7 @@ def test_engages_acks_limits_and_nan_never_reaches_a_surface(controller, udp_por
     releases = [ch for t, ch in sent if t > last_flying]
     assert releases and all(ch == [0] * 8 for ch in releases)
     assert max(o[1] for o in flying) >= 3.5 - 0.1  # it flew up to the NaN
-    assert "ATTITUDE stale" in text
+    assert "3 implausible samples in a row" in text
 
 
 def test_wrong_sysid_mygcs_is_said_clearly(controller, udp_port, tmp_path):
