@@ -13,11 +13,12 @@ more than ``stale_s`` of vehicle time after the last one flown (the companion st
 vehicle flew on) disengages. The supervisor decides whether we fly; engaged,
 the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
 latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
-RC_CHANNELS_OVERRIDE goes out at once. Once engaged, SERVO_OUTPUT_RAW must follow the overrides
-(``companion.obedience``). A vehicle restart (its clock back to a low value, confirmed by a
-second frame) disengages, re-reads the parameters and re-requests the streams; only a pilot's
-act engages again. Disengaged, every channel is released (0) for a few frames. Engage and
-disengage are announced in STATUSTEXT (and so in the tlog) with the full reason.
+RC_CHANNELS_OVERRIDE goes out at once. Once engaged, RC_CHANNELS must show the overrides and
+SERVO_OUTPUT_RAW follow them (``companion.obedience``). A vehicle restart (its clock back to a
+low value, confirmed by a second frame) disengages, re-reads the parameters and re-requests
+the streams; only a pilot's act engages again. Disengaged, every channel is released (0) for a
+few frames. Engage and disengage are announced in STATUSTEXT (and so in the tlog) with the
+full reason.
 
 The command schedule runs from the first engagement (``schedule_clock="engaged"``) or on the
 vehicle's clock (``"vehicle"``); ``duration_s`` is a vehicle time (continued across restarts).
@@ -168,7 +169,7 @@ class Companion:
     @property
     def flew(self) -> bool:
         """True once the vehicle has followed one of our overrides."""
-        return self._flew or self.monitor.followed_at is not None
+        return self._flew or self.monitor.followed
 
     def request_stop(self) -> None:
         """Safe from a signal handler: the loop ends at its next iteration."""
@@ -237,8 +238,11 @@ class Companion:
             if not verdict.ok:
                 self._notice("rejected", f"rejected {verdict.reason}", now)
                 return None
-        if self.state.update(msg, t_rx) == "SERVO_OUTPUT_RAW" and self.supervisor.engaged:
+        source = self.state.update(msg, t_rx)
+        if self.supervisor.engaged and source == "SERVO_OUTPUT_RAW":
             self.monitor.servo(self._flight_ms / 1000.0, self.state.servo_pwm)
+        elif self.supervisor.engaged and source == "RC_CHANNELS":
+            self.monitor.rc_channels(self._flight_ms / 1000.0, self.state.rc_pwm)
         return None
 
     def _attitude(self, msg, t_rx: float) -> str:

@@ -1,8 +1,8 @@
 """A scripted MAVLink vehicle for the companion's tests (run as a separate process).
 
 It speaks like ArduPlane where the companion looks (heartbeat armed in MANUAL, the five
-telemetry streams at 50 Hz, PARAM_VALUE answers, SERVO_OUTPUT_RAW following the overrides of
-sysid SYSID_MYGCS) and records what the companion sends:
+telemetry streams at 50 Hz, PARAM_VALUE answers, SERVO_OUTPUT_RAW and RC_CHANNELS showing the
+overrides of sysid SYSID_MYGCS) and records what the companion sends:
     python vehicle_peer.py PORT SYSID_MYGCS SECONDS NAN_FROM_S OUT.json
 From NAN_FROM_S on, ATTITUDE carries a NaN roll. It also plays a ground station (sysid 255,
 compid 190) behind the vehicle's address, as a GCS routed by the autopilot is, sending
@@ -44,6 +44,9 @@ while time.monotonic() - t0 < seconds:
     veh.mav.aoa_ssa_send(ms * 1000, 3.0, 0.0)
     veh.mav.global_position_int_send(ms, 0, 0, 1000000, 900000, 0, 0, 0, 0)
     veh.mav.servo_output_raw_send(ms * 1000, 0, *servo, 0, 0, 0, 0)
+    if k % 5 == 0:  # RC input after overrides, 10 Hz
+        rc = [s if s != TRIM_PWM[i] else 0 for i, s in enumerate(servo)]
+        veh.mav.rc_channels_send(ms, 4, *rc, *([0] * 14), 255)
     if record["overrides"] and not sent_speed:  # the companion is up and flying
         sent_speed = True
         for speed in (30.0, 500.0):
