@@ -105,8 +105,9 @@ class SampleGate:
     def _change(self, x: tuple, dt: float, beta: float,
                 applied: tuple[float, float]) -> str:
         _, roll0, pitch0, p0, q0, r0 = self.last
-        xdot = self.A_p @ np.array([beta, p0, r0, roll0]) + self.B_p @ (
-            np.asarray(applied) - self.trim)
+        u = np.asarray(applied, float)
+        u = np.where(np.isfinite(u), u, self.trim)  # not reported yet: take the trim
+        xdot = self.A_p @ np.array([beta, p0, r0, roll0]) + self.B_p @ (u - self.trim)
         bound = MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS
         for name, got, predicted in (("p", x[2], p0 + dt * xdot[1]), ("q", x[3], q0),
                                      ("r", x[4], r0 + dt * xdot[2])):

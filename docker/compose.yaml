@@ -23,7 +23,7 @@ services:
       dockerfile: docker/Dockerfile
     command: >
       companion --connect udpin:0.0.0.0:14550 --controller c172p
-      --schedule /app/scenarios/default.toml
+      --schedule /app/scenarios/default.toml --engage-now
       --tlog /logs/flight.tlog
     volumes:
       - ./logs:/logs

@@ -1,5 +1,5 @@
 """Engage/disengage decisions from telemetry decoded by pymavlink (real frames, packed and
-parsed), including NaN telemetry, stale sources and the pilot's switch."""
+parsed), including NaN telemetry, stale sources, the pilot's act and switch."""
 
 import math
 import os
@@ -21,11 +21,11 @@ def roundtrip(msg):
     return parser.decode(bytearray(msg.pack(MAV)))
 
 
-def frames(roll=0.0, airspeed=50.0, armed=True, mode=0, aoa=2.0, rc5=2000):
+def frames(roll=0.0, airspeed=50.0, armed=True, mode=0, aoa=2.0, rc5=2000, t_ms=1000):
     base = 128 | 1 if armed else 1
     return [
         roundtrip(mavlink.MAVLink_heartbeat_message(1, 3, base, mode, 4, 3)),
-        roundtrip(mavlink.MAVLink_attitude_message(1000, roll, 0.05, 1.0, 0.0, 0.0, 0.0)),
+        roundtrip(mavlink.MAVLink_attitude_message(t_ms, roll, 0.05, 1.0, 0.0, 0.0, 0.0)),
         roundtrip(mavlink.MAVLink_vfr_hud_message(airspeed, airspeed, 0, 55, 1000.0, 0.0)),
         roundtrip(mavlink.MAVLink_aoa_ssa_message(1000, aoa, 0.5)),
         roundtrip(mavlink.MAVLink_servo_output_raw_message(1000, 0, *([1500] * 8))),
@@ -41,7 +41,7 @@ def fed(state, now, **kw):
 
 
 def test_engages_when_armed_in_mode_and_fresh_and_disengages_on_stale():
-    sup = Supervisor(SafetyLimits())
+    sup = Supervisor(SafetyLimits(), engage_now=True)
     state = fed(VehicleState(), 0.0)
     assert state.alpha == pytest.approx(math.radians(2.0))
     assert sup.update(state, 0.1) == "ENGAGED"
@@ -51,7 +51,7 @@ def test_engages_when_armed_in_mode_and_fresh_and_disengages_on_stale():
 
 
 def test_nan_telemetry_is_rejected_and_goes_stale():
-    sup = Supervisor(SafetyLimits())
+    sup = Supervisor(SafetyLimits(), engage_now=True)
     state = fed(VehicleState(), 0.0)
     assert sup.update(state, 0.0) == "ENGAGED"
     bad = roundtrip(mavlink.MAVLink_attitude_message(1100, float("nan"), 0.0, 0.0, 0, 0, 0))
@@ -69,7 +69,7 @@ def test_nan_telemetry_is_rejected_and_goes_stale():
     (dict(armed=False), "disarmed"),
 ])
 def test_envelope_mode_and_arming(kw, reason):
-    sup = Supervisor(SafetyLimits())
+    sup = Supervisor(SafetyLimits(), engage_now=True)
     assert sup.update(fed(VehicleState(), 0.0), 0.0) == "ENGAGED"
     assert reason in sup.update(fed(VehicleState(), 0.1, **kw), 0.1)
 
@@ -89,6 +89,31 @@ def test_pilot_switch_and_no_reengage_until_toggled():
     assert sup.update(fed(state, 0.6), 0.6) is None
 
 
+def test_engages_only_on_a_pilots_act():
+    """Armed in MANUAL when the companion starts: not engaged; FBWA then MANUAL: engaged."""
+    sup = Supervisor(SafetyLimits())
+    state = fed(VehicleState(), 0.0)
+    assert sup.update(state, 0.0) is None and sup.waiting_for_pilot
+    assert sup.update(fed(state, 0.1, mode=5), 0.1) is None
+    assert sup.update(fed(state, 0.2), 0.2) == "ENGAGED"
+
+
+def test_a_stream_is_stale_by_itself_on_the_vehicle_clock():
+    """ATTITUDE flows (and is answered at once), VFR_HUD stopped: stale after stale_s of
+    vehicle time, whatever our answers."""
+    sup = Supervisor(SafetyLimits(), engage_now=True)
+    state = fed(VehicleState(), 0.0, t_ms=1000)
+    assert sup.update(state, 0.0) == "ENGAGED"
+    for k in range(1, 20):
+        for m in frames(t_ms=1000 + 20 * k):
+            if m.get_type() != "VFR_HUD":
+                state.update(m, 0.02 * k)
+        event = sup.update(state, 0.02 * k, answered_at=0.02 * k)
+        if event:
+            break
+    assert event.startswith("DISENGAGED: VFR_HUD stale") and 0.3 < 0.02 * k <= 0.34
+
+
 def test_bad_limits_are_named():
     with pytest.raises(ValueError, match="stale_s"):
         SafetyLimits(stale_s=0)
@@ -99,7 +124,7 @@ def test_bad_limits_are_named():
 def test_our_own_computing_time_is_not_counted_as_stale_telemetry():
     """In lockstep the vehicle waits for our answer: 0.5 s spent computing a frame must not
     make its telemetry look stale before it had 0.3 s to send the next frame."""
-    sup = Supervisor(SafetyLimits())
+    sup = Supervisor(SafetyLimits(), engage_now=True)
     state = fed(VehicleState(), 0.0)
     assert sup.update(state, 0.0) == "ENGAGED"
     assert sup.update(state, 0.55, answered_at=0.5) is None  # 0.05 s since our answer
