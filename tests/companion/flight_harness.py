@@ -138,8 +138,10 @@ class Flight:
 def fly(tmp_path: Path, *, duration_s: float = 6.0, clock: str = "lockstep",
         companion_args: list[str] | None = None, bridge_args: list[str] | None = None,
         hook=None, during: Callable[[Relay | None, subprocess.Popen], None] | None = None,
+        before: Callable[[Relay | None], None] | None = None,
         relay: bool = True, scenario: str | None = None, timeout_s: float = 120.0) -> Flight:
-    """One flight; ``during(relay, companion)`` runs while it flies (e.g. an attack)."""
+    """One flight; ``before(relay)`` runs once the companion started, before the vehicle
+    does; ``during(relay, companion)`` while it flies (e.g. an attack)."""
     port = free_udp_port()
     scn = tmp_path / "scenario.toml"
     scn.write_text(scenario or WINGS_LEVEL.format(duration=duration_s))
@@ -152,6 +154,8 @@ def fly(tmp_path: Path, *, duration_s: float = 6.0, clock: str = "lockstep",
          "--controller", "c172p", "--schedule", str(scn), "--tlog", str(tmp_path / "c.tlog"),
          "--duration-s", str(duration_s - 0.1), *(companion_args or [])],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if before is not None:
+        before(r)
     bridge = subprocess.Popen(
         [sys.executable, "-m", "plant_bridge.cli", "--out",
          f"udpout:127.0.0.1:{r.port if r else port}", "--aircraft", "c172p", "--scenario",

@@ -40,9 +40,9 @@ def test_one_outlier_never_reaches_the_law(tmp_path, rollspeed, rule):
     held, and the true bank stays within 5 deg of the commanded 0."""
     f = fly(tmp_path, duration_s=8.0, hook=once_at(2000, spoofed_attitude(rollspeed)),
             companion_args=["--engage-now"])
+    assert f.max_bank_deg() < 5.0
     assert f"rejected ATTITUDE {rule}" in f.text, f.text
     assert "DISENGAGED" not in f.text.replace("DISENGAGED: stop requested", "")
-    assert f.max_bank_deg() < 5.0
 
 
 def test_a_stream_that_stops_is_stale_by_itself(tmp_path):

@@ -49,24 +49,32 @@ def _peek(relay):
     return [m.text for m in list(relay.from_companion) if m.get_type() == "STATUSTEXT"]
 
 
-def test_another_systems_heartbeat_is_not_the_vehicle(tmp_path):
-    """A fixed-wing ArduPilot heartbeat of sysid 7 from another address before the vehicle,
-    and a ground station's from the vehicle's address: the companion locks onto sysid 1."""
+def heartbeats_before_the_vehicle(mav_type, from_relay_address=False):
+    """For 2 s before the vehicle starts, a sysid 7 autopilot's heartbeat (ArduPilot,
+    component 1) every 50 ms, from another address (or the vehicle's)."""
 
-    def intruders(relay, companion):
+    def send(relay):
         mav7 = mavlink_of(7)
+        frame = mav7.heartbeat_encode(mav_type, 3, 129, 0, 4).pack(mav7)
         s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        for _ in range(20):
-            s.sendto(mav7.heartbeat_encode(1, 3, 129, 0, 4).pack(mav7), relay.companion)
-            gcs = mavlink_of(9)
-            relay.inject(gcs.heartbeat_encode(6, 8, 0, 0, 4).pack(gcs))
+        for _ in range(40):
+            if from_relay_address:
+                relay.inject(frame)
+            else:
+                s.sendto(frame, relay.companion)
             time.sleep(0.05)
         s.close()
+    return send
 
-    f = fly(tmp_path, duration_s=4.0, during=intruders, companion_args=["--engage-now"])
+
+def test_another_systems_heartbeat_is_not_the_vehicle(tmp_path):
+    """A quadrotor's heartbeat of sysid 7 before the vehicle took the companion (0 frames in
+    the flight): the companion locks onto the fixed-wing vehicle, sysid 1, and flies."""
+    f = fly(tmp_path, duration_s=4.0, companion_args=["--engage-now"],
+            before=heartbeats_before_the_vehicle(2))
+    assert f.counters["overrides_accepted"] > 150  # it flew the frames (4 s at 50 Hz)
     assert "locked onto vehicle sysid 1 compid 1" in f.text
     assert f.returncode == 0, f.text
-    assert f.counters["overrides_accepted"] > 150  # it flew the frames (4 s at 50 Hz)
 
 
 def mavlink_of(sysid):
@@ -76,14 +84,11 @@ def mavlink_of(sysid):
 
 
 def test_target_system_selects_the_vehicle(tmp_path):
-    def other_vehicle(relay, companion):
-        mav7 = mavlink_of(7)
-        for _ in range(30):
-            relay.inject(mav7.heartbeat_encode(1, 3, 129, 0, 4).pack(mav7))
-            time.sleep(0.03)
-
-    f = fly(tmp_path, duration_s=3.0, during=other_vehicle,
-            companion_args=["--engage-now", "--target-system", "1"])
+    """Another fixed-wing ArduPilot (sysid 7) heard first, even from the vehicle's address:
+    ``--target-system 1`` takes only sysid 1."""
+    f = fly(tmp_path, duration_s=3.0, companion_args=["--engage-now", "--target-system", "1"],
+            before=heartbeats_before_the_vehicle(1, from_relay_address=True))
+    assert f.counters["overrides_accepted"] > 100
     assert "locked onto vehicle sysid 1" in f.text and f.returncode == 0, f.text
 
 
