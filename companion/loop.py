@@ -16,9 +16,11 @@ latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RA
 RC_CHANNELS_OVERRIDE goes out at once. Once engaged, RC_CHANNELS must show the overrides and
 SERVO_OUTPUT_RAW follow them (``companion.obedience``). A vehicle restart (its clock back to a
 low value, confirmed by a second frame) disengages, re-reads the parameters and re-requests
-the streams; only a pilot's act engages again. Disengaged, every channel is released (0) for a
-few frames. Engage and disengage are announced in STATUSTEXT (and so in the tlog) with the
-full reason.
+the streams; only a pilot's act engages again. Each required stream's rate is measured on the
+vehicle clock (``companion.streams``): below 90% of the design's it is asked for again at once;
+not back within 0.5 s, the companion hands back; it never engages on a measured rate below.
+Disengaged, every channel is released (0) for a few frames. Engage and disengage are announced
+in STATUSTEXT (and so in the tlog) with the full reason.
 
 The command schedule runs from the first engagement (``schedule_clock="engaged"``) or on the
 vehicle's clock (``"vehicle"``); ``duration_s`` is a vehicle time (continued across restarts).
@@ -51,7 +53,8 @@ from .core import Commands, FlightController, Measurement
 from .gate import MAX_CONSECUTIVE, SampleGate
 from .obedience import OverrideMonitor
 from .schedule import CommandSchedule
-from .supervisor import Supervisor
+from .streams import StreamRates
+from .supervisor import REQUIRED_SOURCES, Supervisor
 from .telemetry import VehicleState
 
 mavlink = mavlink_link.mavlink
@@ -113,6 +116,7 @@ class Companion:
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)
+        self.rates = StreamRates({name: config.rate_hz for name in REQUIRED_SOURCES})
         self.notices = Notices()
         self._flew = False
         self.dropped_frames = 0
@@ -239,6 +243,8 @@ class Companion:
                 self._notice("rejected", f"rejected {verdict.reason}", now)
                 return None
         source = self.state.update(msg, t_rx)
+        if source is not None:
+            self.rates.arrived(source, self.state.vehicle_time_ms / 1000.0)
         if self.supervisor.engaged and source == "SERVO_OUTPUT_RAW":
             self.monitor.servo(self._flight_ms / 1000.0, self.state.servo_pwm)
         elif self.supervisor.engaged and source == "RC_CHANNELS":
@@ -268,6 +274,7 @@ class Companion:
             self._notice("rejected", f"rejected {verdict.reason}", t_rx)
             return "rejected"
         s.update(msg, t_rx)
+        self.rates.arrived("ATTITUDE", s.vehicle_time_ms / 1000.0)
         return "frame"
 
     def _clock_event(self, event: str, msg) -> None:
@@ -284,6 +291,7 @@ class Companion:
         else:
             self._announce(reason, mavlink.MAV_SEVERITY_WARNING)
         self.state = VehicleState(armed=self.state.armed, custom_mode=self.state.custom_mode)
+        self.rates.reset()
         self._last_frame_ms = None
         self._answered_at = -math.inf
         self._setup(2.0)
@@ -332,12 +340,27 @@ class Companion:
             self._on_event(event)
             self._release()
 
+    def _stream_rates(self) -> str | None:
+        """Ask again at once for a stream below its design rate; the reason not to fly (a
+        measured rate below it) if any."""
+        ask, failure = self.rates.check(self._flight_ms / 1000.0)
+        for name in ask:
+            self.link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
+                                           self.config.rate_hz)
+            self._notice(f"rate {name}", f"{name} at {self.rates.rate(name):.1f} Hz: asked "
+                         f"again for {self.config.rate_hz:.0f} Hz", time.monotonic())
+        if failure or self.supervisor.engaged:
+            return failure
+        low = self.rates.below()
+        return next((f"{n} at {r:.1f} Hz, below the design's {self.config.rate_hz:.0f} Hz"
+                     for n, r in low.items()), None)
+
     def _frame(self, t_rx: float) -> None:
         self.frames += 1
-        failure = None
+        failure = self._stream_rates()
         if self.supervisor.engaged:
             gap = (self._flight_ms - self._flown_ms) / 1000.0
-            failure = self.monitor.failure(self._flight_ms / 1000.0) or (
+            failure = failure or self.monitor.failure(self._flight_ms / 1000.0) or (
                 f"{gap:.2f} s of frames missed (a stall)"
                 if gap > self.config.safety.stale_s else None)
         self._flown_ms = self._flight_ms

@@ -126,3 +126,34 @@ def test_refused_commands_are_said_at_most_once_a_second(tmp_path):
     assert sum(sent) == 10000
     assert 1 <= len(refused) <= 30, refused  # the flight took at most 30 s of wall time
     assert "since the last notice" in "".join(refused[1:]) or len(refused) == 1
+
+
+def test_a_stream_rate_cut_by_another_gcs_is_asked_for_again(tmp_path):
+    """At 2 s a ground station sets ATTITUDE to 4 Hz (as MAVProxy's stream requests do): the
+    companion measures the rate on the vehicle clock, asks for 50 Hz again at once and flies
+    on, the bank within the envelope."""
+    gcs = mavlink.MAVLink(None, srcSystem=250, srcComponent=190)
+    cut = mavlink.MAVLink_command_long_message(
+        1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE,
+        250000, 0, 0, 0, 0, 0).pack(gcs)
+    relay_ref, done = [], []
+
+    def hook(msg):
+        if msg.get_type() == "ATTITUDE" and msg.time_boot_ms >= 2000 and not done:
+            done.append(msg.time_boot_ms)
+            relay_ref[0].to_vehicle(cut)
+        return True, []
+
+    f = fly(tmp_path, duration_s=5.0, hook=hook, clock="realtime",
+            bridge_args=["--wait-for-companion-s", "0"], companion_args=["--engage-now"],
+            during=lambda relay, companion: relay_ref.append(relay))
+    from pymavlink import mavutil
+
+    log = mavutil.mavlink_connection(str(tmp_path / "c.tlog"), dialect="ardupilotmega")
+    times = []
+    while (m := log.recv_match(type="ATTITUDE")) is not None:
+        times.append(m.time_boot_ms)
+    assert sum(3000 <= t < 4000 for t in times) >= 45  # back at 50 Hz within the second
+    assert done and "ATTITUDE at" in f.text and "asked again for 50 Hz" in f.text, f.text
+    assert "DISENGAGED" not in f.text.replace("DISENGAGED: stop requested", ""), f.text
+    assert f.max_bank_deg() < 30.0
