@@ -246,6 +246,11 @@ class Link:
                 and msg.get_srcComponent() == mavlink.MAV_COMP_ID_AUTOPILOT1
                 and self.expected_system in (0, msg.get_srcSystem()))
 
+    def from_vehicle(self, msg) -> bool:
+        """The message is the locked vehicle's (sysid and compid)."""
+        return (msg.get_srcSystem(), msg.get_srcComponent()) == (self.target_system,
+                                                                 self.target_component)
+
     def vehicle_text(self) -> str:
         """Which vehicle the link locked onto, for the user."""
         where = "" if self.vehicle_address is None else \

@@ -1,5 +1,6 @@
-"""Stream rates as a contract (issue 12 item 1): the rate the design needs for each stream,
-measured on the vehicle's clock.
+"""The streams the loops need: asked for at connect (``read_vehicle``, with the parameters
+that map the outputs), and their rates as a contract (issue 12 item 1): the rate the design
+needs for each, measured on the vehicle's clock.
 
 A stream's rate is ``(N - 1) / (t_newest - t_oldest)`` over its ``N`` newest arrivals, each
 stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
@@ -14,9 +15,36 @@ from __future__ import annotations
 
 from collections import deque
 
+from .actuators import needed_params
+from .link import Link, mavlink
+
+STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
+RC_CHANNELS_HZ = 10.0
 N_ARRIVALS = 10
 MIN_FRACTION = 0.9
 RECOVER_S = 0.5
+
+
+def read_vehicle(link: Link, rate_hz: float,
+                 timeout_s: float) -> tuple[dict[str, float], list[tuple[str, int]]]:
+    """Read SYSID_MYGCS, RC_OVERRIDE_TIME and the output mapping (RCMAP_*, RCn_*, SERVOn_*),
+    ask for every stream at ``rate_hz`` (RC_CHANNELS at 10 Hz); returns the parameters and
+    the warnings to say (text, severity): a SYSID_MYGCS not ours means ArduPilot would
+    ignore every override."""
+    params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
+                              timeout_s=timeout_s)
+    warnings = []
+    mygcs = params.get("SYSID_MYGCS")
+    if mygcs is None:
+        warnings.append(("vehicle did not report SYSID_MYGCS: overrides may be ignored",
+                         mavlink.MAV_SEVERITY_WARNING))
+    elif int(mygcs) != link.sysid:
+        warnings.append((f"SYSID_MYGCS={int(mygcs)} but companion sysid={link.sysid}: "
+                         "ArduPilot will ignore our overrides", mavlink.MAV_SEVERITY_CRITICAL))
+    for name in STREAMS:
+        link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), rate_hz)
+    link.set_message_interval(mavlink.MAVLINK_MSG_ID_RC_CHANNELS, RC_CHANNELS_HZ)
+    return params, warnings
 
 
 class StreamRates:
@@ -63,6 +91,22 @@ class StreamRates:
                              f"{self.needed_hz[name]:.0f} Hz after asking again (another GCS "
                              "or a router setting stream rates?)")
         return ask, None
+
+    def enforce(self, link: Link, t_s: float, engaged: bool) -> tuple[list[str], str | None]:
+        """Ask again at once for each stream below its rate; returns what to say and the
+        reason not to fly (engaged: not back within ``RECOVER_S``; not engaged: any measured
+        rate below)."""
+        ask, failure = self.check(t_s)
+        said = []
+        for name in ask:
+            hz = self.needed_hz[name]
+            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), hz)
+            said.append(f"{name} at {self.rate(name):.1f} Hz: asked again for {hz:.0f} Hz")
+        if failure or engaged:
+            return said, failure
+        low = self.below()
+        return said, next((f"{n} at {r:.1f} Hz, below the design's {self.needed_hz[n]:.0f} Hz"
+                           for n, r in low.items()), None)
 
     def reset(self) -> None:
         """Forget every arrival (after a vehicle restart)."""

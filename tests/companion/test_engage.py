@@ -111,7 +111,9 @@ def test_another_override_source_takes_over_and_the_companion_hands_back(tmp_pat
 
 def test_a_stall_never_flies_the_backlog(tmp_path):
     """The companion stopped (SIGSTOP) for 2 s in a real-time flight: on resuming it does not
-    fly the 2 s of frames queued meanwhile; it hands back at the first, naming the stall."""
+    fly the frames queued meanwhile (the socket keeps about the first second of them); it
+    hands back at the first, naming the stall (or, if the newest frames came in a later read,
+    the jump of the vehicle's clock past the dropped ones)."""
 
     def stall(relay, companion):
         wait_for(relay, "ENGAGED")
@@ -127,6 +129,6 @@ def test_a_stall_never_flies_the_backlog(tmp_path):
 
     f = fly(tmp_path, duration_s=6.0, clock="realtime", bridge_args=REALTIME, during=stall,
             companion_args=["--engage-now"])
-    assert "of frames missed (a stall)" in f.text, f.text
+    assert "of frames missed (a stall)" in f.text or "vehicle clock jumped" in f.text, f.text
     assert stall.flying_after == []
     assert f.max_bank_deg() < 30.0

@@ -26,7 +26,7 @@ def flight(tmp_path: Path, port: int, companion_key: bool) -> dict[str, int]:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     args = [sys.executable, "-m", "companion.cli", "--connect", f"udpin:127.0.0.1:{port}",
             "--controller", "c172p", "--schedule", str(SCENARIO), "--duration-s", "3.5",
-            "--connect-timeout-s", "20"]
+            "--connect-timeout-s", "20", "--engage-now"]
     if companion_key:
         args += ["--signing-key", str(key)]
     companion = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
