@@ -17,7 +17,7 @@ The rule, per ATTITUDE sample (the frame's clock and the lateral state):
    the next sample confirms the new clock (then it is a restart or a clock jump:
    ``clock_event``). A sample whose values fail 1 or 2 still advances the clock.
 
-VFR_HUD and AOA_SSA samples are checked against bounds (airspeed 0..150 m/s, |alpha|,
+VFR_HUD and AOA_SSA samples are checked against bounds (airspeed 0..700 m/s, |alpha|,
 |beta| <= 45 deg) and change (airspeed by at most ``MAX_AIRSPEED_ACCEL`` m/s^2 times the
 vehicle time since the last accepted sample, plus 2 m/s).
 
@@ -37,7 +37,7 @@ MAX_RATE_RPS = 4.0
 MAX_ACCEL_RPS2 = 20.0
 RATE_NOISE_RPS = 0.1
 MAX_ATTITUDE_STEP_RAD = 0.05
-MAX_AIRSPEED_MPS = 150.0
+MAX_AIRSPEED_MPS = 700.0
 MAX_AIRSPEED_ACCEL = 20.0
 MAX_AERO_ANGLE_DEG = 45.0
 JUMP_S = 1.0

@@ -33,8 +33,8 @@ MANUAL = 0
 RANGES = {
     "stale_s": (0.02, 1.0, "seconds (one frame to 1 s: overrides must not outlive the data)"),
     "max_bank_rad": (0.05, math.radians(90.0), "radians, at most pi/2 (90 deg)"),
-    "min_airspeed_mps": (1.0, 150.0, "m/s"),
-    "max_airspeed_mps": (1.0, 150.0, "m/s"),
+    "min_airspeed_mps": (1.0, 700.0, "m/s"),
+    "max_airspeed_mps": (1.0, 700.0, "m/s"),
     "min_alt_rel_m": (0.0, 10000.0, "m above home"),
     "switch_channel": (0, 18, "an RC channel, 0 for none"),
     "switch_pwm": (800, 2200, "PWM"),
