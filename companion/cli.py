@@ -28,6 +28,7 @@ from .lateral import LAWS
 from .link import Link, LinkError, load_signing_key, parse_connection
 from .loop import SCHEDULE_CLOCKS, Companion
 from .schedule import CommandSchedule
+from .streams import check_budget, link_budget
 
 if TYPE_CHECKING:
     from pymavlink.mavutil import mavfile
@@ -85,7 +86,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="engage without waiting for a pilot's act (CI and scripted flights)")
     p.add_argument("--no-longitudinal", action="store_true",
                    help="fly only the lateral loop (throttle and elevator left alone)")
-    p.add_argument("--tlog", help="telemetry log of every message in and out")
+    p.add_argument("--tlog", help="telemetry log of every message in and out, and of the "
+                   "laws' internals every frame")
+    p.add_argument("--monitor", help="udpout:HOST:PORT: the laws' internals to a ground tool "
+                   "too (none: only to the tlog; never to the autopilot)")
+    p.add_argument("--link-baud", type=int,
+                   help="the autopilot link's UART baud rate: refuse streams that do not fit")
     p.add_argument("--sysid", type=int, default=255, help="our MAVLink sysid (= SYSID_MYGCS)")
     p.add_argument("--compid", type=int, default=191, help="our component id")
     p.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or passphrase)")
@@ -110,9 +116,13 @@ def make_companion(args: argparse.Namespace, conn: mavfile | None = None,
     if schedule is not None:
         schedule.check(config.commands)
     key = load_signing_key(args.signing_key) if args.signing_key else None
+    budget = check_budget(*link_budget(config.rate_hz, key is not None), args.link_baud)
     link = Link("pipe" if conn is not None else args.connect, sysid=args.sysid,
                 compid=args.compid, signing_key=key, tlog_path=args.tlog, conn=conn,
                 target_system=args.target_system)
+    if args.monitor:
+        link.add_monitor(args.monitor)
+    say(f"companion: {budget}")
     return Companion(link, config, schedule=schedule, longitudinal=not args.no_longitudinal,
                      say=say, engage_now=args.engage_now, schedule_clock=args.schedule_clock)
 

@@ -127,6 +127,8 @@ class Link:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
             self.conn.mav.check_signature = self._signature_checker(signing_key)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.monitor: mavutil.mavfile | None = None
+        self._internal_mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
         self.expected_system = target_system
         self.target_system = 0
         self.target_component = 0
@@ -346,16 +348,42 @@ class Link:
         for seq, chunk in enumerate(chunks):
             self.send(self.conn.mav.statustext_encode(severity, chunk, self._text_id, seq))
 
+    def add_monitor(self, connection: str) -> None:
+        """``udpout:HOST:PORT``: a ground tool that gets the laws' internals too."""
+        m = _NET.match(connection)
+        if not m or m.group(1) != "udpout":
+            raise LinkError(f"bad monitor {connection!r}: expected udpout:HOST:PORT")
+        try:
+            self.monitor = mavutil.mavlink_connection(
+                connection, source_system=self.sysid, source_component=self.compid,
+                dialect="ardupilotmega")
+        except (OSError, ValueError) as exc:
+            raise LinkError(f"cannot open monitor {connection!r}: {exc}") from exc
+
+    def internal(self, msg) -> None:
+        """One of the laws' internals: to the tlog and to the monitor if any, never to the
+        vehicle (the autopilot forwards what it gets to every other link, a telemetry radio
+        among them). Numbered by an encoder of its own, so that the vehicle's link sees no
+        gaps in our sequence."""
+        buf = msg.pack(self._internal_mav)
+        if self.tlog is not None:
+            self.tlog.write(buf)
+        if self.monitor is not None:
+            try:
+                self.monitor.write(msg.get_msgbuf())
+            except OSError:
+                pass  # a ground tool gone away never stops the flight
+
     def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
         if len(name) > 10:
             raise ValueError(f"NAMED_VALUE_FLOAT names have at most 10 characters: {name!r}")
-        self.send(self.conn.mav.named_value_float_encode(time_boot_ms, name.encode(), value))
+        self.internal(self.conn.mav.named_value_float_encode(time_boot_ms, name.encode(), value))
 
     def debug_float_array(self, time_usec: int, name: str, array_id: int,
                           data: list[float]) -> None:
         padded = (list(data) + [0.0] * 58)[:58]
-        self.send(self.conn.mav.debug_float_array_encode(time_usec, name.encode()[:10],
-                                                         array_id, padded))
+        self.internal(self.conn.mav.debug_float_array_encode(time_usec, name.encode()[:10],
+                                                             array_id, padded))
 
     def command_ack(self, command: int, result: int, target_system: int,
                     target_component: int) -> None:
@@ -365,4 +393,6 @@ class Link:
     def close(self) -> None:
         if self.tlog is not None:
             self.tlog.close()
+        if self.monitor is not None:
+            self.monitor.close()
         self.conn.close()

@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections import deque
 
 from .actuators import needed_params
-from .link import Link, mavlink
+from .link import Link, LinkError, mavlink
 
 STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
 RC_CHANNELS_HZ = 10.0
@@ -45,6 +45,36 @@ def read_vehicle(link: Link, rate_hz: float,
         link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), rate_hz)
     link.set_message_interval(mavlink.MAVLINK_MSG_ID_RC_CHANNELS, RC_CHANNELS_HZ)
     return params, warnings
+
+
+def frame_bytes(name: str, signed: bool) -> int:
+    """A MAVLink 2 frame of message ``name`` at its full payload: 10 header, 2 CRC, 13 of a
+    signature."""
+    msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+    return 12 + mavlink.mavlink_map[msg_id].unpacker.size + (13 if signed else 0)
+
+
+def link_budget(rate_hz: float, signed: bool) -> tuple[float, float]:
+    """Bytes/s (vehicle -> companion requested, companion -> vehicle sent): the streams at
+    ``rate_hz`` with RC_CHANNELS and the heartbeat; one override a frame and our heartbeat
+    (the laws' internals never go to the vehicle: ``Link.internal``)."""
+    down = sum(frame_bytes(n, signed) * rate_hz for n in STREAMS) \
+        + frame_bytes("RC_CHANNELS", signed) * RC_CHANNELS_HZ + frame_bytes("HEARTBEAT", signed)
+    up = frame_bytes("RC_CHANNELS_OVERRIDE", signed) * rate_hz + frame_bytes("HEARTBEAT", signed)
+    return down, up
+
+
+def check_budget(down: float, up: float, baud: int | None) -> str:
+    """The budget line to say; LinkError if either direction does not fit ``baud`` (8N1: a
+    byte is 10 bits on the wire)."""
+    text = f"link budget: {down:,.0f} B/s requested from the vehicle, {up:,.0f} B/s sent"
+    if baud is None:
+        return text
+    capacity = baud / 10.0
+    if max(down, up) > capacity:
+        raise LinkError(f"{text}: a {baud} baud UART carries {capacity:,.0f} B/s each way: "
+                        "it does not fit (lower the controller's rate_hz or use a faster link)")
+    return f"{text}, of {capacity:,.0f} B/s each way at {baud} baud"
 
 
 class StreamRates:

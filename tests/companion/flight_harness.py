@@ -125,6 +125,7 @@ class Flight:
     returncode: int
     bridge_text: str
     counters: dict = field(default_factory=dict)
+    relay_messages: list = field(default_factory=list)  # what the companion sent the vehicle
 
     def max_bank_deg(self, after_s: float = 0.0) -> float:
         return max(abs(math.degrees(r["roll_rad"])) for r in self.truth if r["t_s"] >= after_s)
@@ -184,7 +185,7 @@ def fly(tmp_path: Path, *, duration_s: float = 6.0, clock: str = "lockstep",
                 csv.DictReader(f)]
     m = re.search(r"counters (\{.*\})", bridge_err)
     return Flight(rows, text, companion.returncode, bridge_err,
-                  json.loads(m.group(1)) if m else {})
+                  json.loads(m.group(1)) if m else {}, list(r.from_companion) if r else [])
 
 
 def _is_number(v: str) -> bool:

@@ -6,6 +6,7 @@ the plant's truth log."""
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 from flight_harness import fly
@@ -104,3 +105,50 @@ def test_a_second_companion_on_the_same_port_is_refused(udp_port):
     assert "cannot listen on" in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
+
+
+def test_internals_go_to_the_tlog_and_the_monitor_never_to_the_autopilot(tmp_path):
+    """Issue 12 item 4: ~26 NAMED_VALUE_FLOAT and 2 DEBUG_FLOAT_ARRAY a frame went to the
+    autopilot (which forwards them to every link, a 57600-baud radio among them): now none
+    does; the tlog holds them every frame, and ``--monitor`` streams them to a ground tool."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    monitor = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    monitor.bind(("127.0.0.1", 0))
+    monitor.settimeout(0.2)
+    port = monitor.getsockname()[1]
+    parser, got, done = mavlink.MAVLink(None), [], threading.Event()
+
+    def listen():  # as a ground tool would, while the flight runs
+        while not done.is_set():
+            try:
+                got.extend(parser.parse_buffer(monitor.recv(65535)) or [])
+            except TimeoutError:
+                pass
+
+    listener = threading.Thread(target=listen, daemon=True)
+    listener.start()
+    try:
+        f = fly(tmp_path, duration_s=3.0, companion_args=[
+            "--engage-now", "--monitor", f"udpout:127.0.0.1:{port}"])
+    finally:
+        done.set()
+        listener.join(2)
+        monitor.close()
+    to_vehicle = {m.get_type() for m in f.relay_messages}
+    assert "RC_CHANNELS_OVERRIDE" in to_vehicle
+    assert not to_vehicle & {"NAMED_VALUE_FLOAT", "DEBUG_FLOAT_ARRAY"}
+    assert sum(m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "lat_phi_r" for m in got) > 100
+    log = mavutil.mavlink_connection(str(tmp_path / "c.tlog"), dialect="ardupilotmega")
+    names = []
+    while (m := log.recv_match(type="NAMED_VALUE_FLOAT")) is not None:
+        names.append(m.name)
+    assert names.count("lat_phi_r") > 100 and "engaged" in names  # 3 s at 50 Hz
+
+
+def test_a_link_that_cannot_carry_the_streams_is_refused():
+    proc = subprocess.run([sys.executable, "-m", "companion.cli", "--link-baud", "57600"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "it does not fit" in proc.stderr
+    assert "5,760 B/s each way" in proc.stderr and "Traceback" not in proc.stderr
