@@ -69,7 +69,7 @@ def flight(tmp_path_factory) -> dict[str, Path]:
     comp = subprocess.run(
         [sys.executable, "-m", "companion.cli", "--connect", f"udpin:127.0.0.1:{port}",
          "--controller", "c172p", "--schedule", str(scen), "--tlog", str(d / "flight.tlog"),
-         "--duration-s", "11.5"], capture_output=True, text=True, timeout=120)
+         "--duration-s", "11.5", "--engage-now"], capture_output=True, text=True, timeout=120)
     _, bridge_err = bridge.communicate(timeout=60)
     assert comp.returncode == 0, comp.stderr
     assert bridge.returncode == 0, bridge_err
@@ -148,6 +148,19 @@ def _one_error_line(capsys, *needles: str) -> None:
     assert "Traceback" not in err[0]
 
 
+def _cut_inside_a_frame(data: bytes) -> int:
+    """A length near the middle of a tlog that ends inside a frame, never on a record
+    boundary (records: 8-byte time stamp + one MAVLink frame)."""
+    i = 0
+    while True:
+        frame = data[i + 8:]
+        size = (12 + frame[1] + (13 if frame[2] & 1 else 0)) if frame[0] == 0xFD \
+            else 8 + frame[1]
+        if i + 8 + size > len(data) // 2:
+            return i + 8 + size // 2
+        i += 8 + size
+
+
 def test_bad_logs_exit_2_and_keep_the_previous_report(flight, tmp_path, capsys):
     out = tmp_path / "out"
     out.mkdir()
@@ -156,7 +169,7 @@ def test_bad_logs_exit_2_and_keep_the_previous_report(flight, tmp_path, capsys):
     data = flight["tlog"].read_bytes()
     cases = {"empty.tlog": (b"", "empty"),
              "notes.tlog": (b"this is a text file, not a log\n" * 20, "not a telemetry log"),
-             "cut.tlog": (data[: len(data) // 2 + 5], "truncated"),
+             "cut.tlog": (data[:_cut_inside_a_frame(data)], "truncated"),
              "cut.bin": (b"\xa3\x95\x80" + bytes(40), "truncated"),
              "photo.bin": (b"\x89PNG\r\n\x1a\n" + bytes(100), "not a DataFlash log")}
     for name, (content, needle) in cases.items():
@@ -175,7 +188,7 @@ def test_bad_logs_exit_2_and_keep_the_previous_report(flight, tmp_path, capsys):
 def test_truncated_log_reviewed_when_asked(flight, tmp_path):
     data = flight["tlog"].read_bytes()
     cut = tmp_path / "crash.tlog"
-    cut.write_bytes(data[: len(data) // 2 + 5])
+    cut.write_bytes(data[:_cut_inside_a_frame(data)])
     full, part = read_log(flight["tlog"]), read_log(cut, allow_truncated=True)
     assert any("truncated" in w for w in part.warnings)
     # about half the flight survives, on the same clock
