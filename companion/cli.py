@@ -128,12 +128,14 @@ def make_companion(args: argparse.Namespace, conn: mavfile | None = None,
 
 
 def latency_text(companion: Companion) -> str:
-    """The line a run ends with: frames flown and the loop latency."""
+    """The line a run ends with: frames flown, the loop latency, what the gate kept out."""
     lat = sorted(companion.latency_us)
+    kept_out = (f", {companion.intake.gate.rejected} samples rejected, "
+                f"{companion.dropped_frames} backlog frames dropped")
     if not lat:
-        return f"companion: {companion.frames} frames, none engaged"
+        return f"companion: {companion.frames} frames, none engaged{kept_out}"
     return (f"companion: {companion.frames} frames, loop latency median "
-            f"{lat[len(lat) // 2]:.0f} us, p99 {lat[int(len(lat) * 0.99)]:.0f} us")
+            f"{lat[len(lat) // 2]:.0f} us, p99 {lat[int(len(lat) * 0.99)]:.0f} us{kept_out}")
 
 
 def main(argv: list[str] | None = None) -> int:
