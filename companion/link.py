@@ -32,9 +32,9 @@ from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
 
-from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 # the dialect by name: mavutil.mavlink is whatever the last mavlink_connection(dialect=...) in
 # this process set (a review of a log in the same process may make it v1.0 "all")
+from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from .tlog import TlogWriter  # noqa: E402
