@@ -212,6 +212,14 @@ class Link:
             self.tlog.flush_if_due()
         return out
 
+    def newer_frame_waiting(self, t_ms: int) -> bool:
+        """Whether an ATTITUDE of the vehicle newer than ``t_ms`` is already waiting on the
+        transport (what is read to know is kept, in order, for the next ``poll``)."""
+        waiting = self.poll(0.0)
+        self._pending.extend(waiting)
+        return any(m.get_type() == "ATTITUDE" and self.from_vehicle(m)
+                   and m.time_boot_ms > t_ms for m in waiting)
+
     def _receive(self) -> list:
         """Messages from the transport. On UDP each datagram is parsed on its own and what is
         left of it afterwards (a truncated frame) is dropped: pymavlink's stream parser would

@@ -103,8 +103,6 @@ class Companion:
         self._answered_at = -math.inf
         self._spare = new_controller(self)
 
-    # --- connection ---------------------------------------------------------------------
-
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
         """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
         for the streams."""
@@ -123,8 +121,6 @@ class Companion:
         self.monitor = OverrideMonitor(self.channels)
         return params
 
-    # --- running ------------------------------------------------------------------------
-
     @property
     def state(self) -> VehicleState:
         return self.intake.state
@@ -139,8 +135,7 @@ class Companion:
         """True once the vehicle has followed one of our overrides."""
         return self._flew or self.monitor.followed
 
-    def request_stop(self) -> None:
-        """Safe from a signal handler: the loop ends at its next iteration."""
+    def request_stop(self) -> None:  # safe from a signal handler: ends the next iteration
         self._stop = True
 
     def run(self, duration_s: float | None = None) -> None:
@@ -180,9 +175,7 @@ class Companion:
                 self._announce(event)
             self._release(RELEASE_FRAMES)
 
-    def vehicle_time(self) -> float:
-        """Vehicle time in seconds (ATTITUDE.time_boot_ms): the clock of the plant's fault
-        schedule, and of the command schedule with ``schedule_clock="vehicle"``."""
+    def vehicle_time(self) -> float:  # seconds (ATTITUDE.time_boot_ms), as the plant's faults
         return self.state.vehicle_time_ms / 1000.0
 
     def _receive(self, msg, now: float) -> str | None:
@@ -231,13 +224,16 @@ class Companion:
 
     def _hold(self, now: float) -> None:
         """An implausible frame: the law is not stepped; engaged, the last override holds
-        (and answers a lockstep vehicle); too many in a row disengage."""
+        (and answers a lockstep vehicle) unless it is stale_s old; too many in a row, or a
+        stale hold, disengage."""
         if not self.supervisor.engaged:
             return
-        gate = self.intake.gate
-        if gate.consecutive >= MAX_CONSECUTIVE:
+        gate, age = self.intake.gate, now - self._answered_at
+        if gate.consecutive >= MAX_CONSECUTIVE or age > self.config.safety.stale_s:
             self._on_event(self.supervisor.update(self.state, now, extra=(
-                f"{gate.consecutive} implausible samples in a row (last: {gate.last_reason})")))
+                f"{gate.consecutive} implausible samples in a row (last: {gate.last_reason})"
+                if gate.consecutive >= MAX_CONSECUTIVE else
+                f"no plausible frame for {age:.2f} s (a stall?)")))
             self._release()
         elif self._last_override is not None:
             self.link.rc_override(self._last_override)
@@ -250,8 +246,7 @@ class Companion:
                            mavlink.MAV_SEVERITY_WARNING)
 
     def _check_only(self, now: float) -> None:
-        """Between frames: notice stale telemetry even when no ATTITUDE arrives, and release
-        at once (not at the next frame, which may never come)."""
+        """Between frames: notice stale telemetry, and release at once (no frame may come)."""
         event = self.supervisor.update(self.state, now, answered_at=self._answered_at)
         if event:
             self._on_event(event)
@@ -295,6 +290,9 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
+        if self.link.newer_frame_waiting(self.state.vehicle_time_ms):
+            self.dropped_frames += 1  # stopped while computing: fly the newer frame instead
+            return
         self._last_override = self.channels.override_channels(surfaces)
         self.link.rc_override(self._last_override)
         self.monitor.sent(self.flight_s, self._last_override)
@@ -336,8 +334,6 @@ class Companion:
         self.events.append((self.vehicle_time(), text))
         self.link.statustext(f"companion: {text}", severity)
         self.say(f"[{self.vehicle_time():8.2f} s] companion: {text}")
-
-    # --- inputs -------------------------------------------------------------------------
 
     def schedule_time(self) -> float:
         """Seconds on the command schedule's clock."""

@@ -129,6 +129,7 @@ def test_a_stall_never_flies_the_backlog(tmp_path):
 
     f = fly(tmp_path, duration_s=6.0, clock="realtime", bridge_args=REALTIME, during=stall,
             companion_args=["--engage-now"])
-    assert "of frames missed (a stall)" in f.text or "vehicle clock jumped" in f.text, f.text
+    assert any(r in f.text for r in ("of frames missed (a stall)", "vehicle clock jumped",
+                                     "no plausible frame for")), f.text
     assert stall.flying_after == []
     assert f.max_bank_deg() < 30.0
