@@ -45,10 +45,15 @@ def fly(controller, port, mygcs, nan_from, tmp_path, seconds=3.0):
                              "--tlog", str(tmp_path / "c.tlog"), "--duration-s",
                              str(seconds - 0.5), "--engage-now"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peer = subprocess.run([sys.executable, str(PEER), str(port), str(mygcs), str(seconds),
-                           str(nan_from), str(out)], timeout=60)
-    assert peer.returncode == 0
-    stdout, stderr = comp.communicate(timeout=30)
+    try:
+        peer = subprocess.run([sys.executable, str(PEER), str(port), str(mygcs), str(seconds),
+                               str(nan_from), str(out)], timeout=60)
+        assert peer.returncode == 0
+        stdout, stderr = comp.communicate(timeout=30)
+    finally:
+        if comp.poll() is None:  # never left running by a failed test
+            comp.kill()
+            comp.communicate()
     return json.loads(out.read_text()), stdout + stderr
 
 
