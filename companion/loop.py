@@ -1,23 +1,39 @@
 """The companion's loop: telemetry in, one control frame per ATTITUDE, overrides out.
 
-At connect: wait for the autopilot's heartbeat, read SYSID_MYGCS, RC_OVERRIDE_TIME, RCMAP_*,
-RCn_* and SERVOn_* (a SYSID_MYGCS different from our sysid is said loudly: ArduPilot would
-ignore every override), and request the streams the loops need with SET_MESSAGE_INTERVAL.
+At connect: wait for the vehicle's heartbeat (``companion.link``: the expected autopilot, and
+say which), read SYSID_MYGCS, RC_OVERRIDE_TIME, RCMAP_*, RCn_* and SERVOn_* (a SYSID_MYGCS
+different from our sysid is said loudly: ArduPilot would ignore every override), and request
+the streams the loops need with SET_MESSAGE_INTERVAL.
 
-Each ATTITUDE from the vehicle is one frame: the supervisor decides whether we fly; engaged, the
-``FlightController`` (built afresh at every engagement) computes the surfaces from the latest
-telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
-RC_CHANNELS_OVERRIDE goes out at once. Disengaged (stale telemetry, envelope, non-finite
-number, pilot switch, mode, disarm, signal), every channel is released (0) for a few frames.
-Engage and disengage are announced in STATUSTEXT (and so in the tlog) with the reason.
+Each ATTITUDE from the vehicle is one frame: every sample passes the gate first
+(``companion.gate``: a rejected one is not folded in; engaged, the last override is held and
+the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Of the frames a read brings,
+only the newest is flown (a backlog after a stall is dropped, and counted); engaged, a frame
+more than ``stale_s`` of vehicle time after the last one flown (the companion stalled while the
+vehicle flew on) disengages. The supervisor decides whether we fly; engaged,
+the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
+latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
+RC_CHANNELS_OVERRIDE goes out at once. Once engaged, RC_CHANNELS must show the overrides and
+SERVO_OUTPUT_RAW follow them (``companion.obedience``). A vehicle restart (its clock back to a
+low value, confirmed by a second frame) disengages, re-reads the parameters and re-requests
+the streams; only a pilot's act engages again. Each required stream's rate is measured on the
+vehicle clock (``companion.streams``): below 90% of the design's it is asked for again at once;
+not back within 0.5 s, the companion hands back; it never engages on a measured rate below.
+Disengaged, every channel is released (0) for a few frames. Engage and disengage are announced
+in STATUSTEXT (and so in the tlog) with the full reason.
+
+The command schedule runs from the first engagement (``schedule_clock="engaged"``) or on the
+vehicle's clock (``"vehicle"``); ``duration_s`` is a vehicle time (continued across restarts).
 
 Commands come from the scenario's schedule (tests) or from the ground, addressed to our
 sysid/compid: SET_ATTITUDE_TARGET (bank = the quaternion's roll; sideslip = its yaw angle, a
 convention of this companion, since the message has no sideslip field), MAV_CMD_DO_CHANGE_SPEED
 (airspeed, param2 m/s) and MAV_CMD_DO_CHANGE_ALTITUDE (param1 m), each checked against the
-controller file's [commands] limits and acknowledged (ACCEPTED or DENIED).
+controller file's [commands] limits and acknowledged (ACCEPTED or DENIED); refusals are said
+at most once a second, with the count.
 
-Published every frame (NAMED_VALUE_FLOAT, names of at most 10 characters; see ``PUBLISHED``)
+Published every frame (NAMED_VALUE_FLOAT, names of at most 10 characters; see
+``companion.publish.PUBLISHED``)
 and weight vectors as DEBUG_FLOAT_ARRAY, so that one tlog holds the flight and the controller.
 """
 
@@ -28,33 +44,26 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
-import numpy as np
-
 from . import link as mavlink_link
-from .actuators import ChannelMap, needed_params
+from .actuators import ChannelMap
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .core import Commands, FlightController, Measurement
+from .gate import MAX_CONSECUTIVE
+from .ground import Notices, ground_command
+from .intake import Intake
+from .obedience import OverrideMonitor
+from .publish import publish
 from .schedule import CommandSchedule
+from .streams import read_vehicle
 from .supervisor import Supervisor
 from .telemetry import VehicleState
 
 mavlink = mavlink_link.mavlink
 
-# NAMED_VALUE_FLOAT name -> the internal it carries (documented in the README)
-PUBLISHED = {
-    "lat_phi_r": ("lat.x_r", 3), "lat_bet_r": ("lat.x_r", 0),
-    "lat_e_phi": ("lat.e", 3), "lat_e_bet": ("lat.e", 0),
-    "lat_ua_ad": ("lat.Delta_hat", 0), "lat_ur_ad": ("lat.Delta_hat", 1),
-    "lat_df_a": ("lat.Delta_f", 0), "lat_df_r": ("lat.Delta_f", 1),
-    "lon_Hs": ("lon.H_s", None), "lon_Ls": ("lon.L_s", None),
-    "lon_Hs_r": ("lon.H_s_ref", None), "lon_Ls_r": ("lon.L_s_ref", None),
-    "lon_gam_c": ("lon.gamma_cmd", None), "lon_th_c": ("lon.theta_cmd", None),
-    "lon_dth_n": ("lon.delta_th_nominal", None), "lon_dth_a": ("lon.delta_th_adaptive", None),
-    "lon_de_n": ("lon.delta_e_nominal", None), "lon_de_a": ("lon.delta_e_adaptive", None),
-}
-STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
 RELEASE_FRAMES = 3
+SCHEDULE_CLOCKS = ("engaged", "vehicle")
+MAX_EVENTS = 1000
 
 
 class Companion:
@@ -62,16 +71,28 @@ class Companion:
 
     def __init__(self, link: mavlink_link.Link, config: ControllerConfig, *,
                  schedule: CommandSchedule | None = None, longitudinal: bool = True,
-                 say: Callable[[str], None] = print) -> None:
+                 say: Callable[[str], None] = print, engage_now: bool = False,
+                 schedule_clock: str = "engaged") -> None:
+        if schedule_clock not in SCHEDULE_CLOCKS:
+            raise ValueError(f"schedule clock must be one of {SCHEDULE_CLOCKS}")
         self.link = link
         self.config = config
         self.schedule = schedule
+        self.schedule_clock = schedule_clock
         self.longitudinal = longitudinal
         self.say = say
-        self.state = VehicleState()
-        self.supervisor = Supervisor(config.safety)
+        self.intake = Intake(config)
+        self.supervisor = Supervisor(config.safety, engage_now=engage_now)
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
+        self.monitor = OverrideMonitor(self.channels)
+        self.notices = Notices()
+        self._flew = False
+        self.dropped_frames = 0
+        self._engaged_at_ms: int | None = None  # flight time of the first engagement
+        self._last_override: list[int] | None = None
+        self._flown_ms = 0  # flight time of the last frame flown
+        self._said_waiting = False
         self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
         self.events: list[tuple[float, str]] = []
@@ -79,55 +100,74 @@ class Companion:
         self.latency_us: list[float] = []
         self._release_left = 0
         self._stop = False
-        self._last_frame_ms: int | None = None
         self._answered_at = -math.inf
-        self._spare = self._new_controller()
-
-    # --- connection ---------------------------------------------------------------------
+        self._spare = new_controller(self)
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
+        """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
+        for the streams."""
         link = self.link
+        link.stopped = lambda: self._stop
         link.wait_vehicle(timeout_s)
-        params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
-                                  timeout_s=min(10.0, timeout_s))
-        mygcs = params.get("SYSID_MYGCS")
-        if mygcs is None:
-            self._announce("vehicle did not report SYSID_MYGCS: overrides may be ignored",
-                           mavlink.MAV_SEVERITY_WARNING)
-        elif int(mygcs) != link.sysid:
-            self._announce(f"SYSID_MYGCS={int(mygcs)} but companion sysid={link.sysid}: "
-                           "ArduPilot will ignore our overrides", mavlink.MAV_SEVERITY_CRITICAL)
+        self._announce(f"locked onto {link.vehicle_text()}", mavlink.MAV_SEVERITY_INFO)
+        return self._setup(min(10.0, timeout_s))
+
+    def _setup(self, timeout_s: float) -> dict[str, float]:
+        params, warnings = read_vehicle(self.link, self.config.rate_hz, timeout_s)
+        for text, severity in warnings:
+            self._announce(text, severity)
         self.channels = ChannelMap.from_params(params)
-        for name in STREAMS:
-            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
-                                      self.config.rate_hz)
-        link.set_message_interval(mavlink.MAVLINK_MSG_ID_RC_CHANNELS, 10.0)
+        self._flew = self.flew
+        self.monitor = OverrideMonitor(self.channels)
         return params
 
-    # --- running ------------------------------------------------------------------------
+    @property
+    def state(self) -> VehicleState:
+        return self.intake.state
 
-    def request_stop(self) -> None:
-        """Safe from a signal handler: the loop ends at its next iteration."""
+    @property
+    def flight_s(self) -> float:
+        """Vehicle time in seconds, continued across restarts."""
+        return self.intake.flight_ms / 1000.0
+
+    @property
+    def flew(self) -> bool:
+        """True once the vehicle has followed one of our overrides."""
+        return self._flew or self.monitor.followed
+
+    def request_stop(self) -> None:  # safe from a signal handler: ends the next iteration
         self._stop = True
 
     def run(self, duration_s: float | None = None) -> None:
-        """Fly until stopped or until ``duration_s`` of vehicle time has passed."""
+        """Fly until stopped or until the vehicle time (continued across restarts) reaches
+        ``duration_s``."""
         link = self.link
         try:
             while not self._stop:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
+                last = max((i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
+                            and self.link.from_vehicle(m)), default=-1)
                 framed = False
-                for msg in messages:
-                    # a frame at each new ATTITUDE, with what was folded in before it: the same
-                    # data whatever the batching of the reads (lockstep runs repeat exactly)
-                    if self._receive(msg, now) == "ATTITUDE" and self._new_frame():
+                for i, msg in enumerate(messages):
+                    # a frame at the newest ATTITUDE, with what was folded in before it: the
+                    # same data whatever the batching of the reads (lockstep runs repeat
+                    # exactly); older ATTITUDEs of the same read are a backlog, folded only
+                    verdict = self._receive(msg, now)
+                    if verdict is None:
+                        continue
+                    if i < last:
+                        self.dropped_frames += verdict == "frame"
+                    elif verdict == "frame":
                         self._frame(getattr(msg, "t_rx", now))
+                        framed = True
+                    elif verdict == "rejected":
+                        self._hold(now)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
-                if duration_s is not None and self.vehicle_time() >= duration_s:
+                if duration_s is not None and self.flight_s >= duration_s:
                     break
         finally:
             event = self.supervisor.stop()
@@ -135,72 +175,129 @@ class Companion:
                 self._announce(event)
             self._release(RELEASE_FRAMES)
 
-    def vehicle_time(self) -> float:
-        """Vehicle time in seconds (ATTITUDE.time_boot_ms): the clock of the scenario's
-        command schedule, the same as the plant's fault schedule."""
+    def vehicle_time(self) -> float:  # seconds (ATTITUDE.time_boot_ms), as the plant's faults
         return self.state.vehicle_time_ms / 1000.0
 
     def _receive(self, msg, now: float) -> str | None:
-        if msg.get_type() in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
+        """Fold one message in. For an ATTITUDE: "frame" (a new frame to fly), "rejected"
+        (implausible: hold) or "repeat" (a frame already answered)."""
+        kind = msg.get_type()
+        if kind in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
             self._ground_command(msg)
             return None
-        if (msg.get_srcSystem(), msg.get_srcComponent()) != (self.link.target_system,
-                                                             self.link.target_component):
+        if not self.link.from_vehicle(msg):
             return None
-        return self.state.update(msg, getattr(msg, "t_rx", now))
+        t_rx = getattr(msg, "t_rx", now)
+        if kind == "ATTITUDE":
+            applied = self.channels.applied(self.state.servo_pwm)
+            verdict, v = self.intake.attitude(msg, t_rx, (applied["aileron"], applied["rudder"]))
+            if verdict == "clock":
+                self._clock_event(v.clock_event, msg)
+                return self.intake.new_clock(msg, t_rx)
+            if verdict == "rejected":
+                self._notice("rejected", f"rejected {v.reason}", t_rx)
+            return verdict
+        source, rejected = self.intake.other(msg, t_rx)
+        if rejected:
+            self._notice("rejected", f"rejected {rejected}", now)
+        elif self.supervisor.engaged and source == "SERVO_OUTPUT_RAW":
+            self.monitor.servo(self.flight_s, self.state.servo_pwm)
+        elif self.supervisor.engaged and source == "RC_CHANNELS":
+            self.monitor.rc_channels(self.flight_s, self.state.rc_pwm)
+        return None
 
-    def _new_frame(self) -> bool:
-        """False for an ATTITUDE whose time stamp is not newer than the last frame we answered
-        (a vehicle repeating its frame-0 telemetry while it waits for us). A repeat of a frame
-        we did not answer (not engaged yet, e.g. its VFR_HUD had not come) is flown: the
-        vehicle is waiting for exactly that answer."""
-        t_ms = self.state.vehicle_time_ms
-        return self._last_frame_ms is None or t_ms > self._last_frame_ms
+    def _clock_event(self, event: str, msg) -> None:
+        """A confirmed restart or jump of the vehicle's clock: hand back, ask for parameters
+        and streams again, and wait for the pilot."""
+        old = self.state.vehicle_time_ms
+        reason = (f"vehicle restarted (clock {old} -> {msg.time_boot_ms} ms)"
+                  if event == "restart" else
+                  f"vehicle clock jumped {old} -> {msg.time_boot_ms} ms")
+        self.supervisor.require_act()
+        if self.supervisor.engaged:
+            self._on_event(self.supervisor.update(self.state, time.monotonic(), extra=reason))
+            self._release()
+        else:
+            self._announce(reason, mavlink.MAV_SEVERITY_WARNING)
+        self._answered_at = -math.inf
+        self._setup(2.0)
 
-    def _new_controller(self) -> FlightController:
-        """A fresh controller, built (and its first step's one-off costs paid on a throwaway
-        twin) while not flying, so that an engagement frame costs no more than any other."""
-        warm = FlightController(self.config, longitudinal=self.longitudinal)
-        t = self.config.trim
-        model = self.config.longitudinal.model
-        warm.step(Measurement(roll=0.0, pitch=model.theta_rad, p=0.0, q=0.0, r=0.0,
-                              airspeed=self.config.longitudinal.trim_airspeed_cas_mps,
-                              altitude=model.altitude_m,
-                              climb=0.0, alpha=model.alpha_rad, beta=0.0,
-                              applied={"aileron": t.aileron, "elevator": t.elevator,
-                                       "rudder": t.rudder, "throttle": t.throttle}),
-                  self.ground)
-        warm.internals()
-        return FlightController(self.config, longitudinal=self.longitudinal)
+    def _hold(self, now: float) -> None:
+        """An implausible frame: the law is not stepped; engaged, the last override holds
+        (and answers a lockstep vehicle) unless it is stale_s old; too many in a row, or a
+        stale hold, disengage."""
+        if not self.supervisor.engaged:
+            return
+        gate, age = self.intake.gate, now - self._answered_at
+        if gate.consecutive >= MAX_CONSECUTIVE or age > self.config.safety.stale_s:
+            self._on_event(self.supervisor.update(self.state, now, extra=(
+                f"{gate.consecutive} implausible samples in a row (last: {gate.last_reason})"
+                if gate.consecutive >= MAX_CONSECUTIVE else
+                f"no plausible frame for {age:.2f} s (a stall?)")))
+            self._release()
+        elif self._last_override is not None:
+            self.link.rc_override(self._last_override)
+            self._answered_at = time.monotonic()
+
+    def _notice(self, kind: str, text: str, now: float) -> None:
+        n = self.notices.due(kind, now)
+        if n:
+            self._announce(text if n == 1 else f"{text} ({n} since the last notice)",
+                           mavlink.MAV_SEVERITY_WARNING)
 
     def _check_only(self, now: float) -> None:
-        """Between frames: notice stale telemetry even when no ATTITUDE arrives, and release
-        at once (not at the next frame, which may never come)."""
+        """Between frames: notice stale telemetry, and release at once (no frame may come)."""
         event = self.supervisor.update(self.state, now, answered_at=self._answered_at)
         if event:
             self._on_event(event)
             self._release()
 
+    def _stream_rates(self) -> str | None:
+        """Ask again for streams below their rate; the reason not to fly, if any."""
+        asked, failure = self.intake.rates.enforce(self.link, self.flight_s,
+                                            self.supervisor.engaged)
+        for text in asked:
+            self._notice(text.split()[0], text, time.monotonic())
+        return failure
+
     def _frame(self, t_rx: float) -> None:
         self.frames += 1
-        event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at)
+        failure = self._stream_rates()
+        if self.supervisor.engaged:
+            gap = (self.intake.flight_ms - self._flown_ms) / 1000.0
+            stalled = f"{gap:.2f} s of frames missed (a stall)" \
+                if gap > self.config.safety.stale_s else None
+            failure = stalled or failure or self.monitor.failure(self.flight_s)
+        self._flown_ms = self.intake.flight_ms
+        event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
+                                       extra=failure)
         if event:
             self._on_event(event)
         if not self.supervisor.engaged:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
+            if self.supervisor.waiting_for_pilot and not self._said_waiting \
+                    and not self.supervisor.blockers(self.state, t_rx, self._answered_at):
+                self._said_waiting = True
+                self._announce("ready: waiting for the pilot to switch into mode "
+                               f"{self.config.safety.engage_mode} (or the switch) to engage")
             return
         commands = self._commands()
         try:
-            surfaces = self.controller.step(self._measurement(), commands)
+            surfaces = self.controller.step(self.intake.measurement(self.channels), commands)
         except NonFiniteError as exc:
             self._on_event(self.supervisor.update(self.state, t_rx, finite=False) or "")
             self.say(f"companion: {exc}")
             self._release()
             return
-        self.link.rc_override(self.channels.override_channels(surfaces))
+        if self.link.newer_frame_waiting(self.state.vehicle_time_ms):
+            self.dropped_frames += 1  # stopped while computing: fly the newer frame instead
+            return
+        self._last_override = self.channels.override_channels(surfaces)
+        self.link.rc_override(self._last_override)
+        self.monitor.sent(self.flight_s, self._last_override)
         self._answered_at = time.monotonic()
-        self._last_frame_ms = self.state.vehicle_time_ms
+        self.intake.answered_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
         self._publish(latency, commands)
@@ -208,16 +305,22 @@ class Companion:
     def _on_event(self, event: str) -> None:
         if not event:
             return
+        self._flew = self.flew
         if event == "ENGAGED":
-            self.controller, self._spare = self._spare or self._new_controller(), None
+            self.controller, self._spare = self._spare or new_controller(self), None
+            self.monitor.start(self.flight_s)
+            self._said_waiting = False
+            if self._engaged_at_ms is None:
+                self._engaged_at_ms = self.intake.flight_ms
             self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
                                   airspeed_mps=self.state.airspeed,
                                   altitude_m=self.state.alt_msl)
         else:
             self._release_left = RELEASE_FRAMES
+            self._last_override = None
         self._announce(event)
         if self._spare is None and not self.supervisor.engaged:
-            self._spare = self._new_controller()  # for the next engagement, built now
+            self._spare = new_controller(self)  # for the next engagement, built now
 
     def _release(self, frames: int | None = None) -> None:
         n = self._release_left if frames is None else frames
@@ -226,22 +329,21 @@ class Companion:
         self._release_left = 0
 
     def _announce(self, text: str, severity: int = mavlink.MAV_SEVERITY_NOTICE) -> None:
+        if len(self.events) >= MAX_EVENTS:
+            del self.events[:len(self.events) // 2]
         self.events.append((self.vehicle_time(), text))
         self.link.statustext(f"companion: {text}", severity)
         self.say(f"[{self.vehicle_time():8.2f} s] companion: {text}")
 
-    # --- inputs -------------------------------------------------------------------------
-
-    def _measurement(self) -> Measurement:
-        s = self.state
-        return Measurement(roll=s.roll, pitch=s.pitch, p=s.p, q=s.q, r=s.r,
-                           airspeed=s.airspeed, altitude=s.alt_msl, climb=s.climb,
-                           alpha=s.alpha, beta=s.beta,
-                           applied=self.channels.applied(s.servo_pwm))
+    def schedule_time(self) -> float:
+        """Seconds on the command schedule's clock."""
+        if self.schedule_clock == "vehicle":
+            return self.vehicle_time()
+        return (self.intake.flight_ms - (self._engaged_at_ms or 0)) / 1000.0
 
     def _commands(self) -> Commands:
         if self.schedule is not None:
-            return self.schedule.at(self.vehicle_time(), replace(
+            return self.schedule.at(self.schedule_time(), replace(
                 self.ground, airspeed_mps=self.config.longitudinal.trim_airspeed_cas_mps,
                 altitude_m=self.config.longitudinal.model.altitude_m))
         return self.ground
@@ -250,51 +352,30 @@ class Companion:
         if msg.target_system != self.link.sysid or msg.target_component not in (
                 self.link.compid, 0):
             return
-        lim = self.config.commands
-        if msg.get_type() == "SET_ATTITUDE_TARGET":
-            w, x, y, z = msg.q
-            bank = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-            slip = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-            if not (abs(bank) <= math.radians(lim.max_bank_deg)
-                    and abs(slip) <= math.radians(lim.max_sideslip_deg)):
-                self._announce(f"refused bank {math.degrees(bank):.0f} / sideslip "
-                               f"{math.degrees(slip):.0f} deg", mavlink.MAV_SEVERITY_WARNING)
-                return
-            self.ground = replace(self.ground, bank_rad=bank, sideslip_rad=slip)
-            return
-        cmd, result = msg.command, mavlink.MAV_RESULT_DENIED
-        if cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            speed = msg.param2
-            if msg.param1 in (0, 1) and lim.min_airspeed_mps <= speed <= lim.max_airspeed_mps:
-                self.ground = replace(self.ground, airspeed_mps=float(speed))
-                result = mavlink.MAV_RESULT_ACCEPTED
-        elif cmd == mavlink.MAV_CMD_DO_CHANGE_ALTITUDE:
-            if lim.min_altitude_m <= msg.param1 <= lim.max_altitude_m:
-                self.ground = replace(self.ground, altitude_m=float(msg.param1))
-                result = mavlink.MAV_RESULT_ACCEPTED
-        else:
-            result = mavlink.MAV_RESULT_UNSUPPORTED
-        self.link.command_ack(cmd, result, msg.get_srcSystem(), msg.get_srcComponent())
-
-    # --- publishing ---------------------------------------------------------------------
+        self.ground, result, refusal = ground_command(msg, self.ground, self.config.commands)
+        if refusal:
+            self._notice("refused", refusal, time.monotonic())
+        if result is not None:
+            self.link.command_ack(msg.command, result, msg.get_srcSystem(),
+                                  msg.get_srcComponent())
 
     def _publish(self, latency_us: float, c: Commands) -> None:
-        t_ms = self.state.vehicle_time_ms
-        internals = self.controller.internals()
-        link = self.link
-        for name, (key, index) in PUBLISHED.items():
-            value = internals.get(key)
-            if value is None:
-                continue
-            v = float(value if index is None else np.asarray(value).ravel()[index])
-            if math.isfinite(v):
-                link.named_value_float(t_ms, name, v)
-        for name, v in (("lat_phi_c", c.bank_rad), ("lat_bet_c", c.sideslip_rad),
-                        ("lon_V_c", c.airspeed_mps), ("lon_h_c", c.altitude_m),
-                        ("loop_us", latency_us), ("engaged", 1.0)):
-            link.named_value_float(t_ms, name, float(v))
-        W = internals.get("lat.W_hat")
-        if W is not None:
-            W = np.asarray(W)
-            for j in range(W.shape[1]):
-                link.debug_float_array(t_ms * 1000, "lat_W", j, W[:, j].tolist())
+        publish(self.link, self.state.vehicle_time_ms, self.controller.internals(), c,
+                latency_us)
+
+
+def new_controller(companion: Companion) -> FlightController:
+    """A fresh controller, built (and its first step's one-off costs paid on a throwaway
+    twin) while not flying, so that an engagement frame costs no more than any other."""
+    config, longitudinal = companion.config, companion.longitudinal
+    warm = FlightController(config, longitudinal=longitudinal)
+    t = config.trim
+    model = config.longitudinal.model
+    warm.step(Measurement(roll=0.0, pitch=model.theta_rad, p=0.0, q=0.0, r=0.0,
+                          airspeed=config.longitudinal.trim_airspeed_cas_mps,
+                          altitude=model.altitude_m, climb=0.0, alpha=model.alpha_rad,
+                          beta=0.0, applied={"aileron": t.aileron, "elevator": t.elevator,
+                                             "rudder": t.rudder, "throttle": t.throttle}),
+              companion.ground)
+    warm.internals()
+    return FlightController(config, longitudinal=longitudinal)

@@ -1,0 +1,145 @@
+"""The streams the loops need: asked for at connect (``read_vehicle``, with the parameters
+that map the outputs), and their rates as a contract (issue 12 item 1): the rate the design
+needs for each, measured on the vehicle's clock.
+
+A stream's rate is ``(N - 1) / (t_newest - t_oldest)`` over its ``N`` newest arrivals, each
+stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
+unknown (never below) until ``N`` arrivals span some time. A stream that stops is not a rate
+question but a staleness one (``companion.supervisor``). Below ``MIN_FRACTION`` of the design
+rate, the loop asks for the stream again at once (SET_MESSAGE_INTERVAL); not back within
+``RECOVER_S`` of vehicle time, it hands back naming the stream and its rate, and it does not
+engage while a measured rate is below.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+from .actuators import needed_params
+from .link import Link, LinkError, mavlink
+
+STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
+RC_CHANNELS_HZ = 10.0
+N_ARRIVALS = 10
+MIN_FRACTION = 0.9
+RECOVER_S = 0.5
+
+
+def read_vehicle(link: Link, rate_hz: float,
+                 timeout_s: float) -> tuple[dict[str, float], list[tuple[str, int]]]:
+    """Read SYSID_MYGCS, RC_OVERRIDE_TIME and the output mapping (RCMAP_*, RCn_*, SERVOn_*),
+    ask for every stream at ``rate_hz`` (RC_CHANNELS at 10 Hz); returns the parameters and
+    the warnings to say (text, severity): a SYSID_MYGCS not ours means ArduPilot would
+    ignore every override."""
+    params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
+                              timeout_s=timeout_s)
+    warnings = []
+    mygcs = params.get("SYSID_MYGCS")
+    if mygcs is None:
+        warnings.append(("vehicle did not report SYSID_MYGCS: overrides may be ignored",
+                         mavlink.MAV_SEVERITY_WARNING))
+    elif int(mygcs) != link.sysid:
+        warnings.append((f"SYSID_MYGCS={int(mygcs)} but companion sysid={link.sysid}: "
+                         "ArduPilot will ignore our overrides", mavlink.MAV_SEVERITY_CRITICAL))
+    for name in STREAMS:
+        link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), rate_hz)
+    link.set_message_interval(mavlink.MAVLINK_MSG_ID_RC_CHANNELS, RC_CHANNELS_HZ)
+    return params, warnings
+
+
+def frame_bytes(name: str, signed: bool) -> int:
+    """A MAVLink 2 frame of message ``name`` at its full payload: 10 header, 2 CRC, 13 of a
+    signature."""
+    msg_id = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+    return 12 + mavlink.mavlink_map[msg_id].unpacker.size + (13 if signed else 0)
+
+
+def link_budget(rate_hz: float, signed: bool) -> tuple[float, float]:
+    """Bytes/s (vehicle -> companion requested, companion -> vehicle sent): the streams at
+    ``rate_hz`` with RC_CHANNELS and the heartbeat; one override a frame and our heartbeat
+    (the laws' internals never go to the vehicle: ``Link.internal``)."""
+    down = sum(frame_bytes(n, signed) * rate_hz for n in STREAMS) \
+        + frame_bytes("RC_CHANNELS", signed) * RC_CHANNELS_HZ + frame_bytes("HEARTBEAT", signed)
+    up = frame_bytes("RC_CHANNELS_OVERRIDE", signed) * rate_hz + frame_bytes("HEARTBEAT", signed)
+    return down, up
+
+
+def check_budget(down: float, up: float, baud: int | None) -> str:
+    """The budget line to say; LinkError if either direction does not fit ``baud`` (8N1: a
+    byte is 10 bits on the wire)."""
+    text = f"link budget: {down:,.0f} B/s requested from the vehicle, {up:,.0f} B/s sent"
+    if baud is None:
+        return text
+    capacity = baud / 10.0
+    if max(down, up) > capacity:
+        raise LinkError(f"{text}: a {baud} baud UART carries {capacity:,.0f} B/s each way: "
+                        "it does not fit (lower the controller's rate_hz or use a faster link)")
+    return f"{text}, of {capacity:,.0f} B/s each way at {baud} baud"
+
+
+class StreamRates:
+    """Arrival times per stream and the re-requests made for those below their rate."""
+
+    def __init__(self, needed_hz: dict[str, float]) -> None:
+        self.needed_hz = dict(needed_hz)
+        self._arrivals = {name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
+        self.asked_at: dict[str, float] = {}  # stream -> vehicle time it was asked again
+
+    def arrived(self, name: str, t_s: float) -> None:
+        if name in self._arrivals:
+            self._arrivals[name].append(t_s)
+
+    def rate(self, name: str) -> float | None:
+        """Measured rate in Hz, or None while unknown."""
+        a = self._arrivals[name]
+        if len(a) < N_ARRIVALS or a[-1] <= a[0]:
+            return None
+        return (len(a) - 1) / (a[-1] - a[0])
+
+    def below(self) -> dict[str, float]:
+        """Streams measured below ``MIN_FRACTION`` of their design rate, with their rate."""
+        out = {}
+        for name, hz in self.needed_hz.items():
+            r = self.rate(name)
+            if r is not None and r < MIN_FRACTION * hz:
+                out[name] = r
+        return out
+
+    def check(self, t_s: float) -> tuple[list[str], str | None]:
+        """At vehicle time ``t_s``: the streams to ask for again now, and the reason to hand
+        back (a stream asked for more than ``RECOVER_S`` ago and still below), if any."""
+        low = self.below()
+        for name in list(self.asked_at):
+            if name not in low:
+                del self.asked_at[name]
+        ask = [name for name in low if name not in self.asked_at]
+        for name in ask:
+            self.asked_at[name] = t_s
+        for name, t_asked in self.asked_at.items():
+            if t_s - t_asked > RECOVER_S:
+                return ask, (f"{name} at {low[name]:.1f} Hz, below the design's "
+                             f"{self.needed_hz[name]:.0f} Hz after asking again (another GCS "
+                             "or a router setting stream rates?)")
+        return ask, None
+
+    def enforce(self, link: Link, t_s: float, engaged: bool) -> tuple[list[str], str | None]:
+        """Ask again at once for each stream below its rate; returns what to say and the
+        reason not to fly (engaged: not back within ``RECOVER_S``; not engaged: any measured
+        rate below)."""
+        ask, failure = self.check(t_s)
+        said = []
+        for name in ask:
+            hz = self.needed_hz[name]
+            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), hz)
+            said.append(f"{name} at {self.rate(name):.1f} Hz: asked again for {hz:.0f} Hz")
+        if failure or engaged:
+            return said, failure
+        low = self.below()
+        return said, next((f"{n} at {r:.1f} Hz, below the design's {self.needed_hz[n]:.0f} Hz"
+                           for n, r in low.items()), None)
+
+    def reset(self) -> None:
+        """Forget every arrival (after a vehicle restart)."""
+        for a in self._arrivals.values():
+            a.clear()
+        self.asked_at.clear()
