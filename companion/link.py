@@ -107,6 +107,28 @@ def load_signing_key(path: str | Path) -> bytes:
     return hashlib.sha256(text.encode("utf-8")).digest()
 
 
+def signature_checker(signing, key: bytes):
+    """MAVLink 2 signature check in ArduPilot's order: the signature first, and only a valid
+    one records the stream's timestamp (a new stream: at most a minute behind). ``signing`` is
+    the connection's pymavlink signing state; pymavlink's own check records the timestamp
+    first, so one forged frame would make every genuine one a replay."""
+
+    def check_signature(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
+        if hashlib.sha256(key + bytes(msgbuf[:-6])).digest()[:6] != bytes(msgbuf[-6:]):
+            return False
+        tlow, thigh = struct.unpack("<IH", bytes(msgbuf[-12:-6]))
+        ts = tlow + (thigh << 32)
+        stream = (msgbuf[-13], src_system, src_component)
+        last = signing.stream_timestamps.get(stream)
+        if (ts <= last) if last is not None else (ts + 6000 * 1000 < signing.timestamp):
+            return False
+        signing.stream_timestamps[stream] = ts
+        signing.timestamp = max(signing.timestamp, ts)
+        return True
+
+    return check_signature
+
+
 class Link:
     """One MAVLink connection with tlog, heartbeat and the vehicle it talks to."""
 
@@ -139,7 +161,8 @@ class Link:
         self.sysid, self.compid = sysid, compid
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
-            self.conn.mav.check_signature = self._signature_checker(signing_key)
+            self.conn.mav.check_signature = signature_checker(self.conn.mav.signing,
+                                                              signing_key)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.monitor: mavutil.mavfile | None = None
         self._internal_mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
@@ -157,26 +180,6 @@ class Link:
         self.foreign = 0
         self.received = 0
         self.sent = 0
-
-    def _signature_checker(self, key: bytes):
-        """MAVLink 2 signature check in ArduPilot's order: the signature first, and only a
-        valid one records the stream's timestamp (a new stream: at most a minute behind)."""
-        signing = self.conn.mav.signing
-
-        def check_signature(msgbuf: bytearray, src_system: int, src_component: int) -> bool:
-            if hashlib.sha256(key + bytes(msgbuf[:-6])).digest()[:6] != bytes(msgbuf[-6:]):
-                return False
-            tlow, thigh = struct.unpack("<IH", bytes(msgbuf[-12:-6]))
-            ts = tlow + (thigh << 32)
-            stream = (msgbuf[-13], src_system, src_component)
-            last = signing.stream_timestamps.get(stream)
-            if (ts <= last) if last is not None else (ts + 6000 * 1000 < signing.timestamp):
-                return False
-            signing.stream_timestamps[stream] = ts
-            signing.timestamp = max(signing.timestamp, ts)
-            return True
-
-        return check_signature
 
     # --- sending ------------------------------------------------------------------------
 
