@@ -31,6 +31,7 @@ from mission.scenario import Scenario, load_scenario
 from plant_bridge.aircraft import Controls
 from plant_bridge.fault_schedule import FaultSchedule
 from plant_bridge.jsbsim_aircraft import JsbsimAircraft
+from plant_bridge.link_impairment import LINK_PARAMS
 
 SURFACE_PWM = PwmRange(1100.0, 1500.0, 1900.0)
 SERIES = ("t", "bank_deg", "bank_ref_deg", "sideslip_deg", "airspeed_mps", "altitude_m",
@@ -82,7 +83,11 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     if cfg.aircraft != sc.aircraft:
         notes.append(f"controller designed for {cfg.aircraft}, flown on {sc.aircraft}")
     controller = FlightController(cfg, longitudinal=use_lon)
-    faults = FaultSchedule(sc.faults.events)  # a cursor of our own
+    link = [e for e in sc.faults.events if e.name in LINK_PARAMS]
+    if link:
+        notes.append("no link in process: " + ", ".join(sorted({e.name for e in link}))
+                     + " not flown")
+    faults = FaultSchedule(e for e in sc.faults.events if e.name not in LINK_PARAMS)
     initial = Commands(airspeed_mps=cfg.longitudinal.trim_airspeed_cas_mps,
                        altitude_m=cfg.longitudinal.model.altitude_m)
     rate = cfg.rate_hz

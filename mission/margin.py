@@ -10,8 +10,7 @@ With ``--input-delay match`` each flight's controller assumes the plant's delay 
 axis ``input_delay_s`` set to SIM_ACT_DELAY: ``companion.input_delay`` feeds the laws the
 input the surfaces had); by default the controller file's own value (0 as shipped).
 ``--link-latency-ms MS`` flies every flight on a link with that mean one-way latency
-(SIM_LINK_LAT_MS at t = 0, a plant parameter as the campaign's axes set them; refused in one
-line where the fake vehicle has no such parameter).
+(SIM_LINK_LAT_MS at t = 0, a plant parameter as the campaign's axes set them).
 
 Criterion (a delay *holds* when the flight): ends engaged throughout (no disengagement: the
 companion disengages on envelope exceedance or non-finite numbers, i.e. divergence) and tracks
@@ -132,7 +131,7 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     ``plant_parameters``: plant parameters set at t = 0 in every flight (``{"SIM_LINK_LAT_MS":
     20.0}``: the margin on that link), as the campaign's plant-parameter axes."""
     from companion.lateral import LAWS
-    from plant_bridge.faults import check_fault
+    from plant_bridge.fault_schedule import check_parameter
 
     bad = [law for law in laws if law not in LAWS]
     if bad or not laws:
@@ -146,7 +145,7 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
             raise ConfigError("plant parameter", name, "a parameter other than the delay "
                               "bisected", value)
         try:
-            fixed[name] = check_fault(name, value)
+            fixed[name] = check_parameter(name, value)
         except ValueError as exc:
             raise ConfigError("plant parameter", name, f"a valid value ({exc})") from None
     delays = ("act_delay_s", "input_delay_s") if match_input_delay else ("act_delay_s",)

@@ -32,6 +32,20 @@ _KEYS = ("t_s", "name", "value")
 DEFAULT_KNOWN: dict[str, FaultSpec] = {**FAULTS, **LINK_PARAMS}
 
 
+def check_parameter(name: str, value: float) -> float:
+    """``value`` as a float if ``name`` is a parameter a scenario's ``[[fault]]`` may set (a
+    fault of :data:`plant_bridge.faults.FAULTS` or a link impairment) and ``value`` is in its
+    range; ``ValueError`` naming the parameter and what was expected otherwise."""
+    if name in FAULTS or name not in LINK_PARAMS:
+        return check_fault(name, value)
+    spec = LINK_PARAMS[name]
+    number = float(value)
+    if not (math.isfinite(number) and spec.minimum <= number <= spec.maximum):
+        raise ValueError(f"{name}: expected a finite number in [{spec.minimum:g}, "
+                         f"{spec.maximum:g}] ({spec.doc}), got {number!r}")
+    return number
+
+
 class FaultSettable(Protocol):
     """What a schedule needs of a plant."""
 

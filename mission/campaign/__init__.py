@@ -33,9 +33,9 @@ trim airspeed; every [[command]] airspeed_mps is shifted by the same amount, so 
 asked to hold the speed it was trimmed at. The controller file is designed at one airspeed: away
 from it the laws fly an off-design aircraft, which is the point of this axis), ``duration_s``;
 and any plant parameter a scenario's [[fault]] can set, by its name (``plant_bridge.faults``:
-``SIM_GYR_NOISE = [0.0, 0.01]``, the link impairments ``SIM_LINK_LAT_MS`` ... where the fake
-vehicle has them), set at t = 0 in each case (one axis per parameter: ``act_delay_s`` and
-``SIM_ACT_DELAY`` together are an error). An unknown axis is an error.
+``SIM_GYR_NOISE = [0.0, 0.01]``; the link impairments ``SIM_LINK_LAT_MS`` ...), set at t = 0
+in each case (one axis per parameter: ``act_delay_s`` and ``SIM_ACT_DELAY`` together are an
+error). An unknown axis is an error.
 
 Cases, deterministic (from the spec only): the grid of the swept axes other than ``law``, times
 the ``count`` draws of the sampled ones (``numpy.random.default_rng(seed)``, axes in the order

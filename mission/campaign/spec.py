@@ -28,10 +28,11 @@ SEED_LIMIT = 2**31 - 1
 
 def is_plant_parameter(axis: str) -> bool:
     """An axis named as a plant parameter: any a scenario's ``[[fault]]`` sets
-    (``plant_bridge.faults.FAULTS``), set at t = 0 in each case."""
-    from plant_bridge.faults import FAULTS
+    (``plant_bridge.fault_schedule.DEFAULT_KNOWN``: the faults and the link impairments), set
+    at t = 0 in each case."""
+    from plant_bridge.fault_schedule import DEFAULT_KNOWN
 
-    return axis in FAULTS
+    return axis in DEFAULT_KNOWN
 
 
 def at_start_parameter(axis: str) -> str | None:
@@ -99,13 +100,13 @@ def _check_axis_value(spec_path: Path, key: str, axis: str, value: Any, laws: It
         raise ConfigError(spec_path, key, "finite numbers", value)
     if is_integer_axis(axis) and value != int(value):
         raise ConfigError(spec_path, key, "whole numbers", value)
-    from plant_bridge.faults import check_fault
+    from plant_bridge.fault_schedule import check_parameter
 
     try:
         if param := at_start_parameter(axis):
-            check_fault(param, value)
+            check_parameter(param, value)
         elif axis == "fault_value":
-            check_fault(fault_name, value)
+            check_parameter(fault_name, value)
     except ValueError as exc:
         raise ConfigError(spec_path, key, f"a valid value ({exc})", value) from None
     if axis == "input_delay_s":
@@ -153,12 +154,12 @@ def load_spec(path: str | Path) -> CampaignSpec:
 
     def axis_key(table: Table, axis: str) -> str:
         if axis not in AXES and not is_plant_parameter(axis):
-            from plant_bridge.faults import FAULTS
+            from plant_bridge.fault_schedule import DEFAULT_KNOWN
 
-            close = difflib.get_close_matches(axis, [*AXES, *FAULTS], n=1)
+            close = difflib.get_close_matches(axis, [*AXES, *DEFAULT_KNOWN], n=1)
             raise ConfigError(path, table.key(axis),
                               f"an axis, one of {', '.join(AXES)}, or a plant parameter "
-                              f"(plant_bridge.faults, e.g. SIM_GYR_NOISE)"
+                              f"(plant_bridge.fault_schedule, e.g. SIM_GYR_NOISE)"
                               + (f"; did you mean {close[0]}?" if close else ""))
         if axis.startswith("fault_") and fault_name is None:
             raise ConfigError(path, table.key(axis),

@@ -22,7 +22,6 @@ import pytest
 
 from companion.config import ConfigError
 from mission.campaign import add_campaign_parser, cases_of, load_spec, run_campaign
-from plant_bridge.faults import FAULTS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -369,16 +368,6 @@ def _margin_cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[in
     return args.func(args), capsys.readouterr().err.strip().splitlines()
 
 
-@pytest.mark.skipif("SIM_LINK_LAT_MS" in FAULTS, reason="the fake vehicle has link latency")
-def test_link_latency_without_the_plant_parameter_is_one_line(tmp_path: Path, capsys) -> None:
-    code, lines = _margin_cli(["margin", "--link-latency-ms", "20", "--out",
-                               str(tmp_path / "o")], capsys)
-    assert code == 2 and len(lines) == 1 and "SIM_LINK_LAT_MS" in lines[0], lines
-    assert lines[0].startswith("mission margin: error:") and not (tmp_path / "o").exists()
-
-
-@pytest.mark.skipif("SIM_LINK_LAT_MS" not in FAULTS,
-                    reason="the fake vehicle has no SIM_LINK_LAT_MS yet (issue 12 item 5)")
 def test_link_latency_is_set_in_every_margin_flight(tmp_path: Path, capsys) -> None:
     code, lines = _margin_cli(["margin", "--law", "nominal", "--link-latency-ms", "20",
                                "--hi", "0.3", "--tol-s", "0.5", "--duration-s", "11",

@@ -113,3 +113,14 @@ def test_series_and_timing_reported(flights):
     assert r.series["t"][-1] == pytest.approx(39.98)
     assert np.all(np.isfinite(r.series["bank_ref_deg"]))
     assert r.controller_step_s > 0.0
+
+
+def test_link_impairments_are_named_as_not_flown(tmp_path):
+    """A scenario made for a link (SIM_LINK_* at t = 0) flies in process without one, and says
+    so, instead of stopping on a parameter the plant does not have."""
+    scn = tmp_path / "link.toml"
+    scn.write_text(Path("mission/scenarios/short.toml").read_text()
+                   + '\n[[fault]]\nt_s = 0\nname = "SIM_LINK_LAT_MS"\nvalue = 20\n')
+    result = fly(scn, law="nominal", duration_s=1.0)
+    assert result.frames == 50
+    assert result.notes == ["no link in process: SIM_LINK_LAT_MS not flown"]

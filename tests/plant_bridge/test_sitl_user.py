@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import shutil
 import subprocess
 import sys
 import threading
@@ -258,19 +257,11 @@ def test_sys_status_reports_a_healthy_absent_fence(vehicle):
 
 
 # ------------------------------------------------------------------ MAVProxy as a user runs it
-def _mavproxy() -> str:
-    path = Path(sys.executable).parent / "mavproxy.py"
-    found = str(path) if path.exists() else shutil.which("mavproxy.py")
-    if not found:
-        pytest.skip("MAVProxy not installed")
-    return found
-
-
-def test_mavproxy_wp_list_answers_and_no_false_fence_breach(tmp_path):
+def test_mavproxy_wp_list_answers_and_no_false_fence_breach(tmp_path, mavproxy):
     """MAVProxy 1.8.75 as a user starts it: ``wp list`` is answered, and its fence module, which
     reads SYS_STATUS, does not announce a breach (it did on the first SYS_STATUS before)."""
     port = free_udp_port()
-    mp = subprocess.Popen([sys.executable, _mavproxy(), "--master", f"udpin:127.0.0.1:{port}",
+    mp = subprocess.Popen([mavproxy, "--master", f"udpin:127.0.0.1:{port}",
                            "--state-basedir", str(tmp_path), "--no-state"], cwd=tmp_path,
                           stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, text=True)
