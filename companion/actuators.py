@@ -10,7 +10,7 @@ names; the applied input is read from the servos whose SERVOn_FUNCTION is ailero
 elevator (19), throttle (70) and rudder (21), through SERVOn_MIN/TRIM/MAX/REVERSED.
 
 This module and the fake vehicle's face each implement ArduPilot's scaling: the two sides of
-the link share only bytes (DESIGN.md), as the companion and a real ArduPlane do.
+the link share only bytes (docs/architecture.md), as the companion and a real ArduPlane do.
 """
 
 from __future__ import annotations

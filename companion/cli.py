@@ -94,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the autopilot link's UART baud rate: refuse streams that do not fit")
     p.add_argument("--sysid", type=int, default=255, help="our MAVLink sysid (= SYSID_MYGCS)")
     p.add_argument("--compid", type=int, default=191, help="our component id")
-    p.add_argument("--signing-key", help="MAVLink 2 signing key file (32 bytes or passphrase)")
+    p.add_argument("--signing-key", help="MAVLink 2 signing key file (32 raw bytes, 64 hex "
+                   "digits, or a passphrase)")
     p.add_argument("--duration-s", type=positive_seconds,
                    help="stop after this much vehicle time (none: run until stopped)")
     p.add_argument("--connect-timeout-s", type=positive_seconds, default=30.0,

@@ -1,6 +1,5 @@
 """Reading TOML files that people edit: every value checked, every error one line naming the
-file, the key and what was expected (DESIGN.md: a bad file stops with the file, the key and
-what was expected)."""
+file, the key and what was expected (docs/architecture.md, "Rules")."""
 
 from __future__ import annotations
 

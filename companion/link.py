@@ -8,15 +8,15 @@ The companion identifies as an onboard controller (MAV_TYPE_ONBOARD_CONTROLLER) 
 configurable sysid/compid; ArduPilot accepts RC overrides only from sysid == SYSID_MYGCS.
 Every frame in and out goes to the tlog (``companion.tlog``).
 
-The link talks to one vehicle (DESIGN.md): the first HEARTBEAT of an ArduPilot fixed-wing
-autopilot (MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, component 1) of the expected
-sysid (``target_system``; 0: any). On ``udpin`` the link then locks onto that sender's address:
-everything goes there only, and datagrams from any other address are dropped unparsed (counted
-in ``foreign``), so a third party can neither become a destination nor feed the loop. A
-``udpin`` port that another process has bound is refused (pymavlink binds with SO_REUSEADDR,
-which on Linux would let a second companion take the traffic silently). With signing, only a
-frame whose signature is valid may advance its stream's timestamp (pymavlink records the
-timestamp first, so one forged frame would make every genuine one a replay).
+The link talks to one vehicle (docs/architecture.md, "One frame"): the first HEARTBEAT of an
+ArduPilot fixed-wing autopilot (MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, component 1)
+of the expected sysid (``target_system``; 0: any). On ``udpin`` the link then locks onto that
+sender's address: everything goes there only, and datagrams from any other address are dropped
+unparsed (counted in ``foreign``), so a third party can neither become a destination nor feed
+the loop. A ``udpin`` port that another process has bound is refused (pymavlink binds with
+SO_REUSEADDR, which on Linux would let a second companion take the traffic silently). With
+signing, only a frame whose signature is valid may advance its stream's timestamp (pymavlink
+records the timestamp first, so one forged frame would make every genuine one a replay).
 """
 
 from __future__ import annotations

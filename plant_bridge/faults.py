@@ -1,10 +1,11 @@
 """The fault set of the JSBSim plant, as ArduPilot-style ``SIM_*`` parameters, and the model copy
 that carries the aerodynamic and mass faults.
 
-Faults and uncertainty are injected in the plant, never in the controller (DESIGN.md). Each one
-is a :class:`~plant_bridge.aircraft.FaultSpec`; :func:`check_fault` is the one gate every value
-passes (unknown name, non-finite or out-of-range value -> ``ValueError``), because JSBSim itself
-silently creates an unknown property and silently ignores writes to ``aero/coefficient/*``.
+Faults and uncertainty are injected in the plant, never in the controller
+(docs/architecture.md). Each one is a :class:`~plant_bridge.aircraft.FaultSpec`;
+:func:`check_fault` is the one gate every value passes (unknown name, non-finite or out-of-range
+value -> ``ValueError``), because JSBSim itself silently creates an unknown property and
+silently ignores writes to ``aero/coefficient/*``.
 
 ========================  ======  ===============  =============================================
 name                      unit    range            how it is applied

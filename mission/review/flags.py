@@ -1,4 +1,4 @@
-"""Segments out of the design's bounds (DESIGN.md, "companion: the loop": every stream at the
+"""Segments out of the design's bounds (docs/architecture.md, "One frame": every stream at the
 rate the design needs, the loop within its frame, surfaces not pinned at a stop).
 
 - rate: a segment whose slowest ATTITUDE rate (over any RATE_WINDOW_S) is below RATE_SHARE of
