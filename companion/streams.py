@@ -13,6 +13,7 @@ engage while a measured rate is below.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 from .actuators import needed_params
@@ -84,6 +85,7 @@ class StreamRates:
         self.needed_hz = dict(needed_hz)
         self._arrivals = {name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
         self.asked_at: dict[str, float] = {}  # stream -> vehicle time it was asked again
+        self._asked_all_at = -math.inf
 
     def arrived(self, name: str, t_s: float) -> None:
         if name in self._arrivals:
@@ -107,7 +109,12 @@ class StreamRates:
 
     def check(self, t_s: float) -> tuple[list[str], str | None]:
         """At vehicle time ``t_s``: the streams to ask for again now, and the reason to hand
-        back (a stream asked for more than ``RECOVER_S`` ago and still below), if any."""
+        back (a stream asked for more than ``RECOVER_S`` ago and still below), if any.
+
+        A stream newly below is asked for again, and with it every stream (at most once per
+        ``RECOVER_S``): a router's or another GCS's stream request (MAVProxy's
+        REQUEST_DATA_STREAM for all streams) cuts them all at once, and the others would show
+        it only at their next arrival, which may come after their staleness limit."""
         low = self.below()
         for name in list(self.asked_at):
             if name not in low:
@@ -115,6 +122,9 @@ class StreamRates:
         ask = [name for name in low if name not in self.asked_at]
         for name in ask:
             self.asked_at[name] = t_s
+        if ask and t_s - self._asked_all_at > RECOVER_S:
+            self._asked_all_at = t_s
+            ask = list(self.needed_hz)
         for name, t_asked in self.asked_at.items():
             if t_s - t_asked > RECOVER_S:
                 return ask, (f"{name} at {low[name]:.1f} Hz, below the design's "
@@ -123,18 +133,21 @@ class StreamRates:
         return ask, None
 
     def enforce(self, link: Link, t_s: float, engaged: bool) -> tuple[list[str], str | None]:
-        """Ask again at once for each stream below its rate; returns what to say and the
-        reason not to fly (engaged: not back within ``RECOVER_S``; not engaged: any measured
-        rate below)."""
+        """Ask again at once for each stream below its rate (and the others with it, see
+        ``check``); returns what to say and the reason not to fly (engaged: not back within
+        ``RECOVER_S``; not engaged: any measured rate below)."""
         ask, failure = self.check(t_s)
-        said = []
+        low = self.below()
         for name in ask:
-            hz = self.needed_hz[name]
-            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"), hz)
-            said.append(f"{name} at {self.rate(name):.1f} Hz: asked again for {hz:.0f} Hz")
+            link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
+                                      self.needed_hz[name])
+        fresh = [name for name in ask if self.asked_at.get(name) == t_s]
+        said = [f"{name} at {low[name]:.1f} Hz: asked again for {self.needed_hz[name]:.0f} Hz"
+                for name in fresh]
+        if said and len(ask) > len(fresh):
+            said[-1] += f", with {', '.join(n for n in ask if n not in fresh)}"
         if failure or engaged:
             return said, failure
-        low = self.below()
         return said, next((f"{n} at {r:.1f} Hz, below the design's {self.needed_hz[n]:.0f} Hz"
                            for n, r in low.items()), None)
 
@@ -143,3 +156,4 @@ class StreamRates:
         for a in self._arrivals.values():
             a.clear()
         self.asked_at.clear()
+        self._asked_all_at = -math.inf

@@ -1,0 +1,121 @@
+"""The companion behind MAVProxy as the router, with MAVProxy's defaults, as a user wires it
+(issue 12): MAVProxy asks the vehicle for every stream at 4 Hz when it finds it and again every
+15 s, which cuts the companion's 50 Hz; the companion asks again at once and keeps flying.
+Real processes (plant-bridge with JSBSim, MAVProxy 1.8.75, companion) over loopback UDP, real
+time; judged on the plant's truth log and the companion's tlog."""
+
+import math
+
+import numpy as np
+import pytest
+from router_flight import fly_through_mavproxy
+
+from companion.streams import N_ARRIVALS, RECOVER_S, StreamRates
+from companion.supervisor import SafetyLimits
+
+# 36 s: MAVProxy's stream requests at ~0 s and ~15 s and ~30 s of its own clock, all while
+# banking; the aileron fault at 24 s
+SCENARIO = """
+name = "router_short"
+duration_s = 36.0
+[aircraft]
+name = "c172p"
+airspeed_mps = 50.0
+altitude_m = 1000.0
+heading_deg = 0.0
+[controller]
+file = "c172p.toml"
+law = "ir_mrac"
+longitudinal = true
+[metrics]
+fault_t_s = 24.0
+airspeed_step = [0.0, 1.0]
+altitude_step = [1.0, 2.0]
+[[command]]
+t_s = 0.0
+bank_deg = 0.0
+sideslip_deg = 0.0
+airspeed_mps = 50.0
+altitude_m = 1000.0
+[[command]]
+t_s = 6.0
+bank_deg = 30.0
+[[command]]
+t_s = 16.0
+bank_deg = -30.0
+[[command]]
+t_s = 28.0
+bank_deg = 0.0
+[[fault]]
+t_s = 24.0
+name = "SIM_AIL_LOSS"
+value = 0.6
+"""
+
+
+def _router_cut(rates: StreamRates, cut_s: float, names: tuple[str, ...]) -> float:
+    """Every stream at 50 Hz until ``cut_s``, then 4 Hz (a router's stream request), the
+    clock stream first; returns the time of its first arrival after the cut."""
+    t = 0.0
+    while t <= cut_s:
+        for name in names:
+            rates.arrived(name, t)
+        t = round(t + 0.02, 6)
+    t_cut = round(cut_s + 0.24, 6)
+    rates.arrived(names[0], t_cut)
+    return t_cut
+
+
+def test_a_cut_seen_on_one_stream_asks_again_for_every_stream():
+    """The clock stream shows the cut first: every stream is asked for again then, not each
+    at its own next arrival (SERVO_OUTPUT_RAW's would come after its staleness limit)."""
+    names = ("ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW")
+    rates = StreamRates(dict.fromkeys(names, 50.0))
+    t = _router_cut(rates, 1.0, names)
+    assert rates.below() == {"ATTITUDE": pytest.approx((N_ARRIVALS - 1) / (0.16 + 0.24))}
+    assert rates.check(t) == (list(names), None)
+    # the others show the cut at their next arrival: asked again themselves, not all again
+    for name in names[1:]:
+        rates.arrived(name, t)
+    assert rates.check(t + 0.02) == (["VFR_HUD", "SERVO_OUTPUT_RAW"], None)
+    assert rates.check(t + 0.04) == ([], None)
+
+
+def test_a_cut_that_stays_hands_back_and_a_later_one_asks_for_all_again():
+    names = ("ATTITUDE", "SERVO_OUTPUT_RAW")
+    rates = StreamRates(dict.fromkeys(names, 50.0))
+    t = _router_cut(rates, 1.0, names)
+    assert rates.check(t)[0] == list(names)
+    ask, failure = rates.check(t + RECOVER_S + 0.01)
+    assert ask == [] and failure.startswith("ATTITUDE at 22.5 Hz, below the design's 50 Hz")
+    # back at rate, then cut again: within RECOVER_S of asking for all, only the stream cut is
+    # asked for; later, every stream again
+    t2 = t
+    for expected in (["ATTITUDE"], list(names)):
+        for _ in range(N_ARRIVALS):
+            t2 = round(t2 + 0.02, 6)
+            for name in names:
+                rates.arrived(name, t2)
+        assert rates.check(t2) == ([], None)
+        t2 = round(t2 + 0.24, 6)
+        rates.arrived("ATTITUDE", t2)
+        assert rates.check(t2) == (expected, None)
+
+
+@pytest.mark.slow
+def test_flies_through_mavproxy_with_its_defaults(tmp_path, mavproxy):
+    scn = tmp_path / "scenario.toml"
+    scn.write_text(SCENARIO)
+    f = fly_through_mavproxy(mavproxy, scn, tmp_path / "flight")
+    # MAVProxy did cut the streams: ATTITUDE stopped at 50 Hz for a while, and the companion
+    # asked for it again
+    t = f.record.t_s
+    assert np.max(np.diff(t[t > 5.0])) > 0.1, "MAVProxy never cut the streams"
+    assert "ATTITUDE at" in f.text and "asked again" in f.text, f.text
+    res = f.results
+    assert res["disengagements"] == [], f.text
+    assert res["engaged_fraction"] >= 0.95, f.text
+    assert f.max_bank_deg() < math.degrees(SafetyLimits().max_bank_rad)
+    assert f.max_bank_deg() < 36.0  # the commanded 30 deg, no excursion
+    assert res["bank_rms_before_deg"] <= 1.0 and res["bank_rms_after_deg"] <= 1.5, res
+    assert "Traceback" not in f.text
