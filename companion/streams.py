@@ -134,18 +134,22 @@ class StreamRates:
 
     def enforce(self, link: Link, t_s: float, engaged: bool) -> tuple[list[str], str | None]:
         """Ask again at once for each stream below its rate (and the others with it, see
-        ``check``); returns what to say and the reason not to fly (engaged: not back within
-        ``RECOVER_S``; not engaged: any measured rate below)."""
+        ``check``: said once, for the stream that showed the cut); returns what to say and the
+        reason not to fly (engaged: not back within ``RECOVER_S``; not engaged: any measured
+        rate below)."""
         ask, failure = self.check(t_s)
         low = self.below()
         for name in ask:
             link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
                                       self.needed_hz[name])
-        fresh = [name for name in ask if self.asked_at.get(name) == t_s]
-        said = [f"{name} at {low[name]:.1f} Hz: asked again for {self.needed_hz[name]:.0f} Hz"
-                for name in fresh]
-        if said and len(ask) > len(fresh):
-            said[-1] += f", with {', '.join(n for n in ask if n not in fresh)}"
+        said = []
+        if ask and len(ask) == len(self.needed_hz):  # a new cut (the others, asked with it)
+            fresh = [name for name in ask if self.asked_at.get(name) == t_s]
+            others = [name for name in ask if name not in fresh]
+            hz = "/".join(sorted({f"{self.needed_hz[name]:.0f}" for name in ask}))
+            text = ", ".join(f"{name} at {low[name]:.1f} Hz" for name in fresh)
+            said.append(f"{text}: asked again for {hz} Hz"
+                        + (f", with {', '.join(others)}" if others else ""))
         if failure or engaged:
             return said, failure
         return said, next((f"{n} at {r:.1f} Hz, below the design's {self.needed_hz[n]:.0f} Hz"

@@ -5,11 +5,13 @@ Real processes (plant-bridge with JSBSim, MAVProxy 1.8.75, companion) over loopb
 time; judged on the plant's truth log and the companion's tlog."""
 
 import math
+import socket
 
 import numpy as np
 import pytest
 from router_flight import fly_through_mavproxy
 
+from companion.link import Link, mavlink
 from companion.streams import N_ARRIVALS, RECOVER_S, StreamRates
 from companion.supervisor import SafetyLimits
 
@@ -100,6 +102,33 @@ def test_a_cut_that_stays_hands_back_and_a_later_one_asks_for_all_again():
         t2 = round(t2 + 0.24, 6)
         rates.arrived("ATTITUDE", t2)
         assert rates.check(t2) == (expected, None)
+
+
+def test_the_cut_is_said_once_and_every_stream_goes_out_again(udp_port):
+    """On the wire (a real Link over loopback UDP): one SET_MESSAGE_INTERVAL per stream at the
+    design's rate, one line to say; the others' own detections re-ask without a line."""
+    names = ("ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW")
+    rates = StreamRates(dict.fromkeys(names, 50.0))
+    t = _router_cut(rates, 1.0, names)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vehicle:
+        vehicle.bind(("127.0.0.1", udp_port))
+        vehicle.settimeout(2.0)
+        link = Link(f"udpout:127.0.0.1:{udp_port}")
+        try:
+            said, failure = rates.enforce(link, t, engaged=True)
+            for name in names[1:]:
+                rates.arrived(name, t)
+            again = rates.enforce(link, t + 0.02, engaged=True)
+        finally:
+            link.close()
+        parser = mavlink.MAVLink(None)
+        sent = [parser.parse_char(vehicle.recv(512)) for _ in range(len(names) + 2)]
+    assert said == ["ATTITUDE at 22.5 Hz: asked again for 50 Hz, with VFR_HUD, "
+                    "SERVO_OUTPUT_RAW"] and failure is None
+    assert again == ([], None)
+    assert [(m.command, m.param1, m.param2) for m in sent] == [
+        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(mavlink, f"MAVLINK_MSG_ID_{n}"), 20000.0)
+        for n in (*names, *names[1:])]
 
 
 @pytest.mark.slow
