@@ -8,7 +8,7 @@ from .actuators import ChannelMap
 from .controller_config import ControllerConfig
 from .core import Measurement
 from .gate import SampleGate
-from .streams import StreamRates
+from .streams import RC_CHANNELS_HZ, STREAMS, StreamRates
 from .supervisor import REQUIRED_SOURCES
 from .telemetry import VehicleState
 
@@ -20,7 +20,9 @@ class Intake:
         lat = config.lateral
         self.state = VehicleState()
         self.gate = SampleGate(lat.A_p, lat.B_p, config.trim.aileron, config.trim.rudder)
-        self.rates = StreamRates({name: config.rate_hz for name in REQUIRED_SOURCES})
+        also = {name: config.rate_hz for name in STREAMS if name not in REQUIRED_SOURCES}
+        self.rates = StreamRates({name: config.rate_hz for name in REQUIRED_SOURCES},
+                                 {**also, "RC_CHANNELS": RC_CHANNELS_HZ})
         self.flight_ms = 0  # vehicle time, continued across restarts
         self.clock_events = 0  # confirmed restarts and jumps of the vehicle clock
         self.answered_ms: int | None = None  # the last frame we answered

@@ -6,7 +6,8 @@ A stream's rate is ``(N - 1) / (t_newest - t_oldest)`` over its ``N`` newest arr
 stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
 unknown (never below) until ``N`` arrivals span some time. A stream that stops is not a rate
 question but a staleness one (``companion.supervisor``). Below ``MIN_FRACTION`` of the design
-rate, the loop asks for the stream again at once (SET_MESSAGE_INTERVAL); not back within
+rate, the loop asks for the stream again at once (SET_MESSAGE_INTERVAL), and for every other
+stream it asked for with it (a router cuts them all at once); not back within
 ``RECOVER_S`` of vehicle time, it hands back naming the stream and its rate, and it does not
 engage while a measured rate is below.
 """
@@ -79,10 +80,14 @@ def check_budget(down: float, up: float, baud: int | None) -> str:
 
 
 class StreamRates:
-    """Arrival times per stream and the re-requests made for those below their rate."""
+    """Arrival times per stream and the re-requests made for those below their rate;
+    ``also_hz``: streams not measured but asked for again with the others at a cut (the ones
+    ``read_vehicle`` asked for beside the contract's)."""
 
-    def __init__(self, needed_hz: dict[str, float]) -> None:
+    def __init__(self, needed_hz: dict[str, float],
+                 also_hz: dict[str, float] | None = None) -> None:
         self.needed_hz = dict(needed_hz)
+        self.asked_hz = {**self.needed_hz, **(also_hz or {})}
         self._arrivals = {name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
         self.asked_at: dict[str, float] = {}  # stream -> vehicle time it was asked again
         self._asked_all_at = -math.inf
@@ -111,8 +116,8 @@ class StreamRates:
         """At vehicle time ``t_s``: the streams to ask for again now, and the reason to hand
         back (a stream asked for more than ``RECOVER_S`` ago and still below), if any.
 
-        A stream newly below is asked for again, and with it every stream (at most once per
-        ``RECOVER_S``): a router's or another GCS's stream request (MAVProxy's
+        A stream newly below is asked for again, and with it every stream of ``asked_hz`` (at
+        most once per ``RECOVER_S``): a router's or another GCS's stream request (MAVProxy's
         REQUEST_DATA_STREAM for all streams) cuts them all at once, and the others would show
         it only at their next arrival, which may come after their staleness limit."""
         low = self.below()
@@ -124,7 +129,7 @@ class StreamRates:
             self.asked_at[name] = t_s
         if ask and t_s - self._asked_all_at > RECOVER_S:
             self._asked_all_at = t_s
-            ask = list(self.needed_hz)
+            ask = list(self.asked_hz)
         for name, t_asked in self.asked_at.items():
             if t_s - t_asked > RECOVER_S:
                 return ask, (f"{name} at {low[name]:.1f} Hz, below the design's "
@@ -141,15 +146,15 @@ class StreamRates:
         low = self.below()
         for name in ask:
             link.set_message_interval(getattr(mavlink, f"MAVLINK_MSG_ID_{name}"),
-                                      self.needed_hz[name])
+                                      self.asked_hz[name])
         said = []
-        if ask and len(ask) == len(self.needed_hz):  # a new cut (the others, asked with it)
+        if ask and len(ask) == len(self.asked_hz):  # a new cut (the others, asked with it)
             fresh = [name for name in ask if self.asked_at.get(name) == t_s]
-            others = [name for name in ask if name not in fresh]
-            hz = "/".join(sorted({f"{self.needed_hz[name]:.0f}" for name in ask}))
+            hz = "/".join(sorted({f"{self.needed_hz[name]:.0f}" for name in fresh}))
             text = ", ".join(f"{name} at {low[name]:.1f} Hz" for name in fresh)
             said.append(f"{text}: asked again for {hz} Hz"
-                        + (f", with {', '.join(others)}" if others else ""))
+                        + (", and every other stream at its rate" if len(ask) > len(fresh)
+                           else ""))
         if failure or engaged:
             return said, failure
         return said, next((f"{n} at {r:.1f} Hz, below the design's {self.needed_hz[n]:.0f} Hz"

@@ -37,25 +37,23 @@ class RouterFlight:
     record: FlightRecord  # the companion's tlog
     results: dict  # as results.json of ``mission fly``
     text: str  # the companion's stdout + stderr
-    returncode: int
 
     def max_bank_deg(self) -> float:
         return max(abs(math.degrees(r["roll_rad"])) for r in self.truth)
 
 
-def _stop(p: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> str:
+def _stop(p: subprocess.Popen) -> None:
+    """SIGINT (the companion releases every channel and closes its tlog), then kill."""
     if p.poll() is None:
-        p.send_signal(sig)
+        p.send_signal(signal.SIGINT)
     try:
-        out, _ = p.communicate(timeout=timeout_s)
+        p.communicate(timeout=15.0)
     except subprocess.TimeoutExpired:
         p.kill()
-        out, _ = p.communicate()
-    return out or ""
+        p.communicate()
 
 
-def fly_through_mavproxy(mavproxy: str | None, scenario: Path, out: Path,
-                         extra_bridge_args: tuple[str, ...] = ()) -> RouterFlight:
+def fly_through_mavproxy(mavproxy: str | None, scenario: Path, out: Path) -> RouterFlight:
     """Fly ``scenario`` in real time through MAVProxy (None: the companion straight on the
     bridge's port); the logs go to ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -63,32 +61,31 @@ def fly_through_mavproxy(mavproxy: str | None, scenario: Path, out: Path,
     router_port, companion_port = free_udp_port(), free_udp_port()
     truth, tlog = out / "truth.csv", out / "companion.tlog"
     procs: list[subprocess.Popen] = []
-    try:
-        if mavproxy is not None:
+    # the output of MAVProxy and the companion goes to files: a pipe nobody reads could fill
+    with (out / "mavproxy.txt").open("w") as mp_out, (out / "companion.txt").open("w") as c_out:
+        try:
+            if mavproxy is not None:
+                procs.append(subprocess.Popen(
+                    [mavproxy, "--master", f"udpin:127.0.0.1:{router_port}",
+                     "--out", f"udpout:127.0.0.1:{companion_port}", "--daemon",
+                     "--non-interactive", "--state-basedir", str(out),
+                     "--logfile", str(out / "mavproxy.tlog")],
+                    cwd=out, stdin=subprocess.DEVNULL, stdout=mp_out, stderr=subprocess.STDOUT))
             procs.append(subprocess.Popen(
-                [mavproxy, "--master", f"udpin:127.0.0.1:{router_port}",
-                 "--out", f"udpout:127.0.0.1:{companion_port}", "--daemon",
-                 "--non-interactive", "--state-basedir", str(out),
-                 "--logfile", str(out / "mavproxy.tlog")],
-                cwd=out, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT, text=True))
-        companion = subprocess.Popen(
-            [sys.executable, "-m", "companion.cli", "--connect",
-             f"udpin:127.0.0.1:{companion_port}", *companion_args(scn, scn.law, tlog)],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        procs.append(companion)
-        time.sleep(MAVPROXY_BIND_S)
-        bridge = subprocess.Popen(
-            [sys.executable, "-m", "plant_bridge.cli", "--out",
-             f"udpout:127.0.0.1:{router_port if mavproxy else companion_port}",
-             *bridge_args(scn, truth, realtime=True), *extra_bridge_args],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        procs.append(bridge)
-        _, bridge_err = bridge.communicate(timeout=scn.duration_s + 60)
-        text = _stop(companion)
-    finally:
-        for p in reversed(procs):
-            _stop(p)
+                [sys.executable, "-m", "companion.cli", "--connect",
+                 f"udpin:127.0.0.1:{companion_port}", *companion_args(scn, scn.law, tlog)],
+                stdout=c_out, stderr=subprocess.STDOUT))
+            time.sleep(MAVPROXY_BIND_S)
+            bridge = subprocess.Popen(
+                [sys.executable, "-m", "plant_bridge.cli", "--out",
+                 f"udpout:127.0.0.1:{router_port if mavproxy else companion_port}",
+                 *bridge_args(scn, truth, realtime=True)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            procs.append(bridge)
+            _, bridge_err = bridge.communicate(timeout=scn.duration_s + 60)
+        finally:
+            for p in reversed(procs):
+                _stop(p)
     if bridge.returncode != 0:
         raise RuntimeError(f"plant-bridge exited {bridge.returncode}: {bridge_err}")
     with truth.open(newline="") as fh:
@@ -96,16 +93,14 @@ def fly_through_mavproxy(mavproxy: str | None, scenario: Path, out: Path,
                 for r in csv.DictReader(fh)]
     rec = read_tlog(tlog)
     results = flight_results(scn, scn.law, rec)
-    return RouterFlight(rows, rec, results, text, companion.returncode)
+    return RouterFlight(rows, rec, results, (out / "companion.txt").read_text())
 
 
 def main(argv: list[str]) -> int:
     mavproxy, scenario, out = str(Path(argv[0]).resolve()), Path(argv[1]), Path(argv[2])
     f = fly_through_mavproxy(None if "--direct" in argv else mavproxy, scenario, out)
-    res = {**f.results, "true_bank_max_deg": round(f.max_bank_deg(), 3),
-           "companion_returncode": f.returncode}
+    res = {**f.results, "true_bank_max_deg": round(f.max_bank_deg(), 3)}
     (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
-    (out / "companion.txt").write_text(f.text)
     print(json.dumps(res, indent=2))
     return 0
 

@@ -14,6 +14,7 @@ from router_flight import fly_through_mavproxy
 from companion.link import Link, mavlink
 from companion.streams import N_ARRIVALS, RECOVER_S, StreamRates
 from companion.supervisor import SafetyLimits
+from mission.fly.tlog import tlog_messages
 
 # 36 s: MAVProxy's stream requests at ~0 s and ~15 s and ~30 s of its own clock, all while
 # banking; the aileron fault at 24 s
@@ -105,10 +106,11 @@ def test_a_cut_that_stays_hands_back_and_a_later_one_asks_for_all_again():
 
 
 def test_the_cut_is_said_once_and_every_stream_goes_out_again(udp_port):
-    """On the wire (a real Link over loopback UDP): one SET_MESSAGE_INTERVAL per stream at the
-    design's rate, one line to say; the others' own detections re-ask without a line."""
+    """On the wire (a real Link over loopback UDP): one SET_MESSAGE_INTERVAL per stream at its
+    rate, the measured ones first and those only asked for (RC_CHANNELS) too; one line to say;
+    the others' own detections re-ask without a line."""
     names = ("ATTITUDE", "VFR_HUD", "SERVO_OUTPUT_RAW")
-    rates = StreamRates(dict.fromkeys(names, 50.0))
+    rates = StreamRates(dict.fromkeys(names, 50.0), {"RC_CHANNELS": 10.0})
     t = _router_cut(rates, 1.0, names)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as vehicle:
         vehicle.bind(("127.0.0.1", udp_port))
@@ -122,13 +124,15 @@ def test_the_cut_is_said_once_and_every_stream_goes_out_again(udp_port):
         finally:
             link.close()
         parser = mavlink.MAVLink(None)
-        sent = [parser.parse_char(vehicle.recv(512)) for _ in range(len(names) + 2)]
-    assert said == ["ATTITUDE at 22.5 Hz: asked again for 50 Hz, with VFR_HUD, "
-                    "SERVO_OUTPUT_RAW"] and failure is None
+        sent = [parser.parse_char(vehicle.recv(512)) for _ in range(len(names) + 3)]
+    assert said == ["ATTITUDE at 22.5 Hz: asked again for 50 Hz, and every other stream at "
+                    "its rate"] and failure is None
     assert again == ([], None)
+    expected = [(n, 20000.0) for n in names] + [("RC_CHANNELS", 100000.0)] + [
+        (n, 20000.0) for n in names[1:]]
     assert [(m.command, m.param1, m.param2) for m in sent] == [
-        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(mavlink, f"MAVLINK_MSG_ID_{n}"), 20000.0)
-        for n in (*names, *names[1:])]
+        (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, getattr(mavlink, f"MAVLINK_MSG_ID_{n}"), us)
+        for n, us in expected]
 
 
 @pytest.mark.slow
@@ -148,3 +152,10 @@ def test_flies_through_mavproxy_with_its_defaults(tmp_path, mavproxy):
     assert f.max_bank_deg() < 36.0  # the commanded 30 deg, no excursion
     assert res["bank_rms_before_deg"] <= 1.0 and res["bank_rms_after_deg"] <= 1.5, res
     assert "Traceback" not in f.text
+    # the streams asked for beside the contract's are back at their rates too (vehicle time
+    # 30..35 s: after the cut at ~28 s)
+    seen = {"RC_CHANNELS": 0, "GLOBAL_POSITION_INT": 0}
+    for _, m in tlog_messages(tmp_path / "flight" / "companion.tlog", wanted=None):
+        if m.get_type() in seen and 30000 <= m.time_boot_ms < 35000:
+            seen[m.get_type()] += 1
+    assert seen["RC_CHANNELS"] >= 0.9 * 10 * 5 and seen["GLOBAL_POSITION_INT"] >= 0.9 * 50 * 5
