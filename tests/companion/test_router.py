@@ -9,6 +9,7 @@ import socket
 
 import numpy as np
 import pytest
+from flight_harness import WINGS_LEVEL
 from router_flight import fly_through_mavproxy
 
 from companion.link import Link, mavlink
@@ -16,30 +17,13 @@ from companion.streams import N_ARRIVALS, RECOVER_S, StreamRates
 from companion.supervisor import SafetyLimits
 from mission.fly.tlog import tlog_messages
 
-# 36 s: MAVProxy's stream requests at ~0 s and ~15 s and ~30 s of its own clock, all while
-# banking; the aileron fault at 24 s
-SCENARIO = """
-name = "router_short"
-duration_s = 36.0
-[aircraft]
-name = "c172p"
-airspeed_mps = 50.0
-altitude_m = 1000.0
-heading_deg = 0.0
-[controller]
-file = "c172p.toml"
-law = "ir_mrac"
-longitudinal = true
+# 36 s, the wings-level start of flight_harness then +-30 deg: MAVProxy's stream requests at
+# ~0, ~13 and ~28 s of the vehicle's clock, the last two while banking; the aileron fault at 24 s
+SCENARIO = WINGS_LEVEL.format(duration=36.0) + """
 [metrics]
 fault_t_s = 24.0
 airspeed_step = [0.0, 1.0]
 altitude_step = [1.0, 2.0]
-[[command]]
-t_s = 0.0
-bank_deg = 0.0
-sideslip_deg = 0.0
-airspeed_mps = 50.0
-altitude_m = 1000.0
 [[command]]
 t_s = 6.0
 bank_deg = 30.0
