@@ -17,6 +17,7 @@ same time are applied in file order.
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -36,14 +37,20 @@ def check_parameter(name: str, value: float) -> float:
     """``value`` as a float if ``name`` is a parameter a scenario's ``[[fault]]`` may set (a
     fault of :data:`plant_bridge.faults.FAULTS` or a link impairment) and ``value`` is in its
     range; ``ValueError`` naming the parameter and what was expected otherwise."""
-    if name in FAULTS or name not in LINK_PARAMS:
+    if name not in LINK_PARAMS:
+        if name not in FAULTS:
+            close = difflib.get_close_matches(str(name), DEFAULT_KNOWN, n=1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise ValueError(f"unknown plant parameter {name!r}{hint}; known: "
+                             f"{', '.join(DEFAULT_KNOWN)}")
         return check_fault(name, value)
     spec = LINK_PARAMS[name]
-    number = float(value)
-    if not (math.isfinite(number) and spec.minimum <= number <= spec.maximum):
+    number = value if isinstance(value, int | float) and not isinstance(value, bool) else None
+    if number is None or not (math.isfinite(number)
+                              and spec.minimum <= number <= spec.maximum):
         raise ValueError(f"{name}: expected a finite number in [{spec.minimum:g}, "
-                         f"{spec.maximum:g}] ({spec.doc}), got {number!r}")
-    return number
+                         f"{spec.maximum:g}] ({spec.doc}), got {value!r}")
+    return float(number)
 
 
 class FaultSettable(Protocol):

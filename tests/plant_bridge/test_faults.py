@@ -242,3 +242,18 @@ def test_unreadable_schedule_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="not valid TOML"):
         FaultSchedule.from_toml(_write(tmp_path, "[[fault]\n"))
     assert FaultSchedule.from_toml(_write(tmp_path, "title = 'no faults'\n")).events == ()
+
+
+def test_every_scenario_parameter_is_checked_by_one_gate():
+    """Campaign axes and mission margin check faults and link impairments alike: ranges, a
+    close match for a misspelt name, a non-number refused."""
+    from plant_bridge.fault_schedule import check_parameter
+
+    assert check_parameter("SIM_LINK_LAT_MS", 20) == 20.0
+    assert check_parameter("SIM_AIL_LOSS", 0.5) == 0.5
+    with pytest.raises(ValueError, match=r"SIM_LINK_LOSS: expected a finite number in \[0, 1\]"):
+        check_parameter("SIM_LINK_LOSS", 2)
+    with pytest.raises(ValueError, match=r"SIM_LINK_LAT_MS: .*got 'x'"):
+        check_parameter("SIM_LINK_LAT_MS", "x")
+    with pytest.raises(ValueError, match=r"'SIM_LINK_LAT'.*did you mean SIM_LINK_LAT_MS"):
+        check_parameter("SIM_LINK_LAT", 3)
