@@ -39,7 +39,7 @@ from plant_bridge.params import ParamTable
 from plant_bridge.rc import RcOverrides, RcRange, pwm_to_angle, pwm_to_range
 from plant_bridge.stabilizer import Stabilizer
 from plant_bridge.streams import StreamScheduler
-from plant_bridge.telemetry import encode
+from plant_bridge.telemetry import fields
 from plant_bridge.vehicle_params import (
     add_fault_params,
     build_vehicle_params,
@@ -204,9 +204,9 @@ class AutopilotFace:
         """Queue a STATUSTEXT to all links (sent at the next publish)."""
         self._statustexts.append((severity, text[:50]))
 
-    def encode(self, link: Link, msgid: int) -> object:
-        """Message ``msgid`` as it would be sent on ``link`` now."""
-        return encode(link.mav, msgid, self, self._last_state or self.plant.state())
+    def send_message(self, link: Link, msgid: int, addr: tuple | None = None) -> None:
+        """Send message ``msgid`` on ``link`` (to ``addr``) as it is now."""
+        link.send_fields(msgid, fields(msgid, self, self._last_state or self.plant.state()), addr)
 
     # ----------------------------------------------------------------- receiving
     def poll(self, timeout_s: float) -> None:
@@ -306,7 +306,7 @@ class AutopilotFace:
             for sev, text in texts:
                 link.send(link.mav.statustext_encode(sev, text.encode()))
             for msgid in self.streams.due(link, t_us, half):
-                link.send(encode(link.mav, msgid, self, state))
+                link.send_fields(msgid, fields(msgid, self, state))
             for _ in range(min(len(link.param_queue), 25)):
                 i = link.param_queue.pop(0)
                 name = self.params.name_at(i)

@@ -34,12 +34,8 @@ re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
 
 from __future__ import annotations
 
-import csv
-import io
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import IO
 
 from plant_bridge.aircraft import AircraftPlant, AircraftState, Controls
 from plant_bridge.autopilot_face import AutopilotFace
@@ -48,6 +44,7 @@ from plant_bridge.fault_schedule import FaultSchedule
 from plant_bridge.ground_contact import GroundContact, Touchdown
 from plant_bridge.link_impairment import LINK_PARAMS
 from plant_bridge.mavlink_wire import mavlink
+from plant_bridge.truth_log import TruthLog
 
 
 @dataclass
@@ -75,43 +72,6 @@ class RunSummary:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
 
-class TruthLog:
-    """CSV, one row per frame: frame time, true state and faults (``plant.truth()``), mode,
-    armed flag, RC overrides in force, the controls applied, and ``crashed`` (1 in the row of
-    the frame that crashed, the last)."""
-
-    def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        try:
-            self._fh: IO[str] | None = self.path.open("w", newline="",
-                                                      buffering=BUFFER_BYTES)
-        except OSError as e:
-            raise ValueError(f"truth log {str(self.path)!r}: {e.strerror}") from None
-        self._writer = csv.writer(self._fh)
-        self.columns: list[str] | None = None
-
-    def write(self, columns: list[str], values: list[float | int | str]) -> None:
-        """One row; ``columns`` (the header, written before the first row) name ``values``."""
-        if self._fh is None:
-            return
-        if self.columns is None:
-            self.columns = columns
-            self._writer.writerow(columns)
-        self._writer.writerow(values)
-
-    def flush(self) -> None:
-        if self._fh is not None:
-            self._fh.flush()
-
-    def close(self) -> None:
-        if self._fh is not None:
-            self._fh.flush()
-            self._fh.close()
-            self._fh = None
-
-
-BUFFER_BYTES = io.DEFAULT_BUFFER_SIZE * 64
-"""The truth log's write buffer (flushed every second of sim time)."""
 HOLD_RESEND_S = 0.2
 """Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
 HOLD_IDLE_RESEND_S = 1.0
@@ -170,6 +130,7 @@ class Bridge:
         self.summary = RunSummary()
         self._fault_target = _FaultTarget(plant, face)
         self._columns: list[str] | None = None
+        self._faults_from = 0
 
     def request_stop(self) -> None:
         """End the run at the next frame boundary (safe from a signal handler)."""
@@ -285,15 +246,20 @@ class Bridge:
                 link.next_due_us[FRAME_MESSAGE] = 0
         face.publish(state, self.frame_time(0))
 
-    def _row(self, t_s: float, controls: Controls) -> tuple[list[str], list[float | int | str]]:
-        """The truth log's columns (built once) and this frame's values."""
+    def _row(self, t_s: float, controls: Controls) -> tuple[list[str], tuple, list, tuple]:
+        """The truth log's columns (built once) and this frame's values in three segments: the
+        frame, its time and the true state; the faults (``plant.truth()``'s keys from the first
+        fault on); the face's mode, overrides and the controls applied."""
         face = self.face
         truth = self.plant.truth()
         if self._columns is None or len(self._columns) != len(truth) + len(_ROW_TAIL) + 2:
             self._columns = ["frame", "t_s", *("sim_t_s" if k == "t_s" else k for k in truth),
                              *_ROW_TAIL]
-        return self._columns, [
-            self.frame, round(t_s, 6), *truth.values(), face.mode, int(face.armed),
+            faults = self.plant.faults()
+            self._faults_from = next((i for i, k in enumerate(truth) if k in faults), len(truth))
+        values, cut = list(truth.values()), self._faults_from
+        return self._columns, (self.frame, round(t_s, 6), *values[:cut]), values[cut:], (
+            face.mode, int(face.armed),
             *(face.overridden(fn) or 0 for fn in ("ROLL", "PITCH", "THROTTLE", "YAW")),
             controls.aileron, controls.elevator, controls.rudder, controls.throttle,
-            int(self.summary.crash is not None)]
+            int(self.summary.crash is not None))

@@ -219,7 +219,7 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
 
     # imports here so that --help and argument errors stay fast
     from plant_bridge.autopilot_face import AutopilotFace
-    from plant_bridge.bridge import Bridge, TruthLog
+    from plant_bridge.bridge import Bridge
     from plant_bridge.clock import parse_clock
     from plant_bridge.fault_schedule import FaultSchedule
     from plant_bridge.jsbsim_aircraft import JsbsimAircraft
@@ -228,6 +228,7 @@ def make_bridge(args: argparse.Namespace, endpoints: Sequence[object]) -> Bridge
     from plant_bridge.modes import MODE_FBWA, MODE_MANUAL
     from plant_bridge.param_file import load_parm
     from plant_bridge.signing import load_signing_key
+    from plant_bridge.truth_log import TruthLog
 
     for spec in endpoints:
         if isinstance(spec, str):

@@ -45,7 +45,7 @@ class Vehicle(Protocol):
     answers: int
     answers_since_publish: int
 
-    def encode(self, link: Link, msgid: int) -> object: ...
+    def send_message(self, link: Link, msgid: int, addr: tuple | None = None) -> None: ...
     def statustext(self, severity: int, text: str) -> None: ...
 
 
@@ -144,7 +144,7 @@ class MessageHandlers:
     def _request_message(self, link: Link, addr: tuple | None, msgid_f: float) -> int:
         if not math.isfinite(msgid_f) or int(msgid_f) not in SENDABLE:
             return mavlink.MAV_RESULT_FAILED
-        link.send(self.v.encode(link, int(msgid_f)), addr)
+        self.v.send_message(link, int(msgid_f), addr)
         return mavlink.MAV_RESULT_ACCEPTED
 
     # ------------------------------------------------------------------ parameters

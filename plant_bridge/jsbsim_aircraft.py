@@ -46,7 +46,6 @@ import math
 import operator
 import tempfile
 from collections import deque
-from collections.abc import Callable
 from pathlib import Path
 
 import jsbsim
@@ -69,6 +68,19 @@ _HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad
 
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
+
+_READ = ("position/lat-geod-deg", "position/long-gc-deg", "position/h-sl-ft",
+         "position/h-agl-ft", "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+         "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+         "velocities/vc-fps", "velocities/vt-fps", "velocities/vg-fps", "velocities/h-dot-fps",
+         "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+         "aero/alpha-rad", "aero/beta-rad", "forces/fbx-total-lbs", "forces/fby-total-lbs",
+         "forces/fbz-total-lbs", "inertia/mass-slugs", "inertia/cg-x-in",
+         "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
+         "atmosphere/total-wind-down-fps")
+"""The JSBSim properties ``state`` and ``truth`` report, read once per step (``_read``)."""
+_NOISE_BLOCK = 256
+"""Sets of sensor noise drawn at once (the same stream as one set at a time)."""
 
 
 class JsbsimAircraft:
@@ -132,7 +144,6 @@ class JsbsimAircraft:
                                  f"{log.text()}")
         self._fdm = fdm
         self._pm = fdm.get_property_manager()
-        self._getters: dict[str, Callable[[], float]] = {}
         fdm.set_dt(self.dt_s)
         fdm["atmosphere/randomseed"] = self.seed
         fdm["simulation/randomseed"] = self.seed
@@ -179,9 +190,14 @@ class JsbsimAircraft:
         self._truth_cache: tuple[int, dict[str, float]] | None = None
         self._delay_steps = 0
         self._steps = 0
+        self._getters_read = tuple(self._node(p).get_double_value for p in _READ)
+        self._health = tuple(self._node(p).get_double_value for p in _HEALTH_PROPERTIES)
+        self._read_step = -1
+        self._values: list[float] = []
         self._rng = np.random.default_rng(self.seed)
         self._noise_step = -1
         self._noise = [0.0] * 5
+        self._noise_ahead: list[list[float]] = []
 
     # --- set-up -------------------------------------------------------------------------------
 
@@ -191,12 +207,12 @@ class JsbsimAircraft:
             raise ValueError(f"aircraft {self.aircraft!r} has no JSBSim property {path}")
         return node
 
-    def _value(self, path: str) -> float:
-        """Value of a JSBSim property through a cached node (faster than ``fdm[path]``)."""
-        getter = self._getters.get(path)
-        if getter is None:
-            getter = self._getters[path] = self._node(path).get_double_value
-        return getter()
+    def _read(self) -> list[float]:
+        """The values of ``_READ`` now: read once per integration step and fault setting."""
+        if self._read_step != self._steps:
+            self._values = [get() for get in self._getters_read]
+            self._read_step = self._steps
+        return self._values
 
     def _write(self, path: str, value: float) -> None:
         """Set an existing JSBSim property (never create one: a typo here must raise)."""
@@ -256,7 +272,7 @@ class JsbsimAircraft:
             if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
-        if n and not all(math.isfinite(self._value(p)) for p in _HEALTH_PROPERTIES):
+        if n and not all(math.isfinite(get()) for get in self._health):
             raise RuntimeError(f"JSBSim state of {self.aircraft!r} became non-finite at "
                                f"t = {self._fdm.get_sim_time():.3f} s")
 
@@ -267,42 +283,47 @@ class JsbsimAircraft:
         return Controls(*values)
 
     def _sensor_noise(self) -> list[float]:
-        """Standard normal draws for gyro x/y/z, airspeed, baro; one set per integration step."""
+        """Standard normal draws for gyro x/y/z, airspeed, baro; one set per integration step
+        (drawn ``_NOISE_BLOCK`` sets at a time: the same numbers)."""
         if self._noise_step != self._steps:
-            self._noise = self._rng.standard_normal(5).tolist()
+            if not self._noise_ahead:
+                self._noise_ahead = self._rng.standard_normal((_NOISE_BLOCK, 5)).tolist()
+                self._noise_ahead.reverse()
+            self._noise = self._noise_ahead.pop()
             self._noise_step = self._steps
         return self._noise
 
     def state(self) -> AircraftState:
         """Measured state: gyro noise and bias, airspeed noise, baro noise applied."""
-        v, f = self._value, self._faults
+        f = self._faults
+        (lat, lon, h_sl, h_agl, phi, theta, psi, p, q, r, vc, _vt, vg, h_dot, v_n, v_e, v_d,
+         alpha, beta, fx, fy, fz, mass, *_) = self._read()
         noise = self._sensor_noise()
         gyro_std = f["SIM_GYR_NOISE"]
         baro = f["SIM_BARO_NOISE"] * noise[4]
-        mass = v("inertia/mass-slugs")
         return AircraftState(
             t_s=self._fdm.get_sim_time(),
-            lat_deg=v("position/lat-geod-deg"),
-            lon_deg=v("position/long-gc-deg"),
-            alt_msl_m=v("position/h-sl-ft") * FT + baro,
-            alt_agl_m=v("position/h-agl-ft") * FT + baro,
-            roll_rad=v("attitude/phi-rad"),
-            pitch_rad=v("attitude/theta-rad"),
-            yaw_rad=math.remainder(v("attitude/psi-rad"), 2 * math.pi),
-            p_rps=v("velocities/p-rad_sec") + f["SIM_GYR_BIAS_X"] + gyro_std * noise[0],
-            q_rps=v("velocities/q-rad_sec") + f["SIM_GYR_BIAS_Y"] + gyro_std * noise[1],
-            r_rps=v("velocities/r-rad_sec") + f["SIM_GYR_BIAS_Z"] + gyro_std * noise[2],
-            airspeed_mps=v("velocities/vc-fps") * FT + f["SIM_ASPD_NOISE"] * noise[3],
-            groundspeed_mps=v("velocities/vg-fps") * FT,
-            climb_mps=v("velocities/h-dot-fps") * FT,
-            v_north_mps=v("velocities/v-north-fps") * FT,
-            v_east_mps=v("velocities/v-east-fps") * FT,
-            v_down_mps=v("velocities/v-down-fps") * FT,
-            alpha_rad=v("aero/alpha-rad"),
-            beta_rad=v("aero/beta-rad"),
-            ax_mps2=v("forces/fbx-total-lbs") / mass * FT,
-            ay_mps2=v("forces/fby-total-lbs") / mass * FT,
-            az_mps2=v("forces/fbz-total-lbs") / mass * FT,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_msl_m=h_sl * FT + baro,
+            alt_agl_m=h_agl * FT + baro,
+            roll_rad=phi,
+            pitch_rad=theta,
+            yaw_rad=math.remainder(psi, 2 * math.pi),
+            p_rps=p + f["SIM_GYR_BIAS_X"] + gyro_std * noise[0],
+            q_rps=q + f["SIM_GYR_BIAS_Y"] + gyro_std * noise[1],
+            r_rps=r + f["SIM_GYR_BIAS_Z"] + gyro_std * noise[2],
+            airspeed_mps=vc * FT + f["SIM_ASPD_NOISE"] * noise[3],
+            groundspeed_mps=vg * FT,
+            climb_mps=h_dot * FT,
+            v_north_mps=v_n * FT,
+            v_east_mps=v_e * FT,
+            v_down_mps=v_d * FT,
+            alpha_rad=alpha,
+            beta_rad=beta,
+            ax_mps2=fx / mass * FT,
+            ay_mps2=fy / mass * FT,
+            az_mps2=fz / mass * FT,
             surfaces=self._surfaces(),
             on_ground=self.on_ground(),
         )
@@ -319,6 +340,7 @@ class JsbsimAircraft:
         """Set one fault now (``ValueError`` for an unknown name or a bad value)."""
         value = self._fault_set.set(name, value)
         self._truth_cache = None
+        self._read_step = -1
         if name == "SIM_ACT_DELAY":
             self._delay_steps = round(value / self.dt_s)
 
@@ -328,27 +350,28 @@ class JsbsimAircraft:
         it, do not change it)."""
         if self._truth_cache is not None and self._truth_cache[0] == self._steps:
             return self._truth_cache[1]
-        v = self._value
+        (_lat, _lon, h_sl, h_agl, phi, theta, psi, p, q, r, vc, vt, _vg, _h_dot, _v_n, _v_e,
+         _v_d, alpha, beta, _fx, _fy, _fz, mass, cg_x, wind_n, wind_e, wind_d) = self._read()
         surfaces = self._surfaces()
         truth = {
             "t_s": self._fdm.get_sim_time(),
-            "roll_rad": v("attitude/phi-rad"),
-            "pitch_rad": v("attitude/theta-rad"),
-            "yaw_rad": math.remainder(v("attitude/psi-rad"), 2 * math.pi),
-            "p_rps": v("velocities/p-rad_sec"),
-            "q_rps": v("velocities/q-rad_sec"),
-            "r_rps": v("velocities/r-rad_sec"),
-            "alpha_rad": v("aero/alpha-rad"),
-            "beta_rad": v("aero/beta-rad"),
-            "airspeed_cas_mps": v("velocities/vc-fps") * FT,
-            "airspeed_tas_mps": v("velocities/vt-fps") * FT,
-            "alt_msl_m": v("position/h-sl-ft") * FT,
-            "alt_agl_m": v("position/h-agl-ft") * FT,
-            "wind_north_mps": v("atmosphere/total-wind-north-fps") * FT,
-            "wind_east_mps": v("atmosphere/total-wind-east-fps") * FT,
-            "wind_down_mps": v("atmosphere/total-wind-down-fps") * FT,
-            "mass_kg": v("inertia/mass-slugs") * SLUG,
-            "cg_x_shift_m": -(v("inertia/cg-x-in") - self._cg_ref_in[0]) * INCH,
+            "roll_rad": phi,
+            "pitch_rad": theta,
+            "yaw_rad": math.remainder(psi, 2 * math.pi),
+            "p_rps": p,
+            "q_rps": q,
+            "r_rps": r,
+            "alpha_rad": alpha,
+            "beta_rad": beta,
+            "airspeed_cas_mps": vc * FT,
+            "airspeed_tas_mps": vt * FT,
+            "alt_msl_m": h_sl * FT,
+            "alt_agl_m": h_agl * FT,
+            "wind_north_mps": wind_n * FT,
+            "wind_east_mps": wind_e * FT,
+            "wind_down_mps": wind_d * FT,
+            "mass_kg": mass * SLUG,
+            "cg_x_shift_m": -(cg_x - self._cg_ref_in[0]) * INCH,
             "surface_aileron": surfaces.aileron,
             "surface_elevator": surfaces.elevator,
             "surface_rudder": surfaces.rudder,
@@ -366,4 +389,5 @@ class JsbsimAircraft:
 
     def linearize(self) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
         """JSBSim's FGLinearization at the current state (``plant_bridge.jsbsim_trim``)."""
+        self._read_step, self._truth_cache = -1, None
         return linearize(self._fdm, self.dt_s)

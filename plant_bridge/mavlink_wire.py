@@ -17,7 +17,9 @@ endpoints, datagram transport, parsing and signing.
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import inspect
 import os
 import socket
 import struct
@@ -31,6 +33,7 @@ mavlink = mavutil.mavlink
 
 from plant_bridge.link_counters import Counters  # noqa: E402
 from plant_bridge.link_impairment import ImpairedDirection  # noqa: E402
+from plant_bridge.mavlink2_pack import Layout, layout, pack  # noqa: E402
 
 UNSIGNED_ACCEPT = (mavlink.MAVLINK_MSG_ID_RADIO_STATUS, mavlink.MAVLINK_MSG_ID_RADIO)
 HANDLED_IDS = frozenset({
@@ -89,14 +92,33 @@ class Link:
 
     # ------------------------------------------------------------------ transport
     def send(self, msg: object, addr: tuple | None = None) -> None:
-        """Send ``msg``: to ``addr`` (a udpin client), or to all this link's peers; through the
-        impaired downlink if there is one."""
+        """Send the pymavlink message ``msg``: to ``addr`` (a udpin client), or to all this
+        link's peers; through the impaired downlink if there is one."""
         if not self.alive:
             return
         buf = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256
+        self._put(buf, addr, msg.get_msgId())
+
+    def send_fields(self, msgid: int, fields: tuple, addr: tuple | None = None) -> None:
+        """Send message ``msgid`` made of ``fields`` (the arguments of its pymavlink encoder) as
+        ``send`` does: packed by ``mavlink2_pack`` (the same bytes, the same sequence number
+        and signing state) unless it has array fields, which pymavlink packs."""
+        if not self.alive:
+            return
+        lay = wire_layout(msgid)
+        if lay is None:
+            self.send(mavlink.mavlink_map[msgid](*fields), addr)
+            return
+        mav = self.mav
+        buf = pack(lay, fields, mav.seq, mav.srcSystem, mav.srcComponent,
+                   mav.signing if mav.signing.sign_outgoing else None)
+        mav.seq = (mav.seq + 1) % 256
+        self._put(buf, addr, msgid)
+
+    def _put(self, buf: bytes, addr: tuple | None, msgid: int) -> None:
         if self.downlink is not None and self.downlink.settings.active:
-            self.downlink.submit(self.clock_s, len(buf), (buf, addr, msg.get_msgId()))
+            self.downlink.submit(self.clock_s, len(buf), (buf, addr, msgid))
         else:
             self.write(buf, addr)
 
@@ -249,6 +271,20 @@ class _SigningGuard:
             return True
         self.link.counters.unsigned_rejected += 1
         return False
+
+
+@functools.cache
+def wire_layout(msgid: int) -> Layout | None:
+    """The ``mavlink2_pack`` layout of message ``msgid`` from pymavlink's dialect (struct
+    format, argument and wire order, extension defaults, CRC_EXTRA), or None for a message
+    with array fields."""
+    cls = mavlink.mavlink_map[msgid]
+    if any(cls.array_lengths):
+        return None
+    args = list(inspect.signature(cls.__init__).parameters.values())[1:]
+    return layout(msgid, cls.crc_extra, cls.unpacker.format, list(cls.fieldnames),
+                  list(cls.ordered_fieldnames),
+                  tuple(a.default for a in args if a.default is not a.empty))
 
 
 def open_link(spec: str | mavutil.mavfile, index: int, sysid: int, counters: Counters) -> Link:

@@ -1,4 +1,5 @@
-"""The message encoder of the fake vehicle (ArduPilot's ``send_*``): one function per message.
+"""The message encoder of the fake vehicle (ArduPilot's ``send_*``): one function per message,
+giving its fields (``Link.send_fields`` packs them).
 
 SYS_STATUS bits as ``GCS::update_sensor_status_flags`` + ``GCS_Plane``: gyro, accel, mag, baro,
 GPS, airspeed, AHRS, battery (present), motor outputs, pre-arm, RC receiver (healthy while RC
@@ -58,54 +59,53 @@ class VehicleView(Protocol):
     def rc_in(self, ch: int) -> int | None: ...
 
 
-Encoder = Callable[[object, VehicleView, AircraftState], object]
+Encoder = Callable[[VehicleView, AircraftState], tuple]
+"""The fields of one message (the arguments of its pymavlink encoder, in their order)."""
 
 
-def _heartbeat(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _heartbeat(v: VehicleView, s: AircraftState) -> tuple:
     base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
     if v.mode != MODE_MANUAL:
         base |= M.MAV_MODE_FLAG_STABILIZE_ENABLED
     if v.armed:
         base |= M.MAV_MODE_FLAG_SAFETY_ARMED
     status = M.MAV_STATE_ACTIVE if v.is_flying() else M.MAV_STATE_STANDBY
-    return mav.heartbeat_encode(M.MAV_TYPE_FIXED_WING, M.MAV_AUTOPILOT_ARDUPILOTMEGA,
-                                base, v.mode, status)
+    return M.MAV_TYPE_FIXED_WING, M.MAV_AUTOPILOT_ARDUPILOTMEGA, base, v.mode, status, 3
 
 
-def _attitude(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _attitude(v: VehicleView, s: AircraftState) -> tuple:
     yaw = math.atan2(math.sin(s.yaw_rad), math.cos(s.yaw_rad))
-    return mav.attitude_encode(_boot_ms(v), s.roll_rad, s.pitch_rad, yaw, s.p_rps, s.q_rps,
-                               s.r_rps)
+    return _boot_ms(v), s.roll_rad, s.pitch_rad, yaw, s.p_rps, s.q_rps, s.r_rps
 
 
-def _vfr_hud(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _vfr_hud(v: VehicleView, s: AircraftState) -> tuple:
     hdg = int(round(math.degrees(s.yaw_rad))) % 360
-    return mav.vfr_hud_encode(s.airspeed_mps, s.groundspeed_mps, hdg,
-                              int(round(v.applied.throttle * 100)), s.alt_msl_m, s.climb_mps)
+    return (s.airspeed_mps, s.groundspeed_mps, hdg, int(round(v.applied.throttle * 100)),
+            s.alt_msl_m, s.climb_mps)
 
 
-def _simstate(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _simstate(v: VehicleView, s: AircraftState) -> tuple:
     t = v.truth()
-    return mav.simstate_encode(
+    return (
         t["roll_rad"], t["pitch_rad"], t["yaw_rad"], s.ax_mps2, s.ay_mps2, s.az_mps2,
         t["p_rps"], t["q_rps"], t["r_rps"], _deg7(s.lat_deg), _deg7(s.lon_deg))
 
 
-def _aoa_ssa(mav: object, v: VehicleView, s: AircraftState) -> object:
-    return mav.aoa_ssa_encode(_usec(v), math.degrees(s.alpha_rad), math.degrees(s.beta_rad))
+def _aoa_ssa(v: VehicleView, s: AircraftState) -> tuple:
+    return _usec(v), math.degrees(s.alpha_rad), math.degrees(s.beta_rad)
 
 
-def _global_position_int(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _global_position_int(v: VehicleView, s: AircraftState) -> tuple:
     hdg = int(round(math.degrees(s.yaw_rad) * 100)) % 36000
-    return mav.global_position_int_encode(
+    return (
         _boot_ms(v), _deg7(s.lat_deg), _deg7(s.lon_deg), _i32(s.alt_msl_m * 1000),
         _i32((s.alt_msl_m - v.home[2]) * 1000), _i16(s.v_north_mps * 100),
         _i16(s.v_east_mps * 100), _i16(s.v_down_mps * 100), hdg)
 
 
-def _gps_raw_int(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _gps_raw_int(v: VehicleView, s: AircraftState) -> tuple:
     cog = math.degrees(math.atan2(s.v_east_mps, s.v_north_mps)) % 360.0
-    return mav.gps_raw_int_encode(
+    return (
         _usec(v), M.GPS_FIX_TYPE_3D_FIX, _deg7(s.lat_deg), _deg7(s.lon_deg),
         _i32(s.alt_msl_m * 1000), 121, 200, _u16(s.groundspeed_mps * 100),
         int(cog * 100) % 36000, 10)
@@ -118,15 +118,15 @@ def _imu_fields(s: AircraftState) -> list[int]:
     return acc + gyr + mag
 
 
-def _scaled_imu(mav: object, v: VehicleView, s: AircraftState) -> object:
-    return mav.scaled_imu_encode(_boot_ms(v), *_imu_fields(s), 4500)
+def _scaled_imu(v: VehicleView, s: AircraftState) -> tuple:
+    return _boot_ms(v), *_imu_fields(s), 4500
 
 
-def _raw_imu(mav: object, v: VehicleView, s: AircraftState) -> object:
-    return mav.raw_imu_encode(_usec(v), *_imu_fields(s), 0, 4500)
+def _raw_imu(v: VehicleView, s: AircraftState) -> tuple:
+    return _usec(v), *_imu_fields(s), 0, 4500
 
 
-def _sys_status(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _sys_status(v: VehicleView, s: AircraftState) -> tuple:
     present = SENSOR_ALWAYS | SENSOR_CONTROLLERS | M.MAV_SYS_STATUS_SENSOR_BATTERY \
         | M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
     enabled = SENSOR_ALWAYS | M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
@@ -138,35 +138,34 @@ def _sys_status(mav: object, v: VehicleView, s: AircraftState) -> object:
         health |= ctl
     if v.t_s - v.last_rc_s < 0.2:
         health |= M.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
-    return mav.sys_status_encode(present, enabled, health, 100, 12600, -1, -1, 0, 0, 0, 0, 0, 0)
+    return present, enabled, health, 100, 12600, -1, -1, 0, 0, 0, 0, 0, 0
 
 
-def _servo_output_raw(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _servo_output_raw(v: VehicleView, s: AircraftState) -> tuple:
     c = v.applied
     sv = [angle_to_pwm(c.aileron, v.servo_range(1)), angle_to_pwm(c.elevator, v.servo_range(2)),
           range_to_pwm(c.throttle, v.servo_range(3)), angle_to_pwm(c.rudder, v.servo_range(4)),
           0, 0, 0, 0]
-    return mav.servo_output_raw_encode(_usec(v) & 0xFFFFFFFF, 0, *sv)
+    return _usec(v) & 0xFFFFFFFF, 0, *sv
 
 
-def _rc_channels(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _rc_channels(v: VehicleView, s: AircraftState) -> tuple:
     ch = [v.rc_in(i) or 0 for i in range(1, 19)]
     count = max((i + 1 for i, x in enumerate(ch) if x), default=0)
-    return mav.rc_channels_encode(_boot_ms(v), count, *ch, 255 if count else 0)
+    return _boot_ms(v), count, *ch, 255 if count else 0
 
 
-def _home_position(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _home_position(v: VehicleView, s: AircraftState) -> tuple:
     lat, lon, alt = v.home
-    return mav.home_position_encode(_deg7(lat), _deg7(lon), _i32(alt * 1000), 0.0, 0.0, 0.0,
-                                    [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, _usec(v))
+    return (_deg7(lat), _deg7(lon), _i32(alt * 1000), 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+            0.0, 0.0, 0.0, _usec(v))
 
 
-def _autopilot_version(mav: object, v: VehicleView, s: AircraftState) -> object:
+def _autopilot_version(v: VehicleView, s: AircraftState) -> tuple:
     caps = (M.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
             | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
     version = (4 << 24) | (5 << 16) | (0 << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
-    return mav.autopilot_version_encode(caps, version, 0, 0, 0, list(b"fakeveh\0"), [0] * 8,
-                                        [0] * 8, 0, 0, v.sysid)
+    return caps, version, 0, 0, 0, list(b"fakeveh\0"), [0] * 8, [0] * 8, 0, 0, v.sysid
 
 
 ENCODERS: dict[int, Encoder] = {
@@ -187,12 +186,12 @@ ENCODERS: dict[int, Encoder] = {
 }
 
 
-def encode(mav: object, msgid: int, v: VehicleView, s: AircraftState) -> object:
-    """Message ``msgid`` of the vehicle ``v`` in state ``s``, encoded by the codec ``mav``."""
+def fields(msgid: int, v: VehicleView, s: AircraftState) -> tuple:
+    """The fields of message ``msgid`` of the vehicle ``v`` in state ``s``."""
     encoder = ENCODERS.get(msgid)
     if encoder is None:
         raise ValueError(f"message id {msgid} is not produced by the fake vehicle")
-    return encoder(mav, v, s)
+    return encoder(v, s)
 
 
 def _boot_ms(v: VehicleView) -> int:

@@ -1,0 +1,105 @@
+"""MAVLink 2 frames packed without pymavlink, for the telemetry the vehicle sends every frame.
+
+The bytes are those of pymavlink's ``MAVLink_message.pack`` (``tests/plant_bridge/
+test_mavlink2_pack.py`` compares them on random messages of every type this packs, signed and
+unsigned): the payload in wire order with its trailing zero bytes cut, one byte kept (MAVLink 2
+payload truncation); the 10-byte header (0xFD, length, incompat flags, compat flags 0, sequence,
+system, component, 24-bit message id); the CRC-16/MCRF4XX (MAVLink's X.25 CRC) of everything
+after 0xFD and the message's CRC_EXTRA; when signing, the link id, the 48-bit timestamp
+(incremented per frame) and the first 6 bytes of SHA-256(secret key + frame).
+
+A ``Layout`` is one message's wire form; ``plant_bridge.mavlink_wire`` (the vehicle's only
+pymavlink module) builds it from pymavlink's dialect, CRC_EXTRA included. Messages with array
+fields are not packed here: pymavlink packs them.
+"""
+
+from __future__ import annotations
+
+import binascii
+import hashlib
+import struct
+from dataclasses import dataclass
+from typing import Protocol
+
+STX_V2 = 0xFD
+IFLAG_SIGNED = 0x01
+_HEADER = struct.Struct("<BBBBBBBHB")
+_CRC = struct.Struct("<H")
+_SIGNATURE_HEAD = struct.Struct("<BQ")
+_MIRROR = bytes(int(f"{i:08b}"[::-1], 2) for i in range(256))
+"""Each byte with its bits in reverse order."""
+
+
+def x25_crc(data: bytes) -> int:
+    """CRC-16/MCRF4XX of ``data`` (polynomial 0x1021 reflected, initial 0xFFFF, no final xor):
+    the standard library's table-driven CRC-CCITT (``binascii.crc_hqx``, not reflected) of the
+    bit-mirrored bytes, mirrored back, which is the same CRC with reflected input and output."""
+    c = binascii.crc_hqx(data.translate(_MIRROR), 0xFFFF)
+    return _MIRROR[c & 0xFF] << 8 | _MIRROR[c >> 8]
+
+
+class Signing(Protocol):
+    """The signing state of a link (pymavlink's ``MAVLinkSigning`` has these attributes)."""
+
+    secret_key: bytes
+    link_id: int
+    timestamp: int
+
+
+@dataclass(frozen=True)
+class Layout:
+    """One message's wire form: its arguments (the encoder's order) to payload bytes."""
+
+    msgid: int
+    crc_extra: int
+    wire: struct.Struct
+    """The payload's struct, fields in wire order (by size, extensions last)."""
+    wire_order: tuple[int, ...]
+    """For each wire field, the index of its argument."""
+    defaults: tuple[int | float, ...]
+    """The values of the trailing arguments that may be left out (extension fields)."""
+
+    @property
+    def n_args(self) -> int:
+        return len(self.wire_order)
+
+    def payload(self, fields: tuple) -> bytes:
+        """The untruncated payload of ``fields`` (all arguments, or all but trailing
+        defaults); TypeError for a wrong count, struct.error for a value out of its type."""
+        n, missing = len(fields), len(self.wire_order) - len(fields)
+        if missing:
+            if not 0 < missing <= len(self.defaults):
+                raise TypeError(f"message {self.msgid}: {n} fields, expected "
+                                f"{self.n_args - len(self.defaults)}..{self.n_args}")
+            fields = (*fields, *self.defaults[len(self.defaults) - missing:])
+        return self.wire.pack(*[fields[i] for i in self.wire_order])
+
+
+def layout(msgid: int, crc_extra: int, wire_format: str, arg_names: list[str],
+           wire_names: list[str], defaults: tuple[int | float, ...]) -> Layout:
+    """The ``Layout`` of a message whose arguments ``arg_names`` go on the wire in the order
+    ``wire_names`` with the struct format ``wire_format`` (one scalar per field)."""
+    if sorted(arg_names) != sorted(wire_names) or struct.calcsize(wire_format) == 0:
+        raise ValueError(f"message {msgid}: argument and wire fields differ")
+    wire = struct.Struct(wire_format)
+    if len(wire.unpack(bytes(wire.size))) != len(wire_names):
+        raise ValueError(f"message {msgid}: {wire_format!r} is not one scalar per field")
+    return Layout(msgid, crc_extra, wire, tuple(arg_names.index(n) for n in wire_names),
+                  tuple(defaults))
+
+
+def pack(lay: Layout, fields: tuple, seq: int, sysid: int, compid: int,
+         signing: Signing | None = None) -> bytes:
+    """The MAVLink 2 frame of ``fields`` (signed, and ``signing.timestamp`` advanced, when
+    ``signing`` is given)."""
+    payload = lay.payload(fields).rstrip(b"\0") or b"\0"
+    msgid = lay.msgid
+    frame = _HEADER.pack(STX_V2, len(payload), IFLAG_SIGNED if signing is not None else 0, 0,
+                         seq, sysid, compid, msgid & 0xFFFF, msgid >> 16) + payload
+    frame += _CRC.pack(x25_crc(frame[1:] + bytes((lay.crc_extra,))))
+    if signing is None:
+        return frame
+    frame += _SIGNATURE_HEAD.pack(signing.link_id, signing.timestamp)[:7]
+    frame += hashlib.sha256(signing.secret_key + frame).digest()[:6]
+    signing.timestamp += 1
+    return frame
