@@ -9,8 +9,12 @@ over a socket, so a lockstep flight over the pipe flies the same frames as over 
 (``tests/mission/test_pipe_flight.py`` compares them), without a socket, a second process or
 the kernel in between.
 
-Thread-safe: each direction is a deque guarded by a condition; ``select`` waits on it (the
-waiting thread gives up the GIL, as a blocked ``select.select`` would).
+Thread-safe, one reader and one writer per direction: a direction is a deque (whose append and
+popleft are atomic), written and read without a lock; a reader waiting in ``select`` registers
+under the direction's condition and re-checks the deque before it waits, and a writer notifies
+(taking the condition) only when a reader is registered, so no datagram is missed and a write
+costs an append when nobody waits. The waiting thread gives up the GIL, as a blocked
+``select.select`` would.
 """
 
 from __future__ import annotations
@@ -33,7 +37,8 @@ class _Direction:
 
     def __init__(self) -> None:
         self.queue: deque[bytes] = deque()
-        self.ready = threading.Condition()
+        self.ready = threading.Condition(threading.Lock())
+        self.waiting = 0  # readers registered in select
         self.closed = False  # its reader (the end it goes to) has closed
 
 
@@ -52,38 +57,45 @@ class PipeEnd(mavutil.mavfile):
 
     def recv(self, n: int | None = None) -> bytes:
         """The next datagram, or b"" when none is waiting."""
-        box = self._inbox
-        with box.ready:
-            return box.queue.popleft() if box.queue else b""
+        try:
+            return self._inbox.queue.popleft()
+        except IndexError:
+            return b""
 
     def write(self, buf: bytes | bytearray) -> None:
         """Queue one datagram for the other end. Once the other end is closed the datagram is
         lost, as one sent over UDP to a closed port (counted in ``dropped``); OSError if this
         end is closed or the other end has stopped reading (``MAX_QUEUED`` waiting)."""
         box = self._outbox
-        with box.ready:
-            if self._closed:
-                raise BrokenPipeError(f"{self.address}: this end is closed")
-            if box.closed:
-                self.dropped += 1
-                return
-            if len(box.queue) >= MAX_QUEUED:
-                raise BlockingIOError(f"{self.address}: {MAX_QUEUED} datagrams not read")
-            box.queue.append(bytes(buf))
-            box.ready.notify_all()
+        if self._closed:
+            raise BrokenPipeError(f"{self.address}: this end is closed")
+        if box.closed:
+            self.dropped += 1
+            return
+        if len(box.queue) >= MAX_QUEUED:
+            raise BlockingIOError(f"{self.address}: {MAX_QUEUED} datagrams not read")
+        box.queue.append(bytes(buf))
+        if box.waiting:
+            with box.ready:
+                box.ready.notify_all()
 
     def select(self, timeout: float) -> bool:
         """Wait up to ``timeout`` seconds for a datagram; True if one is waiting."""
         box = self._inbox
-        with box.ready:
-            if not box.queue and not box.closed and timeout > 0:
-                box.ready.wait(timeout)
+        if box.queue or box.closed or timeout <= 0:
             return bool(box.queue)
+        with box.ready:
+            box.waiting += 1
+            try:
+                if not box.queue and not box.closed:
+                    box.ready.wait(timeout)
+            finally:
+                box.waiting -= 1
+        return bool(box.queue)
 
     def pending(self) -> int:
         """Datagrams waiting to be read at this end."""
-        with self._inbox.ready:
-            return len(self._inbox.queue)
+        return len(self._inbox.queue)
 
     def close(self) -> None:
         """Close this end: what the other end writes from now on is lost; it still reads what

@@ -41,13 +41,11 @@ from plant_bridge.stabilizer import Stabilizer
 from plant_bridge.streams import StreamScheduler
 from plant_bridge.telemetry import fields
 from plant_bridge.vehicle_params import (
+    RC_FUNCTIONS,
+    ChannelRanges,
     add_fault_params,
     build_vehicle_params,
-    rc_range,
-    servo_range,
 )
-
-RC_FUNCTIONS = ("ROLL", "PITCH", "THROTTLE", "YAW")
 
 
 class AutopilotFace:
@@ -93,18 +91,22 @@ class AutopilotFace:
         self._gcs_next_s: float | None = None
         self.last_rc_s = -math.inf
         self.overrides = RcOverrides()
+        self.rc_overrides: tuple[int | None, ...] = (None,) * len(RC_FUNCTIONS)
+        """The PWM override in force on the channel of each of ``RC_FUNCTIONS`` (or None) in
+        the last ``controls``."""
         self.applied = plant.trim
         self._statustexts: list[tuple[int, str]] = []
         self._signing_key = signing_key
         self._last_state: AircraftState | None = None
         self._truth_second = -1
-        self._truth_faults: dict[str, float] = {}
+        self._truth_faults: tuple[float | None, ...] = ()
 
         s0 = plant.state()
         self.home = (s0.lat_deg, s0.lon_deg, s0.alt_msl_m - s0.alt_agl_m)
         cruise = s0.airspeed_mps if cruise_airspeed_mps is None else cruise_airspeed_mps
         self.stabilizer = Stabilizer(plant.trim, cruise, s0.pitch_rad)
         self.params = ParamTable()
+        self._ranges = ChannelRanges(self.params)
         self.links: list[Link] = []
         self.streams = StreamScheduler(self.params, self.links, lambda: self.t_s)
         build_vehicle_params(self.params, cruise, sysid, self._set_sysid, self.stabilizer)
@@ -190,7 +192,8 @@ class AutopilotFace:
         return self.plant.truth()
 
     def servo_range(self, n: int) -> RcRange:
-        return servo_range(self.params, n)
+        """SERVOn_* of output ``n`` (1-8)."""
+        return self._ranges.current().servo[n - 1]
 
     def rc_in(self, ch: int) -> int | None:
         """The PWM override in force on RC channel ``ch`` (1-based), or None."""
@@ -273,13 +276,14 @@ class AutopilotFace:
         for uplink in self._uplinks.values():
             for link, m, addr in uplink.due(due_by):
                 self._handle(link, m, addr)
+        ranges = self._ranges.current()
+        self.rc_overrides = tuple(self.overridden(fn) for fn in RC_FUNCTIONS)
         norm = {}
-        for fn in RC_FUNCTIONS:
-            pwm = self.overridden(fn)
+        for fn, ch, pwm in zip(RC_FUNCTIONS, ranges.rc_channels, self.rc_overrides, strict=True):
             if pwm is None:
                 norm[fn] = None
             else:
-                r = rc_range(self.params, int(self.params[f"RCMAP_{fn}"]))
+                r = ranges.rc[ch]
                 norm[fn] = pwm_to_range(pwm, r) if fn == "THROTTLE" else pwm_to_angle(pwm, r)
         self.applied = mode_controls(self.mode, self.armed, norm, self.params, self.stabilizer,
                                      state, dt_s)
@@ -304,7 +308,7 @@ class AutopilotFace:
             if not link.alive:
                 continue
             for sev, text in texts:
-                link.send(link.mav.statustext_encode(sev, text.encode()))
+                link.send_fields(mavlink.MAVLINK_MSG_ID_STATUSTEXT, (sev, text.encode()))
             for msgid in self.streams.due(link, t_us, half):
                 link.send_fields(msgid, fields(msgid, self, state))
             for _ in range(min(len(link.param_queue), 25)):
@@ -323,19 +327,21 @@ class AutopilotFace:
         true sideslip, angle of attack and true airspeed (T_BETA, T_ALPHA rad; T_TAS m/s),
         once a second of sim time and at once when a fault changes."""
         truth = self.plant.truth()
-        faults = {name: truth[name] for name in self._fault_names if name in truth}
+        faults = tuple(map(truth.get, self._fault_names))
         if int(t_s) == self._truth_second and faults == self._truth_faults:
             return
         self._truth_second, self._truth_faults = int(t_s), faults
         boot_ms = int(round(t_s * 1000)) & 0xFFFFFFFF
-        values = {name.removeprefix("SIM_")[:10]: v for name, v in faults.items()}
+        values = {name.removeprefix("SIM_")[:10]: v
+                  for name, v in zip(self._fault_names, faults, strict=True) if name in truth}
         values.update(T_BETA=truth.get("beta_rad", math.nan),
                       T_ALPHA=truth.get("alpha_rad", math.nan),
                       T_TAS=truth.get("airspeed_tas_mps", math.nan))
         for link in self.links:
             if link.alive:
                 for name, v in values.items():
-                    link.send(link.mav.named_value_float_encode(boot_ms, name.encode(), float(v)))
+                    link.send_fields(mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+                                     (boot_ms, name.encode(), float(v)))
 
     # ----------------------------------------------------------------- shutdown
     def close(self) -> None:

@@ -260,6 +260,6 @@ class Bridge:
         values, cut = list(truth.values()), self._faults_from
         return self._columns, (self.frame, round(t_s, 6), *values[:cut]), values[cut:], (
             face.mode, int(face.armed),
-            *(face.overridden(fn) or 0 for fn in ("ROLL", "PITCH", "THROTTLE", "YAW")),
+            *(pwm or 0 for pwm in face.rc_overrides),
             controls.aileron, controls.elevator, controls.rudder, controls.throttle,
             int(self.summary.crash is not None))

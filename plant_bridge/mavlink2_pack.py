@@ -9,8 +9,9 @@ after 0xFD and the message's CRC_EXTRA; when signing, the link id, the 48-bit ti
 (incremented per frame) and the first 6 bytes of SHA-256(secret key + frame).
 
 A ``Layout`` is one message's wire form; ``plant_bridge.mavlink_wire`` (the vehicle's only
-pymavlink module) builds it from pymavlink's dialect, CRC_EXTRA included. Messages with array
-fields are not packed here: pymavlink packs them.
+pymavlink module) builds it from pymavlink's dialect, CRC_EXTRA included. A string field
+(``char[n]``) is one bytes value, zero-padded or cut to n as pymavlink's struct does; messages
+with numeric array fields are not packed here: pymavlink packs them.
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ from __future__ import annotations
 import binascii
 import hashlib
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import Protocol
 
 STX_V2 = 0xFD
@@ -54,45 +57,45 @@ class Layout:
     crc_extra: int
     wire: struct.Struct
     """The payload's struct, fields in wire order (by size, extensions last)."""
-    wire_order: tuple[int, ...]
-    """For each wire field, the index of its argument."""
+    n_args: int
+    to_wire: Callable[[tuple], tuple] | None
+    """The arguments in wire order (None: they are in it)."""
     defaults: tuple[int | float, ...]
     """The values of the trailing arguments that may be left out (extension fields)."""
 
-    @property
-    def n_args(self) -> int:
-        return len(self.wire_order)
-
-    def payload(self, fields: tuple) -> bytes:
-        """The untruncated payload of ``fields`` (all arguments, or all but trailing
-        defaults); TypeError for a wrong count, struct.error for a value out of its type."""
-        n, missing = len(fields), len(self.wire_order) - len(fields)
-        if missing:
-            if not 0 < missing <= len(self.defaults):
-                raise TypeError(f"message {self.msgid}: {n} fields, expected "
-                                f"{self.n_args - len(self.defaults)}..{self.n_args}")
-            fields = (*fields, *self.defaults[len(self.defaults) - missing:])
-        return self.wire.pack(*[fields[i] for i in self.wire_order])
+    def complete(self, fields: tuple) -> tuple:
+        """``fields`` with the left-out trailing arguments at their defaults (TypeError for a
+        wrong count)."""
+        missing = self.n_args - len(fields)
+        if not 0 < missing <= len(self.defaults):
+            raise TypeError(f"message {self.msgid}: {len(fields)} fields, expected "
+                            f"{self.n_args - len(self.defaults)}..{self.n_args}")
+        return (*fields, *self.defaults[len(self.defaults) - missing:])
 
 
 def layout(msgid: int, crc_extra: int, wire_format: str, arg_names: list[str],
            wire_names: list[str], defaults: tuple[int | float, ...]) -> Layout:
     """The ``Layout`` of a message whose arguments ``arg_names`` go on the wire in the order
-    ``wire_names`` with the struct format ``wire_format`` (one scalar per field)."""
+    ``wire_names`` with the struct format ``wire_format`` (one value per field)."""
     if sorted(arg_names) != sorted(wire_names) or struct.calcsize(wire_format) == 0:
         raise ValueError(f"message {msgid}: argument and wire fields differ")
     wire = struct.Struct(wire_format)
     if len(wire.unpack(bytes(wire.size))) != len(wire_names):
-        raise ValueError(f"message {msgid}: {wire_format!r} is not one scalar per field")
-    return Layout(msgid, crc_extra, wire, tuple(arg_names.index(n) for n in wire_names),
-                  tuple(defaults))
+        raise ValueError(f"message {msgid}: {wire_format!r} is not one value per field")
+    order = [arg_names.index(n) for n in wire_names]
+    to_wire = None if order == sorted(order) else itemgetter(*order)
+    return Layout(msgid, crc_extra, wire, len(order), to_wire, tuple(defaults))
 
 
 def pack(lay: Layout, fields: tuple, seq: int, sysid: int, compid: int,
          signing: Signing | None = None) -> bytes:
-    """The MAVLink 2 frame of ``fields`` (signed, and ``signing.timestamp`` advanced, when
-    ``signing`` is given)."""
-    payload = lay.payload(fields).rstrip(b"\0") or b"\0"
+    """The MAVLink 2 frame of ``fields`` (all the arguments, or all but trailing defaults):
+    signed, and ``signing.timestamp`` advanced, when ``signing`` is given. TypeError for a
+    wrong count, struct.error for a value its field cannot hold."""
+    if len(fields) != lay.n_args:
+        fields = lay.complete(fields)
+    payload = (lay.wire.pack(*fields) if lay.to_wire is None
+               else lay.wire.pack(*lay.to_wire(fields))).rstrip(b"\0") or b"\0"
     msgid = lay.msgid
     frame = _HEADER.pack(STX_V2, len(payload), IFLAG_SIGNED if signing is not None else 0, 0,
                          seq, sysid, compid, msgid & 0xFFFF, msgid >> 16) + payload

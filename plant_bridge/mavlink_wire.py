@@ -103,7 +103,7 @@ class Link:
     def send_fields(self, msgid: int, fields: tuple, addr: tuple | None = None) -> None:
         """Send message ``msgid`` made of ``fields`` (the arguments of its pymavlink encoder) as
         ``send`` does: packed by ``mavlink2_pack`` (the same bytes, the same sequence number
-        and signing state) unless it has array fields, which pymavlink packs."""
+        and signing state) unless it has a numeric array field, which pymavlink packs."""
         if not self.alive:
             return
         lay = wire_layout(msgid)
@@ -277,9 +277,11 @@ class _SigningGuard:
 def wire_layout(msgid: int) -> Layout | None:
     """The ``mavlink2_pack`` layout of message ``msgid`` from pymavlink's dialect (struct
     format, argument and wire order, extension defaults, CRC_EXTRA), or None for a message
-    with array fields."""
+    with an array field other than a string (``char[n]``, packed from bytes)."""
     cls = mavlink.mavlink_map[msgid]
-    if any(cls.array_lengths):
+    types = dict(zip(cls.fieldnames, cls.fieldtypes, strict=True))
+    if any(n and types[name] != "char"
+           for name, n in zip(cls.ordered_fieldnames, cls.array_lengths, strict=True)):
         return None
     args = list(inspect.signature(cls.__init__).parameters.values())[1:]
     return layout(msgid, cls.crc_extra, cls.unpacker.format, list(cls.fieldnames),

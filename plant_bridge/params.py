@@ -29,6 +29,8 @@ class ParamTable:
     def __init__(self) -> None:
         self._p: dict[str, Param] = {}
         self._names: list[str] = []
+        self.version = 0
+        """Counts the changes (adds and sets): what is derived from values is rebuilt on it."""
 
     def add(self, name: str, value: float, minimum: float, maximum: float, doc: str = "",
             on_set: Callable[[float], None] | None = None) -> None:
@@ -37,6 +39,7 @@ class ParamTable:
         if name not in self._p:
             self._names.append(name)
         self._p[name] = Param(float(value), float(minimum), float(maximum), doc, on_set)
+        self.version += 1
 
     def __contains__(self, name: str) -> bool:
         return name in self._p
@@ -71,4 +74,5 @@ class ParamTable:
             except ValueError:
                 return False
         p.value = value
+        self.version += 1
         return True

@@ -11,6 +11,8 @@ from plant_bridge.params import ParamTable
 from plant_bridge.rc import RcRange
 from plant_bridge.stabilizer import Stabilizer
 
+RC_FUNCTIONS = ("ROLL", "PITCH", "THROTTLE", "YAW")
+"""The RCMAP_* functions, in the order of their default channels 1-4."""
 SERVO_FUNCTIONS = ((1, 4), (2, 19), (3, 70), (4, 21), (5, 0), (6, 0), (7, 0), (8, 0))
 """SERVOn_FUNCTION: 4 aileron, 19 elevator, 70 throttle, 21 rudder; outputs 5-8 disabled (0), as
 on an ArduPlane using four: a ground station or companion reading SERVO1..8 gets an answer."""
@@ -23,7 +25,7 @@ def build_vehicle_params(p: ParamTable, cruise_mps: float, sysid: int,
     p.add("SYSID_THISMAV", sysid, 1, 255, "MAVLink system id of the vehicle", on_set=set_sysid)
     p.add("SYSID_MYGCS", 255, 1, 255, "only this sysid may send RC_CHANNELS_OVERRIDE")
     p.add("RC_OVERRIDE_TIME", 3.0, -1.0, 120.0, "s an override lasts; 0 off, <0 forever")
-    for i, fn in enumerate(("ROLL", "PITCH", "THROTTLE", "YAW"), start=1):
+    for i, fn in enumerate(RC_FUNCTIONS, start=1):
         p.add(f"RCMAP_{fn}", i, 1, 8, f"RC channel of {fn.lower()}")
     for n in range(1, 9):
         trim = 1100 if n == 3 else 1500
@@ -74,3 +76,27 @@ def servo_range(p: ParamTable, n: int) -> RcRange:
     """SERVOn_MIN/TRIM/MAX/REVERSED of output ``n``."""
     return RcRange(p[f"SERVO{n}_MIN"], p[f"SERVO{n}_TRIM"], p[f"SERVO{n}_MAX"],
                    p[f"SERVO{n}_REVERSED"] >= 0.5)
+
+
+class ChannelRanges:
+    """The RCMAP_* channels and the RCn_* and SERVOn_* ranges of outputs and channels 1-8 of a
+    parameter table, built again when the table changed (``ParamTable.version``)."""
+
+    def __init__(self, p: ParamTable) -> None:
+        self.p = p
+        self._version = -1
+        self.rc_channels: tuple[int, ...] = ()
+        """The RC channel of each of ``RC_FUNCTIONS``."""
+        self.rc: dict[int, RcRange] = {}
+        self.servo: tuple[RcRange, ...] = ()
+        """SERVO1..8."""
+
+    def current(self) -> ChannelRanges:
+        """These ranges, up to date."""
+        p = self.p
+        if self._version != p.version:
+            self.rc_channels = tuple(int(p[f"RCMAP_{fn}"]) for fn in RC_FUNCTIONS)
+            self.rc = {ch: rc_range(p, ch) for ch in range(1, 9)}
+            self.servo = tuple(servo_range(p, n) for n in range(1, 9))
+            self._version = p.version
+        return self

@@ -1,6 +1,7 @@
 """The vehicle's own MAVLink 2 packer against pymavlink: the same bytes for random messages of
-every type without array fields (truncation edge cases, extension fields left out, signed and
-unsigned), the same CRC, and one sequence number shared by both on a link."""
+every type without numeric array fields (truncation edge cases, strings short, full and too
+long, extension fields left out, signed and unsigned), the same CRC, and one sequence number
+shared by both on a link."""
 
 from __future__ import annotations
 
@@ -17,11 +18,24 @@ INT_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-2**15, 2*
               "uint16_t": (0, 2**16 - 1), "int32_t": (-2**31, 2**31 - 1),
               "uint32_t": (0, 2**32 - 1), "int64_t": (-2**63, 2**63 - 1),
               "uint64_t": (0, 2**64 - 1)}
-PACKED = [i for i, c in sorted(M.mavlink_map.items()) if not any(c.array_lengths)]
 
 
-def _value(rng: random.Random, ftype: str) -> int | float:
-    """A field value biased to the cases truncation cares about: zero, extremes, -0.0."""
+def _lengths(cls: type) -> list[int]:
+    """The array length of each argument (pymavlink lists them in wire order)."""
+    by_name = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))
+    return [by_name[name] for name in cls.fieldnames]
+
+
+PACKED = [i for i, c in sorted(M.mavlink_map.items())
+          if all(t == "char" for n, t in zip(_lengths(c), c.fieldtypes, strict=True) if n)]
+
+
+def _value(rng: random.Random, ftype: str, length: int) -> int | float | bytes:
+    """A field value biased to the cases truncation cares about: zero, extremes, -0.0, a
+    string ending in zeros or longer than its field."""
+    if length:
+        n = rng.choice((0, 1, length - 1, length, length + 3))
+        return rng.choice((b"", b"A" * n, rng.randbytes(n), b"T_BETA\0\0"))
     if ftype in INT_RANGES:
         lo, hi = INT_RANGES[ftype]
         return rng.choice((0, 0, lo, hi, 1, 256 if hi > 256 else 1, rng.randint(lo, hi)))
@@ -31,12 +45,14 @@ def _value(rng: random.Random, ftype: str) -> int | float:
 
 def _fields(rng: random.Random, cls: type, mode: str) -> list:
     """Random arguments of ``cls``: ``random``, all zero, or zero from a random field on."""
-    values = [_value(rng, t) for t in cls.fieldtypes]
+    lengths = _lengths(cls)
+    values = [_value(rng, t, n) for t, n in zip(cls.fieldtypes, lengths, strict=True)]
+    zeros = [b"" if n else 0 for n in lengths]
     if mode == "zero":
-        values = [0] * len(values)
+        values = zeros
     elif mode == "zero_tail":
         cut = rng.randrange(len(values))
-        values[cut:] = [0] * (len(values) - cut)
+        values[cut:] = zeros[cut:]
     return values
 
 
@@ -54,11 +70,13 @@ def test_x25_crc_is_pymavlinks_on_every_length():
 
 def test_every_message_without_arrays_packs_to_pymavlinks_bytes():
     rng = random.Random(2)
-    assert M.MAVLINK_MSG_ID_ATTITUDE in PACKED and len(PACKED) > 150
+    assert {M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,
+            M.MAVLINK_MSG_ID_STATUSTEXT} <= set(PACKED) and len(PACKED) > 200
     lengths = set()
     for msgid in PACKED:
         cls, lay = M.mavlink_map[msgid], wire_layout(msgid)
         assert lay.crc_extra == cls.crc_extra and lay.wire.size == cls.unpacker.size
+        assert lay.n_args == len(cls.fieldnames)
         for k in range(12):
             fields = _fields(rng, cls, ("random", "zero", "zero_tail")[k % 3])
             mav = _codec(rng.randint(1, 255), rng.randint(0, 255))
@@ -153,8 +171,8 @@ def test_a_link_shares_one_sequence_between_pymavlink_and_the_packer():
 
 
 def test_the_vehicles_telemetry_is_packed_here():
-    """Every stream message the vehicle encodes has no array field but HOME_POSITION and
-    AUTOPILOT_VERSION (sent on request only): pymavlink packs those two."""
+    """Every stream message the vehicle encodes has no numeric array field but HOME_POSITION
+    and AUTOPILOT_VERSION (sent on request only): pymavlink packs those two."""
     by_pymavlink = {M.mavlink_map[i].msgname for i in ENCODERS if wire_layout(i) is None}
     assert by_pymavlink == {"HOME_POSITION", "AUTOPILOT_VERSION"}
     assert struct.calcsize(wire_layout(M.MAVLINK_MSG_ID_ATTITUDE).wire.format) == 28
