@@ -33,7 +33,7 @@ mavlink = mavutil.mavlink
 
 from plant_bridge.link_counters import Counters  # noqa: E402
 from plant_bridge.link_impairment import ImpairedDirection  # noqa: E402
-from plant_bridge.mavlink2_pack import Layout, layout, pack  # noqa: E402
+from plant_bridge.mavlink2_frames import Layout, layout, pack, unpack  # noqa: E402
 
 UNSIGNED_ACCEPT = (mavlink.MAVLINK_MSG_ID_RADIO_STATUS, mavlink.MAVLINK_MSG_ID_RADIO)
 HANDLED_IDS = frozenset({
@@ -102,7 +102,7 @@ class Link:
 
     def send_fields(self, msgid: int, fields: tuple, addr: tuple | None = None) -> None:
         """Send message ``msgid`` made of ``fields`` (the arguments of its pymavlink encoder) as
-        ``send`` does: packed by ``mavlink2_pack`` (the same bytes, the same sequence number
+        ``send`` does: packed by ``mavlink2_frames`` (the same bytes, the same sequence number
         and signing state) unless it has a numeric array field, which pymavlink packs."""
         if not self.alive:
             return
@@ -202,11 +202,13 @@ class Link:
         if datagram and only_unhandled(data):
             self.counters.ignored += 1
             return []
-        try:
-            msgs = mav.parse_buffer(data) or []
-        except Exception:  # noqa: BLE001 - a parser bug must never stop the vehicle
-            self.counters.parser_exceptions += 1
-            msgs = []
+        msgs = self._unpacked(data) if datagram else None
+        if msgs is None:
+            try:
+                msgs = mav.parse_buffer(data) or []
+            except Exception:  # noqa: BLE001 - a parser bug must never stop the vehicle
+                self.counters.parser_exceptions += 1
+                msgs = []
         if datagram:  # one datagram = whole frames: a truncated frame must not eat the next one
             if mav.buf_len() > 0:
                 self.counters.truncated += 1
@@ -225,6 +227,31 @@ class Link:
                 self.counters.messages += 1
                 good.append(m)
         return good
+
+    def _unpacked(self, data: bytes) -> list[object] | None:
+        """``data`` as the one message ``mavlink2_frames.unpack`` decodes (the object and the
+        codec's counters as pymavlink's ``parse_buffer`` leaves them), when the link does not
+        check signatures and pymavlink would call nothing back; else None."""
+        mav = self.mav
+        if (len(data) < 12 or data[0] != 0xFD or mav.signing.secret_key is not None
+                or mav.callback is not None or mavlink.MAVLINK_IGNORE_CRC):
+            return None
+        msgid = data[7] | data[8] << 8 | data[9] << 16
+        lay = wire_layout(msgid) if msgid in mavlink.mavlink_map else None
+        got = unpack(lay, data) if lay is not None else None
+        if got is None:
+            return None
+        m = mavlink.mavlink_map[msgid](*got.fields)
+        buf = bytearray(data)
+        m._signed = False
+        m._msgbuf = buf
+        m._payload = buf[6:-2]
+        m._crc = got.crc
+        m._header = mavlink.MAVLink_header(msgid, 0, got.compat_flags, got.length, got.seq,
+                                           got.sysid, got.compid)
+        mav.total_bytes_received += len(data)
+        mav.total_packets_received += 1
+        return [m]
 
     # ------------------------------------------------------------------ signing
     def setup_signing(self, key: bytes) -> None:
@@ -275,7 +302,7 @@ class _SigningGuard:
 
 @functools.cache
 def wire_layout(msgid: int) -> Layout | None:
-    """The ``mavlink2_pack`` layout of message ``msgid`` from pymavlink's dialect (struct
+    """The ``mavlink2_frames`` layout of message ``msgid`` from pymavlink's dialect (struct
     format, argument and wire order, extension defaults, CRC_EXTRA), or None for a message
     with an array field other than a string (``char[n]``, packed from bytes)."""
     cls = mavlink.mavlink_map[msgid]

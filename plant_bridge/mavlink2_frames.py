@@ -1,7 +1,8 @@
-"""MAVLink 2 frames packed without pymavlink, for the telemetry the vehicle sends every frame.
+"""MAVLink 2 frames packed and unpacked without pymavlink: the telemetry the vehicle sends every
+frame, the overrides it receives.
 
 The bytes are those of pymavlink's ``MAVLink_message.pack`` (``tests/plant_bridge/
-test_mavlink2_pack.py`` compares them on random messages of every type this packs, signed and
+test_mavlink2_frames.py`` compares them on random messages of every type this packs, signed and
 unsigned): the payload in wire order with its trailing zero bytes cut, one byte kept (MAVLink 2
 payload truncation); the 10-byte header (0xFD, length, incompat flags, compat flags 0, sequence,
 system, component, 24-bit message id); the CRC-16/MCRF4XX (MAVLink's X.25 CRC) of everything
@@ -12,6 +13,11 @@ A ``Layout`` is one message's wire form; ``plant_bridge.mavlink_wire`` (the vehi
 pymavlink module) builds it from pymavlink's dialect, CRC_EXTRA included. A string field
 (``char[n]``) is one bytes value, zero-padded or cut to n as pymavlink's struct does; messages
 with numeric array fields are not packed here: pymavlink packs them.
+
+``unpack`` decodes only the plainest case, one whole unsigned frame of a known message whose
+CRC is good and whose payload is not longer than the message's, as pymavlink decodes it (the
+payload zero-extended, strings cut at their first trailing zero); anything else is left to
+pymavlink, which decodes or refuses it and counts why.
 """
 
 from __future__ import annotations
@@ -60,6 +66,10 @@ class Layout:
     n_args: int
     to_wire: Callable[[tuple], tuple] | None
     """The arguments in wire order (None: they are in it)."""
+    to_args: Callable[[tuple], tuple] | None
+    """The wire fields in argument order (None: they are in it)."""
+    strings: tuple[int, ...]
+    """The arguments that are strings."""
     defaults: tuple[int | float, ...]
     """The values of the trailing arguments that may be left out (extension fields)."""
 
@@ -83,8 +93,13 @@ def layout(msgid: int, crc_extra: int, wire_format: str, arg_names: list[str],
     if len(wire.unpack(bytes(wire.size))) != len(wire_names):
         raise ValueError(f"message {msgid}: {wire_format!r} is not one value per field")
     order = [arg_names.index(n) for n in wire_names]
-    to_wire = None if order == sorted(order) else itemgetter(*order)
-    return Layout(msgid, crc_extra, wire, len(order), to_wire, tuple(defaults))
+    inverse = [wire_names.index(n) for n in arg_names]
+    identity = order == sorted(order)
+    wire_strings = {wire_names[i] for i, v in enumerate(wire.unpack(bytes(wire.size)))
+                    if isinstance(v, bytes)}
+    return Layout(msgid, crc_extra, wire, len(order), None if identity else itemgetter(*order),
+                  None if identity else itemgetter(*inverse),
+                  tuple(i for i, n in enumerate(arg_names) if n in wire_strings), tuple(defaults))
 
 
 def pack(lay: Layout, fields: tuple, seq: int, sysid: int, compid: int,
@@ -106,3 +121,40 @@ def pack(lay: Layout, fields: tuple, seq: int, sysid: int, compid: int,
     frame += hashlib.sha256(signing.secret_key + frame).digest()[:6]
     signing.timestamp += 1
     return frame
+
+
+@dataclass(frozen=True)
+class Unpacked:
+    """One frame ``unpack`` decoded: its header and its fields (the encoder's arguments)."""
+
+    seq: int
+    sysid: int
+    compid: int
+    compat_flags: int
+    length: int
+    """The payload's length on the wire."""
+    crc: int
+    fields: tuple
+
+
+def unpack(lay: Layout, frame: bytes) -> Unpacked | None:
+    """``frame`` decoded if it is one whole unsigned MAVLink 2 frame of message ``lay.msgid``
+    with a good CRC and a payload no longer than the message's; else None."""
+    n = len(frame)
+    if n < 12 or frame[0] != STX_V2 or frame[2] != 0 or n != frame[1] + 12:
+        return None
+    _, length, _, compat, seq, sysid, compid, low, high = _HEADER.unpack_from(frame)
+    if low | high << 16 != lay.msgid or length > lay.wire.size:
+        return None
+    crc = _CRC.unpack_from(frame, n - 2)[0]
+    if crc != x25_crc(frame[1:n - 2] + bytes((lay.crc_extra,))):
+        return None
+    fields = lay.wire.unpack(frame[10:n - 2] + bytes(lay.wire.size - length))
+    if lay.to_args is not None:
+        fields = lay.to_args(fields)
+    if lay.strings:
+        fields = list(fields)
+        for i in lay.strings:
+            fields[i] = fields[i].rstrip(b"\0")
+        fields = tuple(fields)
+    return Unpacked(seq, sysid, compid, compat, length, crc, fields)

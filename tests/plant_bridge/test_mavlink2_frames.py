@@ -1,7 +1,8 @@
-"""The vehicle's own MAVLink 2 packer against pymavlink: the same bytes for random messages of
-every type without numeric array fields (truncation edge cases, strings short, full and too
-long, extension fields left out, signed and unsigned), the same CRC, and one sequence number
-shared by both on a link."""
+"""The vehicle's own MAVLink 2 packer and unpacker against pymavlink: the same bytes for random
+messages of every type without numeric array fields (truncation edge cases, strings short, full
+and too long, extension fields left out, signed and unsigned), the same CRC, one sequence number
+shared by both on a link; the same messages decoded, and every frame it does not decode
+(signed, cut, joined, bad CRC, too long) left to pymavlink with the same outcome."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import random
 import struct
 
 from plant_bridge.link_counters import Counters
-from plant_bridge.mavlink2_pack import pack, x25_crc
+from plant_bridge.mavlink2_frames import pack, unpack, x25_crc
 from plant_bridge.mavlink_wire import mavlink, open_link, wire_layout
 from plant_bridge.telemetry import ENCODERS
 
@@ -176,3 +177,81 @@ def test_the_vehicles_telemetry_is_packed_here():
     by_pymavlink = {M.mavlink_map[i].msgname for i in ENCODERS if wire_layout(i) is None}
     assert by_pymavlink == {"HOME_POSITION", "AUTOPILOT_VERSION"}
     assert struct.calcsize(wire_layout(M.MAVLINK_MSG_ID_ATTITUDE).wire.format) == 28
+
+
+DECODE_ATTRS = ("_signed", "_link_id", "_msgbuf", "_payload", "_crc", "_header")
+
+
+def _fields_of(m: object) -> str:
+    """The message's fields, strings raw and decoded (repr: NaN fields compare too)."""
+    return repr({k: v for k, v in vars(m).items() if k not in DECODE_ATTRS})
+
+
+def _same_message(ours: object, theirs: object) -> None:
+    assert type(ours) is type(theirs) and _fields_of(ours) == _fields_of(theirs)
+    for attr in ("_signed", "_msgbuf", "_payload", "_crc"):
+        assert getattr(ours, attr) == getattr(theirs, attr), attr
+    assert vars(ours._header) == vars(theirs._header)
+
+
+def test_unpack_decodes_every_message_as_pymavlink():
+    rng = random.Random(4)
+    for msgid in PACKED:
+        cls, lay = M.mavlink_map[msgid], wire_layout(msgid)
+        for k in range(6):
+            mav = _codec(rng.randint(1, 255), rng.randint(0, 255))
+            mav.seq = rng.randint(0, 255)
+            frame = cls(*_fields(rng, cls, ("random", "zero", "zero_tail")[k % 3])).pack(mav)
+            theirs = _codec().parse_buffer(frame)[0]
+            got = unpack(lay, frame)
+            assert _fields_of(cls(*got.fields)) == _fields_of(theirs), cls.msgname
+            h = theirs._header
+            assert (got.seq, got.sysid, got.compid, got.length, got.crc) == (
+                h.seq, h.srcSystem, h.srcComponent, h.mlen, theirs._crc)
+
+
+def _datagrams(rng: random.Random) -> list[bytes]:
+    """RC overrides and heartbeats as the companion sends them, and every kind of frame the
+    unpacker must leave to pymavlink."""
+    gcs = _codec(255, 190)
+    override = gcs.rc_channels_override_encode(1, 1, *[rng.randint(0, 65535) for _ in range(18)])
+    good = [override.pack(gcs), gcs.heartbeat_encode(6, 8, 0, 0, 4).pack(gcs),
+            gcs.rc_channels_override_encode(0, 0, 0, 0, 0, 0, 0, 0, 0, 0).pack(gcs)]
+    frame = good[0]
+    bad_crc = bytearray(frame)
+    bad_crc[12] ^= 0x40
+    longer = bytearray(frame[:10]) + frame[10:-2] + bytes(60 - (len(frame) - 12))
+    longer[1] = len(longer) - 10
+    extra = M.MAVLink_rc_channels_override_message.crc_extra
+    longer += struct.pack("<H", x25_crc(bytes(longer[1:]) + bytes((extra,))))
+    signer = _codec(255, 190)
+    signer.signing.secret_key, signer.signing.sign_outgoing = bytes(32), True
+    signed = override.pack(signer)
+    return good + [bytes(bad_crc), frame[:-1], frame + b"\x00", frame + good[1], bytes(longer),
+                   signed, b"\xfe" + frame[1:], frame[:10]]
+
+
+def test_the_vehicles_link_parses_as_pymavlink_with_or_without_the_unpacker():
+    """Each datagram parsed by the vehicle's link (the unpacker first) and by pymavlink alone:
+    the same messages, the same counters, the codec left in the same state."""
+    from mission.pipe import pipe_pair
+
+    rng = random.Random(5)
+    for data in _datagrams(rng) * 3:
+        counters = Counters()
+        link = open_link(pipe_pair("parse")[0], 0, 1, counters)
+        ours = link.parse(data)
+        alone = _codec()
+        alone.robust_parsing = True
+        theirs = [m for m in alone.parse_buffer(data) or []
+                  if m.get_type() != "BAD_DATA" and not m.get_type().startswith("UNKNOWN_")]
+        assert len(ours) == len(theirs), data
+        for a, b in zip(ours, theirs, strict=True):
+            _same_message(a, b)
+        assert counters.messages == len(theirs)
+        assert (link.mav.total_packets_received, link.mav.total_bytes_received) == (
+            alone.total_packets_received, alone.total_bytes_received)
+    datagrams = _datagrams(rng)
+    decoded = [unpack(wire_layout(d[7]), d) is not None for d in datagrams]
+    assert decoded == [True] * 3 + [False] * 8  # the good ones by the unpacker, no other
+    assert unpack(wire_layout(M.MAVLINK_MSG_ID_HEARTBEAT), datagrams[0]) is None
