@@ -46,6 +46,7 @@ import math
 import operator
 import tempfile
 from collections import deque
+from operator import itemgetter
 from pathlib import Path
 
 import jsbsim
@@ -53,34 +54,21 @@ import numpy as np
 
 from plant_bridge.aircraft import AircraftState, Controls, FaultSpec
 from plant_bridge.faults import FAULTS, InstrumentedModel, write_instrumented_copy
-from plant_bridge.jsbsim_faults import FT, INCH, SLUG, JsbsimFaults
+from plant_bridge.jsbsim_faults import FT, JsbsimFaults
 from plant_bridge.jsbsim_loading import captured_jsbsim_log, resolve_aircraft
+from plant_bridge.jsbsim_readings import HEALTH, READ, SensorNoise, measured_state, true_state
 from plant_bridge.jsbsim_trim import TrimError, linearize, rest_on_ground, trim_level
 
 __all__ = ["JsbsimAircraft", "TrimError"]
 
 _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
-_HEALTH_PROPERTIES = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad",
-                      "attitude/theta-rad", "velocities/p-rad_sec", "velocities/q-rad_sec",
-                      "velocities/r-rad_sec")
-"""Checked after every ``step`` call, so that a diverged simulation raises, not NaN silently."""
-
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
-_READ = ("position/lat-geod-deg", "position/long-gc-deg", "position/h-sl-ft",
-         "position/h-agl-ft", "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
-         "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
-         "velocities/vc-fps", "velocities/vt-fps", "velocities/vg-fps", "velocities/h-dot-fps",
-         "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
-         "aero/alpha-rad", "aero/beta-rad", "forces/fbx-total-lbs", "forces/fby-total-lbs",
-         "forces/fbz-total-lbs", "inertia/mass-slugs", "inertia/cg-x-in",
-         "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
-         "atmosphere/total-wind-down-fps")
-"""The JSBSim properties ``state`` and ``truth`` report, read once per step (``_read``)."""
-_NOISE_BLOCK = 256
-"""Sets of sensor noise drawn at once (the same stream as one set at a time)."""
+_health = itemgetter(*HEALTH)
+"""The values checked after every ``step`` call, so that a diverged simulation raises, not
+NaN silently."""
 
 
 class JsbsimAircraft:
@@ -172,10 +160,10 @@ class JsbsimAircraft:
         self._faults = self._fault_set.values
         self._cg_ref_in = self._fault_set.cg_ref_in
 
-        self._nodes = {p: self._node(p) for p in (
-            "fcs/aileron-cmd-norm", "fcs/elevator-cmd-norm", "fcs/rudder-cmd-norm")}
-        self._throttle_nodes = [self._node(f"fcs/throttle-cmd-norm[{i}]")
-                                for i in range(self._n_engines)]
+        self._set_commands = tuple(self._node(f"fcs/{s}-cmd-norm").set_double_value
+                                   for s in ("aileron", "elevator", "rudder"))
+        self._set_throttles = tuple(self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
+                                    for i in range(self._n_engines))
         self._surface_nodes = [self._first_node(names) for names in (
             ("fcs/left-aileron-pos-norm", "fcs/aileron-pos-norm"),
             ("fcs/elevator-pos-norm",), ("fcs/rudder-pos-norm",), ("fcs/throttle-pos-norm",))]
@@ -190,14 +178,11 @@ class JsbsimAircraft:
         self._truth_cache: tuple[int, dict[str, float]] | None = None
         self._delay_steps = 0
         self._steps = 0
-        self._getters_read = tuple(self._node(p).get_double_value for p in _READ)
-        self._health = tuple(self._node(p).get_double_value for p in _HEALTH_PROPERTIES)
+        self._getters_read = tuple(self._node(p).get_double_value for p in READ)
         self._read_step = -1
         self._values: list[float] = []
-        self._rng = np.random.default_rng(self.seed)
-        self._noise_step = -1
-        self._noise = [0.0] * 5
-        self._noise_ahead: list[list[float]] = []
+        self._surfaces_read = self.trim
+        self._noise = SensorNoise(self.seed)
 
     # --- set-up -------------------------------------------------------------------------------
 
@@ -208,9 +193,11 @@ class JsbsimAircraft:
         return node
 
     def _read(self) -> list[float]:
-        """The values of ``_READ`` now: read once per integration step and fault setting."""
+        """The values of ``jsbsim_readings.READ`` now, and the surfaces (``_surfaces_read``):
+        read once per integration step and fault setting."""
         if self._read_step != self._steps:
             self._values = [get() for get in self._getters_read]
+            self._surfaces_read = self._surfaces()
             self._read_step = self._steps
         return self._values
 
@@ -243,14 +230,14 @@ class JsbsimAircraft:
         if n < 0:
             raise ValueError(f"step count must be >= 0, got {n}")
         roll_t, pitch_t, yaw_t = self._trim_offsets
-        ail, elev, rud = (self._nodes[f"fcs/{s}-cmd-norm"] for s in
-                          ("aileron", "elevator", "rudder"))
+        set_ail, set_elev, set_rud = self._set_commands
+        set_throttles = self._set_throttles
         rate = self._faults["SIM_ACT_RATE"]
         max_move = rate * self.dt_s
         act, history, lag = self._actuator, self._history, -1 - self._delay_steps
-        run = self._fdm.run
+        command, run = self._command, self._fdm.run
         for _ in range(n):
-            history.append(self._command)
+            history.append(command)
             target = history[lag]
             if rate > 0:
                 for i in range(3):
@@ -258,21 +245,21 @@ class JsbsimAircraft:
                     act[i] += max(-max_move, min(max_move, d))
             else:
                 act[0], act[1], act[2] = target[0], target[1], target[2]
-            act[3] = target[3]
-            brake = 1.0 if act[3] <= 0.0 else 0.0
+            act[3] = throttle = target[3]
+            brake = 1.0 if throttle <= 0.0 else 0.0
             if brake != self._brake:
                 for node in self._brake_nodes:
                     node.set_double_value(brake)
                 self._brake = brake
-            ail.set_double_value(act[0] - roll_t)
-            elev.set_double_value(-act[1] - pitch_t)
-            rud.set_double_value(-act[2] - yaw_t)
-            for node in self._throttle_nodes:
-                node.set_double_value(act[3])
+            set_ail(act[0] - roll_t)
+            set_elev(-act[1] - pitch_t)
+            set_rud(-act[2] - yaw_t)
+            for set_throttle in set_throttles:
+                set_throttle(throttle)
             if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
-        if n and not all(math.isfinite(get()) for get in self._health):
+        if n and not all(map(math.isfinite, _health(self._read()))):
             raise RuntimeError(f"JSBSim state of {self.aircraft!r} became non-finite at "
                                f"t = {self._fdm.get_sim_time():.3f} s")
 
@@ -282,51 +269,11 @@ class JsbsimAircraft:
                   for i, (sign, node) in enumerate(zip(signs, self._surface_nodes, strict=True))]
         return Controls(*values)
 
-    def _sensor_noise(self) -> list[float]:
-        """Standard normal draws for gyro x/y/z, airspeed, baro; one set per integration step
-        (drawn ``_NOISE_BLOCK`` sets at a time: the same numbers)."""
-        if self._noise_step != self._steps:
-            if not self._noise_ahead:
-                self._noise_ahead = self._rng.standard_normal((_NOISE_BLOCK, 5)).tolist()
-                self._noise_ahead.reverse()
-            self._noise = self._noise_ahead.pop()
-            self._noise_step = self._steps
-        return self._noise
-
     def state(self) -> AircraftState:
         """Measured state: gyro noise and bias, airspeed noise, baro noise applied."""
-        f = self._faults
-        (lat, lon, h_sl, h_agl, phi, theta, psi, p, q, r, vc, _vt, vg, h_dot, v_n, v_e, v_d,
-         alpha, beta, fx, fy, fz, mass, *_) = self._read()
-        noise = self._sensor_noise()
-        gyro_std = f["SIM_GYR_NOISE"]
-        baro = f["SIM_BARO_NOISE"] * noise[4]
-        return AircraftState(
-            t_s=self._fdm.get_sim_time(),
-            lat_deg=lat,
-            lon_deg=lon,
-            alt_msl_m=h_sl * FT + baro,
-            alt_agl_m=h_agl * FT + baro,
-            roll_rad=phi,
-            pitch_rad=theta,
-            yaw_rad=math.remainder(psi, 2 * math.pi),
-            p_rps=p + f["SIM_GYR_BIAS_X"] + gyro_std * noise[0],
-            q_rps=q + f["SIM_GYR_BIAS_Y"] + gyro_std * noise[1],
-            r_rps=r + f["SIM_GYR_BIAS_Z"] + gyro_std * noise[2],
-            airspeed_mps=vc * FT + f["SIM_ASPD_NOISE"] * noise[3],
-            groundspeed_mps=vg * FT,
-            climb_mps=h_dot * FT,
-            v_north_mps=v_n * FT,
-            v_east_mps=v_e * FT,
-            v_down_mps=v_d * FT,
-            alpha_rad=alpha,
-            beta_rad=beta,
-            ax_mps2=fx / mass * FT,
-            ay_mps2=fy / mass * FT,
-            az_mps2=fz / mass * FT,
-            surfaces=self._surfaces(),
-            on_ground=self.on_ground(),
-        )
+        values = self._read()
+        return measured_state(values, self._fdm.get_sim_time(), self._faults,
+                              self._noise.at(self._steps), self._surfaces_read, self.on_ground())
 
     def on_ground(self) -> bool:
         """Weight on a wheel or any structure contact point touching the ground."""
@@ -350,38 +297,9 @@ class JsbsimAircraft:
         it, do not change it)."""
         if self._truth_cache is not None and self._truth_cache[0] == self._steps:
             return self._truth_cache[1]
-        (_lat, _lon, h_sl, h_agl, phi, theta, psi, p, q, r, vc, vt, _vg, _h_dot, _v_n, _v_e,
-         _v_d, alpha, beta, _fx, _fy, _fz, mass, cg_x, wind_n, wind_e, wind_d) = self._read()
-        surfaces = self._surfaces()
-        truth = {
-            "t_s": self._fdm.get_sim_time(),
-            "roll_rad": phi,
-            "pitch_rad": theta,
-            "yaw_rad": math.remainder(psi, 2 * math.pi),
-            "p_rps": p,
-            "q_rps": q,
-            "r_rps": r,
-            "alpha_rad": alpha,
-            "beta_rad": beta,
-            "airspeed_cas_mps": vc * FT,
-            "airspeed_tas_mps": vt * FT,
-            "alt_msl_m": h_sl * FT,
-            "alt_agl_m": h_agl * FT,
-            "wind_north_mps": wind_n * FT,
-            "wind_east_mps": wind_e * FT,
-            "wind_down_mps": wind_d * FT,
-            "mass_kg": mass * SLUG,
-            "cg_x_shift_m": -(cg_x - self._cg_ref_in[0]) * INCH,
-            "surface_aileron": surfaces.aileron,
-            "surface_elevator": surfaces.elevator,
-            "surface_rudder": surfaces.rudder,
-            "surface_throttle": surfaces.throttle,
-            "actuator_aileron": float(self._actuator[0]),
-            "actuator_elevator": float(self._actuator[1]),
-            "actuator_rudder": float(self._actuator[2]),
-            "actuator_throttle": float(self._actuator[3]),
-        }
-        truth.update(self._faults)
+        values = self._read()
+        truth = true_state(values, self._fdm.get_sim_time(), self._surfaces_read,
+                           self._actuator, self._faults, self._cg_ref_in[0])
         self._truth_cache = (self._steps, truth)
         return truth
 
