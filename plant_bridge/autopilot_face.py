@@ -39,7 +39,7 @@ from plant_bridge.params import ParamTable
 from plant_bridge.rc import RcOverrides, RcRange, pwm_to_angle, pwm_to_range
 from plant_bridge.stabilizer import Stabilizer
 from plant_bridge.streams import StreamScheduler
-from plant_bridge.telemetry import fields
+from plant_bridge.telemetry import fields, truth_values
 from plant_bridge.vehicle_params import (
     RC_FUNCTIONS,
     ChannelRanges,
@@ -199,6 +199,10 @@ class AutopilotFace:
         """The PWM override in force on RC channel ``ch`` (1-based), or None."""
         return self.overrides.active(ch, self.t_s, self.params["RC_OVERRIDE_TIME"])
 
+    def rc_in_all(self) -> list[int]:
+        """The PWM override in force on RC channels 1-18, 0 where none."""
+        return self.overrides.all_active(self.t_s, self.params["RC_OVERRIDE_TIME"])
+
     def overridden(self, fn: str) -> int | None:
         """The PWM override in force on the channel RCMAP_<fn> names, or None."""
         return self.rc_in(int(self.params[f"RCMAP_{fn}"]))
@@ -277,7 +281,8 @@ class AutopilotFace:
             for link, m, addr in uplink.due(due_by):
                 self._handle(link, m, addr)
         ranges = self._ranges.current()
-        self.rc_overrides = tuple(self.overridden(fn) for fn in RC_FUNCTIONS)
+        t_s, timeout_s, active = self.t_s, self.params["RC_OVERRIDE_TIME"], self.overrides.active
+        self.rc_overrides = tuple(active(ch, t_s, timeout_s) for ch in ranges.rc_channels)
         norm = {}
         for fn, ch, pwm in zip(RC_FUNCTIONS, ranges.rc_channels, self.rc_overrides, strict=True):
             if pwm is None:
@@ -322,9 +327,7 @@ class AutopilotFace:
                 self._awaiting_answer = True
 
     def _publish_truth(self, t_s: float) -> None:
-        """The plant's truth for reviews, as SITL does: every fault in force as
-        NAMED_VALUE_FLOAT (its SIM_* name without ``SIM_``: AIL_LOSS, ACT_DELAY, ...), and the
-        true sideslip, angle of attack and true airspeed (T_BETA, T_ALPHA rad; T_TAS m/s),
+        """The plant's truth for reviews as NAMED_VALUE_FLOAT (``telemetry.truth_values``),
         once a second of sim time and at once when a fault changes."""
         truth = self.plant.truth()
         faults = tuple(map(truth.get, self._fault_names))
@@ -332,11 +335,7 @@ class AutopilotFace:
             return
         self._truth_second, self._truth_faults = int(t_s), faults
         boot_ms = int(round(t_s * 1000)) & 0xFFFFFFFF
-        values = {name.removeprefix("SIM_")[:10]: v
-                  for name, v in zip(self._fault_names, faults, strict=True) if name in truth}
-        values.update(T_BETA=truth.get("beta_rad", math.nan),
-                      T_ALPHA=truth.get("alpha_rad", math.nan),
-                      T_TAS=truth.get("airspeed_tas_mps", math.nan))
+        values = truth_values(truth, self._fault_names)
         for link in self.links:
             if link.alive:
                 for name, v in values.items():

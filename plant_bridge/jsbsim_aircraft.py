@@ -216,7 +216,7 @@ class JsbsimAircraft:
     def set_controls(self, controls: Controls) -> None:
         """Command absolute surfaces (aircraft.py signs, clipped to [-1, 1]) and throttle [0, 1]."""
         values = (controls.aileron, controls.elevator, controls.rudder, controls.throttle)
-        if not all(math.isfinite(v) for v in values):
+        if not all(map(math.isfinite, values)):
             raise ValueError(f"non-finite control command {controls}")
         self._command = (min(max(values[0], -1.0), 1.0), min(max(values[1], -1.0), 1.0),
                          min(max(values[2], -1.0), 1.0), min(max(values[3], 0.0), 1.0))

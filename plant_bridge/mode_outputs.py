@@ -12,6 +12,8 @@ from plant_bridge.stabilizer import Demands, Stabilizer
 
 Inputs = dict[str, "float | None"]
 """Normalized RC input per function (ROLL, PITCH, THROTTLE, YAW); None: no override."""
+_HOLD = {armed: Demands(armed=armed) for armed in (False, True)}
+"""The stabilizer's own choice on every axis, disarmed and armed."""
 
 
 def mode_controls(mode: int, armed: bool, norm: Inputs, p: ParamTable, st: Stabilizer,
@@ -38,7 +40,7 @@ def mode_controls(mode: int, armed: bool, norm: Inputs, p: ParamTable, st: Stabi
                           ("THROTTLE", st.reset_speed)):
             if norm[fn] is not None:
                 reset()
-        held = st.step(state, Demands(armed=armed), dt_s)
+        held = st.step(state, _HOLD[armed], dt_s)
         out = Controls(
             aileron=held.aileron if norm["ROLL"] is None else norm["ROLL"],
             elevator=held.elevator if norm["PITCH"] is None else norm["PITCH"],

@@ -89,6 +89,15 @@ class RcOverrides:
                 self.value[i] = 0 if v == UINT16_MAX - 1 else v
             self.time_s[i] = t_s
 
+    def all_active(self, t_s: float, timeout_s: float) -> list[int]:
+        """The PWM override in force at ``t_s`` on every channel, 0 where none (``active``)."""
+        if timeout_s == 0:
+            return [0] * len(self.value)
+        if timeout_s < 0:
+            return list(self.value)
+        return [v if t_s - t < timeout_s else 0 for v, t in zip(self.value, self.time_s,
+                                                                 strict=True)]
+
     def active(self, ch: int, t_s: float, timeout_s: float) -> int | None:
         """PWM override of channel ``ch`` (1-based) in force at ``t_s``, or None."""
         i = ch - 1

@@ -56,7 +56,7 @@ class VehicleView(Protocol):
     def is_flying(self) -> bool: ...
     def truth(self) -> dict[str, float]: ...
     def servo_range(self, n: int) -> RcRange: ...
-    def rc_in(self, ch: int) -> int | None: ...
+    def rc_in_all(self) -> list[int]: ...
 
 
 Encoder = Callable[[VehicleView, AircraftState], tuple]
@@ -150,7 +150,7 @@ def _servo_output_raw(v: VehicleView, s: AircraftState) -> tuple:
 
 
 def _rc_channels(v: VehicleView, s: AircraftState) -> tuple:
-    ch = [v.rc_in(i) or 0 for i in range(1, 19)]
+    ch = v.rc_in_all()
     count = max((i + 1 for i, x in enumerate(ch) if x), default=0)
     return _boot_ms(v), count, *ch, 255 if count else 0
 
@@ -192,6 +192,17 @@ def fields(msgid: int, v: VehicleView, s: AircraftState) -> tuple:
     if encoder is None:
         raise ValueError(f"message id {msgid} is not produced by the fake vehicle")
     return encoder(v, s)
+
+
+def truth_values(truth: dict[str, float], fault_names: tuple[str, ...]) -> dict[str, float]:
+    """The plant's truth as SITL reports it (NAMED_VALUE_FLOAT names and values): every fault
+    in force by its SIM_* name without ``SIM_`` (AIL_LOSS, ACT_DELAY, ...), and the true
+    sideslip, angle of attack and true airspeed (T_BETA, T_ALPHA rad; T_TAS m/s)."""
+    values = {name.removeprefix("SIM_")[:10]: truth[name] for name in fault_names
+              if name in truth}
+    values.update(T_BETA=truth.get("beta_rad", math.nan), T_ALPHA=truth.get("alpha_rad", math.nan),
+                  T_TAS=truth.get("airspeed_tas_mps", math.nan))
+    return values
 
 
 def _boot_ms(v: VehicleView) -> int:

@@ -78,6 +78,20 @@ def test_override_semantics_zero_releases_max_leaves_and_expires():
     assert o.active(9, 5.3, 3.0) is None
 
 
+def test_every_channels_override_at_once_is_each_channels():
+    """``all_active`` (RC_CHANNELS' 18 values) is ``active`` channel by channel, 0 for none."""
+    import random
+
+    rng = random.Random(7)
+    o = RcOverrides()
+    for k in range(200):
+        o.apply([rng.choice((0, 65535, 65534, 1000 + k)) for _ in range(18)], t_s=k * 0.1)
+        for t_s in (k * 0.1, k * 0.1 + 0.3, k * 0.1 + 5.0):
+            for timeout_s in (-1.0, 0.0, 0.25, 3.0):
+                assert o.all_active(t_s, timeout_s) == [
+                    o.active(ch, t_s, timeout_s) or 0 for ch in range(1, 19)]
+
+
 def test_param_table_refuses_nan_inf_and_out_of_range():
     p = ParamTable()
     p.add("RC_OVERRIDE_TIME", 3.0, -1.0, 120.0)
