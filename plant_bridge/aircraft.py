@@ -19,7 +19,7 @@ Conventions (SI and radians inside):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 
 @dataclass(frozen=True)
@@ -32,9 +32,9 @@ class Controls:
     throttle: float = 0.0
 
 
-@dataclass(frozen=True)
-class AircraftState:
-    """Measured state of the aircraft at sim time ``t_s``."""
+class AircraftState(NamedTuple):
+    """Measured state of the aircraft at sim time ``t_s``. Immutable; a named tuple (built
+    every frame: faster than a frozen dataclass)."""
 
     t_s: float
     lat_deg: float

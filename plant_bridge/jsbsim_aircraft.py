@@ -164,9 +164,12 @@ class JsbsimAircraft:
                                    for s in ("aileron", "elevator", "rudder"))
         self._set_throttles = tuple(self._node(f"fcs/throttle-cmd-norm[{i}]").set_double_value
                                     for i in range(self._n_engines))
-        self._surface_nodes = [self._first_node(names) for names in (
+        nodes = [self._first_node(names) for names in (
             ("fcs/left-aileron-pos-norm", "fcs/aileron-pos-norm"),
             ("fcs/elevator-pos-norm",), ("fcs/rudder-pos-norm",), ("fcs/throttle-pos-norm",))]
+        self._surface_reads = tuple(  # (index, sign, getter or None: the actuator instead)
+            (i, sign, None if node is None else node.get_double_value)
+            for i, (sign, node) in enumerate(zip((1.0, -1.0, -1.0, 1.0), nodes, strict=True)))
 
         trim_vector = (self.trim.aileron, self.trim.elevator, self.trim.rudder,
                        self.trim.throttle)
@@ -264,10 +267,9 @@ class JsbsimAircraft:
                                f"t = {self._fdm.get_sim_time():.3f} s")
 
     def _surfaces(self) -> Controls:
-        signs = (1.0, -1.0, -1.0, 1.0)
-        values = [sign * node.get_double_value() if node is not None else float(self._actuator[i])
-                  for i, (sign, node) in enumerate(zip(signs, self._surface_nodes, strict=True))]
-        return Controls(*values)
+        act = self._actuator
+        return Controls(*[sign * get() if get is not None else float(act[i])
+                          for i, sign, get in self._surface_reads])
 
     def state(self) -> AircraftState:
         """Measured state: gyro noise and bias, airspeed noise, baro noise applied."""
