@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 from typing import Protocol
 
 from plant_bridge.link_counters import Counters
@@ -28,6 +29,8 @@ from plant_bridge.params import ParamTable
 from plant_bridge.rc import UINT16_MAX, RcOverrides
 from plant_bridge.streams import SENDABLE, StreamScheduler
 
+_CHANNELS = attrgetter(*(f"chan{i}_raw" for i in range(1, 19)))
+"""An RC_CHANNELS_OVERRIDE's chan1_raw..chan18_raw (pymavlink sets every one)."""
 
 class Vehicle(Protocol):
     """What the handlers read and change of the vehicle (the autopilot face)."""
@@ -99,8 +102,7 @@ class MessageHandlers:
             return
         if not self._for_us(m.target_system, m.target_component):
             return
-        raw = [getattr(m, f"chan{i}_raw", 0) for i in range(1, 19)]
-        v.overrides.apply(raw, v.t_s)
+        v.overrides.apply(_CHANNELS(m), v.t_s)
         v.last_rc_s = v.t_s
         v.counters.overrides_accepted += 1
         v.answers_since_publish += 1

@@ -16,6 +16,7 @@ it was last set; RC_OVERRIDE_TIME = 0 disables overrides, < 0 never expires.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 UINT16_MAX = 65535
@@ -76,7 +77,7 @@ class RcOverrides:
         self.value = [0] * n
         self.time_s = [-math.inf] * n
 
-    def apply(self, raw: list[int], t_s: float) -> None:
+    def apply(self, raw: Sequence[int], t_s: float) -> None:
         """Apply one message's chan1..18 values received at sim time ``t_s``."""
         for i, v in enumerate(raw[: len(self.value)]):
             if i < 8:
