@@ -193,7 +193,7 @@ class AutopilotFace:
 
     def servo_range(self, n: int) -> RcRange:
         """SERVOn_* of output ``n`` (1-8)."""
-        return self._ranges.current().servo[n - 1]
+        return self._ranges.current().servo[n]
 
     def rc_in(self, ch: int) -> int | None:
         """The PWM override in force on RC channel ``ch`` (1-based), or None."""

@@ -8,6 +8,10 @@ endpoints, datagram transport, parsing and signing.
   datagram); garbage, bad CRCs, unknown ids and parser exceptions are counted, never raised. A
   datagram of whole frames none of which the vehicle acts on (``HANDLED_IDS``) is counted and
   not decoded.
+- Speed: the vehicle's messages are packed by ``mavlink2_frames`` from the layouts built here
+  from pymavlink's dialect (``wire_layout``: the same bytes, sequence numbers and signatures as
+  pymavlink's), except those with numeric arrays; a datagram of one unsigned frame is unpacked
+  there too on a link without signing. pymavlink does everything else.
 - MAVLink2 signing (optional): outgoing frames signed; unsigned frames rejected except
   RADIO_STATUS (ArduPilot's accept list); wrong-key and replayed (timestamp not increasing per
   link/sysid/compid, or a new stream more than 60 s old) frames rejected; each counted. The

@@ -88,8 +88,8 @@ class ChannelRanges:
         self.rc_channels: tuple[int, ...] = ()
         """The RC channel of each of ``RC_FUNCTIONS``."""
         self.rc: dict[int, RcRange] = {}
-        self.servo: tuple[RcRange, ...] = ()
-        """SERVO1..8."""
+        self.servo: dict[int, RcRange] = {}
+        """SERVO1..8 by output number."""
 
     def current(self) -> ChannelRanges:
         """These ranges, up to date."""
@@ -97,6 +97,6 @@ class ChannelRanges:
         if self._version != p.version:
             self.rc_channels = tuple(int(p[f"RCMAP_{fn}"]) for fn in RC_FUNCTIONS)
             self.rc = {ch: rc_range(p, ch) for ch in range(1, 9)}
-            self.servo = tuple(servo_range(p, n) for n in range(1, 9))
+            self.servo = {n: servo_range(p, n) for n in range(1, 9)}
             self._version = p.version
         return self
