@@ -46,7 +46,6 @@ import math
 import operator
 import tempfile
 from collections import deque
-from operator import itemgetter
 from pathlib import Path
 
 import jsbsim
@@ -65,11 +64,6 @@ _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
-
-_health = itemgetter(*HEALTH)
-"""The values checked after every ``step`` call, so that a diverged simulation raises, not
-NaN silently."""
-
 
 class JsbsimAircraft:
     """A trimmed JSBSim aircraft with the fault set of :mod:`plant_bridge.faults`.
@@ -182,6 +176,7 @@ class JsbsimAircraft:
         self._delay_steps = 0
         self._steps = 0
         self._getters_read = tuple(self._node(p).get_double_value for p in READ)
+        self._health = tuple(self._node(p).get_double_value for p in HEALTH)
         self._read_step = -1
         self._values: list[float] = []
         self._surfaces_read = self.trim
@@ -262,7 +257,7 @@ class JsbsimAircraft:
             if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
-        if n and not all(map(math.isfinite, _health(self._read()))):
+        if n and not all(math.isfinite(get()) for get in self._health):
             raise RuntimeError(f"JSBSim state of {self.aircraft!r} became non-finite at "
                                f"t = {self._fdm.get_sim_time():.3f} s")
 

@@ -20,10 +20,9 @@ READ = ("position/lat-geod-deg", "position/long-gc-deg", "position/h-sl-ft",
         "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
         "atmosphere/total-wind-down-fps")
 """The JSBSim properties read once per step, in the order of the functions' ``values``."""
-HEALTH = tuple(READ.index(p) for p in (
-    "velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad", "attitude/theta-rad",
-    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec"))
-"""The values that must stay finite (else the simulation diverged)."""
+HEALTH = ("velocities/vt-fps", "position/h-sl-ft", "attitude/phi-rad", "attitude/theta-rad",
+          "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec")
+"""Checked after every ``step`` call, so that a diverged simulation raises, not NaN silently."""
 NOISE_BLOCK = 256
 """Sets of sensor noise drawn at once (the same stream as one set at a time)."""
 
