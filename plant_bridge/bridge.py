@@ -249,7 +249,8 @@ class Bridge:
     def _row(self, t_s: float, controls: Controls) -> tuple[list[str], tuple, list, tuple]:
         """The truth log's columns (built once) and this frame's values in three segments: the
         frame, its time and the true state; the faults (``plant.truth()``'s keys from the first
-        fault on); the face's mode, overrides and the controls applied."""
+        fault on); the mode, the armed flag, the RC overrides in force, the controls applied
+        and ``crashed`` (1 in the row of the frame that crashed, the last)."""
         face = self.face
         truth = self.plant.truth()
         if self._columns is None or len(self._columns) != len(truth) + len(_ROW_TAIL) + 2:

@@ -32,6 +32,7 @@ from plant_bridge.streams import SENDABLE, StreamScheduler
 _CHANNELS = attrgetter(*(f"chan{i}_raw" for i in range(1, 19)))
 """An RC_CHANNELS_OVERRIDE's chan1_raw..chan18_raw (pymavlink sets every one)."""
 
+
 class Vehicle(Protocol):
     """What the handlers read and change of the vehicle (the autopilot face)."""
 

@@ -65,6 +65,7 @@ _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
+
 class JsbsimAircraft:
     """A trimmed JSBSim aircraft with the fault set of :mod:`plant_bridge.faults`.
 
