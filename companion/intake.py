@@ -8,7 +8,7 @@ from .actuators import ChannelMap
 from .controller_config import ControllerConfig
 from .core import Measurement
 from .gate import SampleGate
-from .streams import RC_CHANNELS_HZ, STREAMS, StreamRates
+from .streams import RC_CHANNELS_HZ, STREAMS, LinkLoss, StreamRates
 from .supervisor import REQUIRED_SOURCES
 from .telemetry import VehicleState
 
@@ -23,6 +23,7 @@ class Intake:
         also = {name: config.rate_hz for name in STREAMS if name not in REQUIRED_SOURCES}
         self.rates = StreamRates({name: config.rate_hz for name in REQUIRED_SOURCES},
                                  {**also, "RC_CHANNELS": RC_CHANNELS_HZ})
+        self.loss = LinkLoss()
         self.flight_ms = 0  # vehicle time, continued across restarts
         self.clock_events = 0  # confirmed restarts and jumps of the vehicle clock
         self.answered_ms: int | None = None  # the last frame we answered
@@ -31,6 +32,7 @@ class Intake:
         """One ATTITUDE: ("frame" | "repeat" | "rejected" | "clock", verdict). "clock": a
         confirmed restart or jump, not folded in: the caller hands back, then ``new_clock``."""
         s = self.state
+        self.loss.seen(msg.get_seq())
         verdict = self.gate.attitude(msg, s.beta, applied)
         if verdict.repeat:
             # a vehicle repeating a frame we did not answer is waiting for that answer
@@ -55,24 +57,26 @@ class Intake:
         self.clock_events += 1
         self.state = VehicleState(armed=self.state.armed, custom_mode=self.state.custom_mode)
         self.rates.reset()
+        self.loss = LinkLoss()
         self.answered_ms = None
         return self._fold(msg, t_rx)
 
     def _fold(self, msg, t_rx: float) -> str:
         self.state.update(msg, t_rx)
-        self.rates.arrived("ATTITUDE", self.state.vehicle_time_ms / 1000.0)
+        self.rates.arrived("ATTITUDE", self.state.vehicle_time_ms / 1000.0, self.loss.lost)
         return "frame"
 
     def other(self, msg, t_rx: float) -> tuple[str | None, str]:
         """Any other message: (the source it updated or None, the gate's reason if rejected)."""
         kind = msg.get_type()
+        self.loss.seen(msg.get_seq())
         if kind in ("VFR_HUD", "AOA_SSA"):
             verdict = self.gate.air_data(kind, msg, self.state.vehicle_time_ms)
             if not verdict.ok:
                 return None, verdict.reason
         source = self.state.update(msg, t_rx)
         if source is not None:
-            self.rates.arrived(source, self.state.vehicle_time_ms / 1000.0)
+            self.rates.arrived(source, self.state.vehicle_time_ms / 1000.0, self.loss.lost)
         return source, ""
 
     def measurement(self, channels: ChannelMap) -> Measurement:

@@ -2,9 +2,16 @@
 that map the outputs), and their rates as a contract (issue 12 item 1): the rate the design
 needs for each, measured on the vehicle's clock.
 
-A stream's rate is ``(N - 1) / (t_newest - t_oldest)`` over its ``N`` newest arrivals, each
-stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
-unknown (never below) until ``N`` arrivals span some time. A stream that stops is not a rate
+A stream's rate is ``(N - 1 + lost) / (t_newest - t_oldest)`` over its ``N`` newest arrivals,
+each stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
+unknown (never below) until ``N`` arrivals span some time. ``lost`` counts the arrivals the
+link lost, not the vehicle: a gap of ``k`` periods between two arrivals misses ``k - 1``, and
+they are lost if the vehicle's MAVLink sequence numbers skipped at least as many datagrams in
+that gap (``LinkLoss``); at most ``MAX_LOSS_FRACTION`` of the span's expected arrivals are
+credited so. The rule: a link losing up to a quarter of its datagrams reads as "rate fine"
+(1 % loss re-asked every ~4 s before); a cut at the source (a router's or a GCS's stream
+request: the vehicle sends less, its sequence numbers do not skip) reads as the rate it is at
+its first late arrival (a cut to 4 Hz: 0.24 s after it). A stream that stops is not a rate
 question but a staleness one (``companion.supervisor``). Below ``MIN_FRACTION`` of the design
 rate, the loop asks for the stream again at once (SET_MESSAGE_INTERVAL), and for every other
 stream it asked for with it (a router cuts them all at once); not back within
@@ -16,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from itertools import pairwise
 
 from .actuators import needed_params
 from .link import Link, LinkError, mavlink
@@ -25,6 +33,9 @@ RC_CHANNELS_HZ = 10.0
 N_ARRIVALS = 10
 MIN_FRACTION = 0.9
 RECOVER_S = 0.5
+MAX_LOSS_FRACTION = 0.25
+MAX_SEQ_SKIP = 64
+"""A larger skip of the sequence numbers is a restart or a reorder, not a loss."""
 
 
 def read_vehicle(link: Link, rate_hz: float,
@@ -79,6 +90,23 @@ def check_budget(down: float, up: float, baud: int | None) -> str:
     return f"{text}, of {capacity:,.0f} B/s each way at {baud} baud"
 
 
+class LinkLoss:
+    """Datagrams of the vehicle the link lost, from its MAVLink sequence numbers (one counter
+    for every message it sends on this link): ``lost`` is the running total of skipped
+    numbers; a skip beyond ``MAX_SEQ_SKIP`` (a restart, a reorder) counts none."""
+
+    def __init__(self) -> None:
+        self.lost = 0
+        self._last: int | None = None
+
+    def seen(self, seq: int) -> None:
+        if self._last is not None:
+            skipped = (seq - self._last - 1) % 256
+            if skipped <= MAX_SEQ_SKIP:
+                self.lost += skipped
+        self._last = seq
+
+
 class StreamRates:
     """Arrival times per stream and the re-requests made for those below their rate;
     ``also_hz``: streams not measured but asked for again with the others at a cut (the ones
@@ -88,20 +116,31 @@ class StreamRates:
                  also_hz: dict[str, float] | None = None) -> None:
         self.needed_hz = dict(needed_hz)
         self.asked_hz = {**self.needed_hz, **(also_hz or {})}
-        self._arrivals = {name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
+        self._arrivals: dict[str, deque[tuple[float, int]]] = {
+            name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
         self.asked_at: dict[str, float] = {}  # stream -> vehicle time it was asked again
         self._asked_all_at = -math.inf
 
-    def arrived(self, name: str, t_s: float) -> None:
+    def arrived(self, name: str, t_s: float, lost: int = 0) -> None:
+        """``name`` arrived at vehicle time ``t_s``; ``lost``: ``LinkLoss.lost`` then."""
         if name in self._arrivals:
-            self._arrivals[name].append(t_s)
+            self._arrivals[name].append((t_s, lost))
 
     def rate(self, name: str) -> float | None:
-        """Measured rate in Hz, or None while unknown."""
+        """Measured rate in Hz (the link's losses credited, see the module), or None while
+        unknown."""
         a = self._arrivals[name]
-        if len(a) < N_ARRIVALS or a[-1] <= a[0]:
+        span = a[-1][0] - a[0][0] if a else 0.0
+        if len(a) < N_ARRIVALS or span <= 0.0:
             return None
-        return (len(a) - 1) / (a[-1] - a[0])
+        period = 1.0 / self.needed_hz[name]
+        credited = 0
+        for (t0, lost0), (t1, lost1) in pairwise(a):
+            missed = round((t1 - t0) / period) - 1
+            if missed > 0:
+                credited += min(missed, lost1 - lost0)
+        credited = min(credited, int(MAX_LOSS_FRACTION * round(span / period)))
+        return (len(a) - 1 + credited) / span
 
     def below(self) -> dict[str, float]:
         """Streams measured below ``MIN_FRACTION`` of their design rate, with their rate."""
