@@ -7,11 +7,18 @@ The rule, per ATTITUDE sample (the frame's clock and the lateral state):
 2. Change against the last accepted sample, ``dt`` apart on the vehicle's clock, measured
    against the design's prediction: p and r are predicted by the lateral model
    ``x_dot = A_p x + B_p (u - u_trim)`` (x = beta, p, r, phi; u the applied aileron and
-   rudder), q by holding it; a rate may differ from its prediction by at most
-   ``MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS`` (20 rad/s^2: more than full aileron on the
-   c172p (7.8 rad/s^2) plus any unmodelled moment a fault or gust gives a light aircraft;
-   0.1 rad/s of gyro noise). The roll angle may differ from the last accepted one plus
-   ``p dt`` by at most ``MAX_ATTITUDE_STEP_RAD + MAX_RATE_RPS * dt``, and the pitch likewise.
+   rudder), q by the pitch row of the longitudinal model (``PitchModel``: w from airspeed and
+   alpha, q; the applied throttle and elevator), or by holding it without one. The surfaces
+   in force over the interval are not known exactly (an actuator and link delay the companion
+   is not told): the prediction is the range the model gives for every input reported over
+   the last ``INPUT_SPAN_S`` (each input between its lowest and highest value there). A rate
+   may lie outside that range by at most ``MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS`` (20
+   rad/s^2 of unmodelled acceleration, a fault's or a gust's; 0.1 rad/s of gyro noise). The
+   roll angle may differ from the last accepted one plus ``p dt`` by at most
+   ``MAX_ATTITUDE_STEP_RAD + MAX_RATE_RPS * dt``, and the pitch likewise. (Holding q was
+   wrong for a real full-elevator reversal: about 25 rad/s^2 on the c172p, 10.5 rad/s^2 per
+   unit of elevator, rejected as implausible in the pitch limit cycle of an untold 30 ms
+   actuator delay.)
 3. The vehicle's clock, judged before the values: a time stamp equal to the last is a repeat
    (not a rejection); a jump backwards, or forwards by more than ``JUMP_S``, is rejected unless
    the next sample confirms the new clock (then it is a restart or a clock jump:
@@ -29,6 +36,7 @@ at ``MAX_CONSECUTIVE``).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +50,42 @@ MAX_AIRSPEED_ACCEL = 20.0
 MAX_AERO_ANGLE_DEG = 45.0
 JUMP_S = 1.0
 MAX_CONSECUTIVE = 3
+INPUT_SPAN_S = 0.1
+"""How far back a reported input may still be the one in force (servo and link delays)."""
+
+
+@dataclass(frozen=True)
+class PitchModel:
+    """The pitch-rate row of the longitudinal model about its trim: ``q_dot = a_u (V cos alpha
+    - V_0 cos alpha_0) + a_w (V sin alpha - V_0 sin alpha_0) + a_q q + b_th (throttle -
+    throttle_0) + b_e (elevator - elevator_0)`` (V the reported airspeed, V_0 its trim)."""
+
+    a_u: float
+    a_w: float
+    a_q: float
+    b_th: float
+    b_e: float
+    airspeed_mps: float
+    alpha_rad: float
+    throttle: float
+    elevator: float
+
+    @classmethod
+    def from_design(cls, model, airspeed_mps: float) -> PitchModel:
+        """From an ``AirframeModel`` (states u, w, theta, q[, h]; inputs throttle, elevator)
+        and the trim airspeed as the vehicle reports it."""
+        i = {name: k for k, name in enumerate(model.state_order)}
+        row, b = np.asarray(model.A)[i["q"]], np.asarray(model.B)[i["q"]]
+        return cls(float(row[i["u"]]), float(row[i["w"]]), float(row[i["q"]]), float(b[0]),
+                   float(b[1]), airspeed_mps, model.alpha_rad, model.throttle_trim,
+                   model.elevator_trim)
+
+    def q_dot(self, q: float, airspeed: float, alpha: float, throttle: float,
+              elevator: float) -> float:
+        du = airspeed * math.cos(alpha) - self.airspeed_mps * math.cos(self.alpha_rad)
+        dw = airspeed * math.sin(alpha) - self.airspeed_mps * math.sin(self.alpha_rad)
+        return (self.a_u * du + self.a_w * dw + self.a_q * q
+                + self.b_th * (throttle - self.throttle) + self.b_e * (elevator - self.elevator))
 
 
 @dataclass
@@ -62,9 +106,11 @@ class SampleGate:
     """Plausibility of each sample against bounds, the last accepted one and the model."""
 
     def __init__(self, A_p: np.ndarray, B_p: np.ndarray, trim_aileron: float,
-                 trim_rudder: float) -> None:
+                 trim_rudder: float, pitch: PitchModel | None = None) -> None:
         self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
         self.trim = np.array([trim_aileron, trim_rudder])
+        self.pitch = pitch
+        self._inputs: deque[tuple[int, np.ndarray]] = deque()  # (t_ms, reported inputs)
         self.last: tuple | None = None  # the last accepted (t_ms, roll, pitch, p, q, r)
         self.clock_ms: int | None = None  # the vehicle's clock as last accepted
         self._candidate: int | None = None  # a jumped time stamp awaiting confirmation
@@ -73,8 +119,11 @@ class SampleGate:
         self.consecutive = 0
         self.last_reason = ""
 
-    def attitude(self, m, beta: float, applied: tuple[float, float]) -> Verdict:
-        """Check one ATTITUDE; ``beta`` the last sideslip, ``applied`` (aileron, rudder)."""
+    def attitude(self, m, beta: float, applied: tuple[float, ...],
+                 air: tuple[float, float] | None = None) -> Verdict:
+        """Check one ATTITUDE; ``beta`` the last sideslip, ``applied`` the reported (aileron,
+        rudder[, throttle, elevator]), ``air`` the last (airspeed, alpha): with both and a
+        ``PitchModel`` q is predicted, else held."""
         t = int(m.time_boot_ms)
         event = ""
         if self.clock_ms is not None:
@@ -94,26 +143,50 @@ class SampleGate:
                 and all(abs(v) <= MAX_RATE_RPS for v in x[2:])):
             return self._reject(f"ATTITUDE out of bounds (roll {x[0]:.3g}, pitch {x[1]:.3g}, "
                                 f"rates {x[2]:.3g}/{x[3]:.3g}/{x[4]:.3g})", clock_ok=True)
+        self._remember(t, applied)
         if self.last is not None:
-            reason = self._change(x, (t - self.last[0]) / 1000.0, beta, applied)
+            reason = self._change(x, (t - self.last[0]) / 1000.0, beta, air)
             if reason:
                 return self._reject(reason, clock_ok=True)
         self.last = (t, *x)
         self.consecutive = 0
         return Verdict(True, clock_ok=True, clock_event=event)
 
+    def _remember(self, t_ms: int, applied: tuple[float, ...]) -> None:
+        """Keep the inputs reported over the last ``INPUT_SPAN_S`` (not reported yet: trim)."""
+        trim = (*self.trim, *((self.pitch.throttle, self.pitch.elevator) if self.pitch
+                              else (0.0, 0.0)))
+        u = np.array([v if math.isfinite(v) else trim[k] for k, v in enumerate(applied)])
+        if self._inputs and len(self._inputs[0][1]) != len(u):
+            self._inputs.clear()
+        self._inputs.append((t_ms, u))
+        while self._inputs[0][0] < t_ms - INPUT_SPAN_S * 1000:
+            self._inputs.popleft()
+
     def _change(self, x: tuple, dt: float, beta: float,
-                applied: tuple[float, float]) -> str:
+                air: tuple[float, float] | None) -> str:
         _, roll0, pitch0, p0, q0, r0 = self.last
-        u = np.asarray(applied, float)
-        u = np.where(np.isfinite(u), u, self.trim)  # not reported yet: take the trim
-        xdot = self.A_p @ np.array([beta, p0, r0, roll0]) + self.B_p @ (u - self.trim)
+        inputs = np.array([u for _, u in self._inputs])
+        lo, hi = inputs.min(axis=0), inputs.max(axis=0)
+        xdot = self.A_p @ np.array([beta, p0, r0, roll0]) - self.B_p @ self.trim
+        B = self.B_p
+        ranges = {"p": (xdot[1], B[1], lo[:2], hi[:2]), "r": (xdot[2], B[2], lo[:2], hi[:2])}
+        if self.pitch is not None and air is not None and len(lo) == 4:
+            pm = self.pitch
+            base = pm.q_dot(q0, air[0], air[1], pm.throttle, pm.elevator) \
+                - pm.b_th * pm.throttle - pm.b_e * pm.elevator
+            ranges["q"] = (base, np.array([pm.b_th, pm.b_e]), lo[2:], hi[2:])
         bound = MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS
-        for name, got, predicted in (("p", x[2], p0 + dt * xdot[1]), ("q", x[3], q0),
-                                     ("r", x[4], r0 + dt * xdot[2])):
-            if abs(got - predicted) > bound:
-                return (f"ATTITUDE {name} {got:.3g} rad/s, predicted {predicted:.3g} "
-                        f"+- {bound:.2g}")
+        for name, got, held in (("p", x[2], p0), ("q", x[3], q0), ("r", x[4], r0)):
+            if name in ranges:
+                base, b, u_lo, u_hi = ranges[name]
+                low = held + dt * (base + np.minimum(b * u_lo, b * u_hi).sum())
+                high = held + dt * (base + np.maximum(b * u_lo, b * u_hi).sum())
+            else:
+                low = high = held
+            if not low - bound <= got <= high + bound:
+                return (f"ATTITUDE {name} {got:.3g} rad/s, predicted {(low + high) / 2:.3g} "
+                        f"+- {(high - low) / 2 + bound:.2g}")
         step = MAX_ATTITUDE_STEP_RAD + MAX_RATE_RPS * dt
         roll_pred = roll0 + p0 * dt
         d_roll = (x[0] - roll_pred + math.pi) % (2 * math.pi) - math.pi

@@ -91,7 +91,7 @@ class Companion:
         self.dropped_frames = 0
         self._engaged_at_ms: int | None = None  # flight time of the first engagement
         self._last_override: list[int] | None = None
-        self._flown_ms = 0  # flight time of the last frame flown
+        self._sent_ms = 0  # flight time of the frame of the last override sent
         self._said_waiting = False
         self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
@@ -157,13 +157,11 @@ class Companion:
                     verdict = self._receive(msg, now)
                     if verdict is None:
                         continue
-                    if i < last:
-                        self.dropped_frames += verdict == "frame"
-                    elif verdict == "frame":
-                        self._frame(getattr(msg, "t_rx", now))
+                    if verdict == "frame":
+                        self._frame(getattr(msg, "t_rx", now), send=i == last)
                         framed = True
                     elif verdict == "rejected":
-                        self._hold(now)
+                        self._hold(now, send=i == last)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
@@ -190,7 +188,8 @@ class Companion:
         t_rx = getattr(msg, "t_rx", now)
         if kind == "ATTITUDE":
             applied = self.channels.applied(self.state.servo_pwm)
-            verdict, v = self.intake.attitude(msg, t_rx, (applied["aileron"], applied["rudder"]))
+            verdict, v = self.intake.attitude(msg, t_rx, tuple(applied[s] for s in (
+                "aileron", "rudder", "throttle", "elevator")))
             if verdict == "clock":
                 self._clock_event(v.clock_event, msg)
                 return self.intake.new_clock(msg, t_rx)
@@ -222,13 +221,13 @@ class Companion:
         self._answered_at = -math.inf
         self._setup(2.0)
 
-    def _hold(self, now: float) -> None:
+    def _hold(self, now: float, send: bool = True) -> None:
         """An implausible frame: the law is not stepped; engaged, the last override holds
-        (and answers a lockstep vehicle) unless it is stale_s old; too many in a row, or a
-        stale hold, disengage."""
+        (sent again if no newer frame waits: it answers a lockstep vehicle) unless it is
+        stale_s old on the vehicle's clock; too many in a row, or a stale hold, disengage."""
         if not self.supervisor.engaged:
             return
-        gate, age = self.intake.gate, now - self._answered_at
+        gate, age = self.intake.gate, self._override_age()
         if gate.consecutive >= MAX_CONSECUTIVE or age > self.config.safety.stale_s:
             self._on_event(self.supervisor.update(self.state, now, extra=(
                 f"{gate.consecutive} implausible samples in a row (last: {gate.last_reason})"
@@ -236,8 +235,10 @@ class Companion:
                 f"no plausible frame for {age:.2f} s (a stall?)")))
             self._release()
         elif self._last_override is not None:
-            self.link.rc_override(self._last_override)
-            self._answered_at = time.monotonic()
+            if send:
+                self.link.rc_override(self._last_override)
+                self._answered_at = time.monotonic()
+            self._publish(None, self._commands())  # our override in force: engaged
 
     def _notice(self, kind: str, text: str, now: float) -> None:
         n = self.notices.due(kind, now)
@@ -260,15 +261,23 @@ class Companion:
             self._notice(text.split()[0], text, time.monotonic())
         return failure
 
-    def _frame(self, t_rx: float) -> None:
+    def _override_age(self) -> float:
+        """Vehicle seconds since the frame of the last override we sent."""
+        return (self.intake.flight_ms - self._sent_ms) / 1000.0
+
+    def _frame(self, t_rx: float, send: bool = True) -> None:
+        """Fly one frame: the law is stepped on every frame, in the vehicle's order, so that
+        it runs on the vehicle's time whatever the batching; the override goes out only if no
+        newer frame waits (``send`` false: a newer one came in the same read). A frame not
+        sent is still engaged (published so): our last override is in force and younger than
+        stale_s, else this frame hands back as a stall."""
         self.frames += 1
         failure = self._stream_rates()
         if self.supervisor.engaged:
-            gap = (self.intake.flight_ms - self._flown_ms) / 1000.0
+            gap = self._override_age()
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
-        self._flown_ms = self.intake.flight_ms
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
@@ -290,13 +299,15 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
-        if self.link.newer_frame_waiting(self.state.vehicle_time_ms):
-            self.dropped_frames += 1  # stopped while computing: fly the newer frame instead
+        if not send or self.link.newer_frame_waiting(self.state.vehicle_time_ms):
+            self.dropped_frames += 1  # a newer frame is there: fly it instead
+            self._publish(None, commands)
             return
         self._last_override = self.channels.override_channels(surfaces)
         self.link.rc_override(self._last_override)
         self.monitor.sent(self.flight_s, self._last_override)
         self._answered_at = time.monotonic()
+        self._sent_ms = self.intake.flight_ms
         self.intake.answered_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
@@ -310,6 +321,7 @@ class Companion:
             self.controller, self._spare = self._spare or new_controller(self), None
             self.monitor.start(self.flight_s)
             self._said_waiting = False
+            self._sent_ms = self.intake.flight_ms
             if self._engaged_at_ms is None:
                 self._engaged_at_ms = self.intake.flight_ms
             self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
@@ -359,7 +371,7 @@ class Companion:
             self.link.command_ack(msg.command, result, msg.get_srcSystem(),
                                   msg.get_srcComponent())
 
-    def _publish(self, latency_us: float, c: Commands) -> None:
+    def _publish(self, latency_us: float | None, c: Commands) -> None:
         publish(self.link, self.state.vehicle_time_ms, self.controller.internals(), c,
                 latency_us)
 

@@ -24,8 +24,9 @@ PUBLISHED = {
 }
 
 
-def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float) -> None:
-    """One frame's internals, commands, loop latency and the engaged flag on ``link``."""
+def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | None) -> None:
+    """One frame's internals, commands, loop latency (None: no override went out for this
+    frame) and the engaged flag on ``link``."""
     for name, (key, index) in PUBLISHED.items():
         value = internals.get(key)
         if value is None:
@@ -36,7 +37,8 @@ def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float) ->
     for name, v in (("lat_phi_c", c.bank_rad), ("lat_bet_c", c.sideslip_rad),
                     ("lon_V_c", c.airspeed_mps), ("lon_h_c", c.altitude_m),
                     ("loop_us", latency_us), ("engaged", 1.0)):
-        link.named_value_float(t_ms, name, float(v))
+        if v is not None:
+            link.named_value_float(t_ms, name, float(v))
     W = internals.get("lat.W_hat")
     if W is not None:
         W = np.asarray(W)

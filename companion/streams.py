@@ -4,11 +4,11 @@ needs for each, measured on the vehicle's clock.
 
 A stream's rate is ``(N - 1 + lost) / (t_newest - t_oldest)`` over its ``N`` newest arrivals,
 each stamped with the vehicle time in force when it came (``VehicleState.received_vehicle_ms``);
-unknown (never below) until ``N`` arrivals span some time. ``lost`` counts the arrivals the
-link lost, not the vehicle: a gap of ``k`` periods between two arrivals misses ``k - 1``, and
-they are lost if the vehicle's MAVLink sequence numbers skipped at least as many datagrams in
-that gap (``LinkLoss``); at most ``MAX_LOSS_FRACTION`` of the span's expected arrivals are
-credited so. The rule: a link losing up to a quarter of its datagrams reads as "rate fine"
+unknown (never below) until ``N + 1`` arrivals span some time. ``lost`` counts the arrivals
+the link lost, not the vehicle: of the arrivals the span misses, as many as the vehicle's
+MAVLink sequence numbers skipped (``LinkLoss``) from the arrival before the oldest to the
+newest (a lost ATTITUDE stamps the next messages one frame early, so the loss may show one
+arrival before the span), and at most ``MAX_LOSS_FRACTION`` of the span's expected arrivals. The rule: a link losing up to a quarter of its datagrams reads as "rate fine"
 (1 % loss re-asked every ~4 s before); a cut at the source (a router's or a GCS's stream
 request: the vehicle sends less, its sequence numbers do not skip) reads as the rate it is at
 its first late arrival (a cut to 4 Hz: 0.24 s after it). A stream that stops is not a rate
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from itertools import pairwise
 
 from .actuators import needed_params
 from .link import Link, LinkError, mavlink
@@ -117,7 +116,7 @@ class StreamRates:
         self.needed_hz = dict(needed_hz)
         self.asked_hz = {**self.needed_hz, **(also_hz or {})}
         self._arrivals: dict[str, deque[tuple[float, int]]] = {
-            name: deque(maxlen=N_ARRIVALS) for name in needed_hz}
+            name: deque(maxlen=N_ARRIVALS + 1) for name in needed_hz}
         self.asked_at: dict[str, float] = {}  # stream -> vehicle time it was asked again
         self._asked_all_at = -math.inf
 
@@ -130,17 +129,13 @@ class StreamRates:
         """Measured rate in Hz (the link's losses credited, see the module), or None while
         unknown."""
         a = self._arrivals[name]
-        span = a[-1][0] - a[0][0] if a else 0.0
-        if len(a) < N_ARRIVALS or span <= 0.0:
+        if len(a) <= N_ARRIVALS or a[-1][0] <= a[1][0]:
             return None
-        period = 1.0 / self.needed_hz[name]
-        credited = 0
-        for (t0, lost0), (t1, lost1) in pairwise(a):
-            missed = round((t1 - t0) / period) - 1
-            if missed > 0:
-                credited += min(missed, lost1 - lost0)
-        credited = min(credited, int(MAX_LOSS_FRACTION * round(span / period)))
-        return (len(a) - 1 + credited) / span
+        span = a[-1][0] - a[1][0]
+        expected = round(span * self.needed_hz[name])
+        missed = max(0, expected - (N_ARRIVALS - 1))
+        credited = min(missed, a[-1][1] - a[0][1], int(MAX_LOSS_FRACTION * expected))
+        return (N_ARRIVALS - 1 + credited) / span
 
     def below(self) -> dict[str, float]:
         """Streams measured below ``MIN_FRACTION`` of their design rate, with their rate."""

@@ -2,6 +2,7 @@
 the model's prediction, the vehicle's clock; and that the default flight's genuine telemetry
 (the baseline tlog of every law, when present) passes untouched."""
 
+import itertools
 import math
 import os
 from pathlib import Path
@@ -100,3 +101,61 @@ def test_the_baseline_flights_pass_untouched(gate):
                     assert v.ok, (tlog, v.reason)
                 state.update(m, 0.0)
         assert g.rejected == 0 and np.isfinite(state.roll)
+
+
+def pitch_gate(pitch=True):
+    from companion.gate import PitchModel
+
+    cfg = load_controller(C172P)
+    lon = cfg.longitudinal
+    model = PitchModel.from_design(lon.model, lon.trim_airspeed_cas_mps) if pitch else None
+    return SampleGate(cfg.lateral.A_p, cfg.lateral.B_p, cfg.trim.aileron, cfg.trim.rudder,
+                      model), model
+
+
+def limit_cycle(model, delay_frames, frames=100):
+    """A full-throw elevator limit cycle (the reported command flips every 5 frames, the
+    surface follows ``delay_frames`` later), q integrated by the pitch model with 1.6x its
+    elevator effectiveness (the c172p flown at 55 m/s reached 25-30 rad/s^2 where its model
+    says 19): (t_ms, q, reported elevator) per frame."""
+    from dataclasses import replace
+
+    truth = replace(model, b_e=1.6 * model.b_e)
+    air = (model.airspeed_mps, model.alpha_rad)
+    reported = [1.0 if (k // 5) % 2 else -1.0 for k in range(frames)]
+    q, out = 0.0, []
+    for k in range(frames):
+        surface = reported[max(0, k - 1 - delay_frames)]  # the report leads the frame by one
+        q += 0.02 * truth.q_dot(q, *air, model.throttle, surface)
+        out.append((20 * (k + 1), q, reported[k]))
+    return out
+
+
+@pytest.mark.parametrize("delay_frames", [0, 2, 4])
+def test_a_real_full_elevator_reversal_is_plausible_with_an_untold_delay(delay_frames):
+    """Full elevator each way, up to 80 ms of delay between the reported command and the
+    surface: q changes by up to ~0.5 rad/s a frame (about 25 rad/s^2), all accepted. Holding
+    q (the rule before) rejected these samples."""
+    gate, model = pitch_gate()
+    trajectory = limit_cycle(model, delay_frames)
+    assert max(abs(b[1] - a[1]) for a, b in itertools.pairwise(trajectory)) > 0.4
+    air = (model.airspeed_mps, model.alpha_rad)
+    for t, q, elevator in trajectory:
+        v = gate.attitude(att(t, q=q), 0.0, (0.03, 0.005, model.throttle, elevator), air)
+        assert v.ok, v.reason
+    held, _ = pitch_gate(pitch=False)
+    assert not all(held.attitude(att(t, q=q), 0.0, (0.03, 0.005, model.throttle, e), air).ok
+                   for t, q, e in trajectory)
+
+
+@pytest.mark.parametrize("q", [1.0, -0.8, 3.0])
+def test_a_pitch_rate_spike_is_still_rejected(q):
+    """Steady inputs: q has nowhere to go but by the model, and a jump is one sample only."""
+    gate, model = pitch_gate()
+    air = (model.airspeed_mps, model.alpha_rad)
+    u = (0.03, 0.005, model.throttle, model.elevator)
+    for k in range(5):
+        assert gate.attitude(att(20 * k), 0.0, u, air).ok
+    v = gate.attitude(att(100, q=q), 0.0, u, air)
+    assert not v.ok and "ATTITUDE q" in v.reason
+    assert gate.attitude(att(120), 0.0, u, air).ok

@@ -8,19 +8,21 @@ import pytest
 
 from companion.streams import MAX_LOSS_FRACTION, N_ARRIVALS, LinkLoss, StreamRates
 
-NAMES = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "SERVO_OUTPUT_RAW", "GLOBAL_POSITION_INT")
+NAMES = ("SERVO_OUTPUT_RAW", "GLOBAL_POSITION_INT", "ATTITUDE", "AOA_SSA", "VFR_HUD")
+"""In the fake vehicle's order within a frame."""
 
 
 class Wire:
     """The vehicle's frames at ``hz``: every stream once a frame, one datagram (one sequence
-    number) each, each lost with probability ``loss``; what arrives is measured."""
+    number) each, each lost with probability ``loss``; what arrives is measured, stamped as
+    the companion stamps it: with the time of the last ATTITUDE that arrived."""
 
     def __init__(self, loss: float, seed: int = 1, hz: float = 50.0) -> None:
         self.rates = StreamRates(dict.fromkeys(NAMES, 50.0))
         self.link = LinkLoss()
         self.rng = random.Random(seed)
         self.loss, self.hz = loss, hz
-        self.seq, self.t = 0, 0.0
+        self.seq, self.t, self.in_force = 0, 0.0, 0.0
 
     def frames(self, n: int, names=NAMES) -> list[float]:
         """Fly ``n`` frames; the smallest rate measured at any arrival (Hz)."""
@@ -30,8 +32,11 @@ class Wire:
                 self.seq = (self.seq + 1) % 256
                 if self.rng.random() < self.loss:
                     continue
+                if name == "ATTITUDE":
+                    self.in_force = self.t
+                lost = self.link.lost
                 self.link.seen(self.seq)
-                self.rates.arrived(name, self.t, self.link.lost)
+                self.rates.arrived(name, self.in_force, lost)
                 r = self.rates.rate(name)
                 if r is not None:
                     low.append(r)
