@@ -8,8 +8,9 @@ unknown (never below) until ``N + 1`` arrivals span some time. ``lost`` counts t
 the link lost, not the vehicle: of the arrivals the span misses, as many as the vehicle's
 MAVLink sequence numbers skipped (``LinkLoss``) from the arrival before the oldest to the
 newest (a lost ATTITUDE stamps the next messages one frame early, so the loss may show one
-arrival before the span), and at most ``MAX_LOSS_FRACTION`` of the span's expected arrivals. The rule: a link losing up to a quarter of its datagrams reads as "rate fine"
-(1 % loss re-asked every ~4 s before); a cut at the source (a router's or a GCS's stream
+arrival before the span), and at most ``MAX_LOSS_FRACTION`` of the span's expected arrivals.
+The rule: a link losing up to a quarter of a span's datagrams reads as "rate fine" (1 % loss
+re-asked every ~4 s before); a cut at the source (a router's or a GCS's stream
 request: the vehicle sends less, its sequence numbers do not skip) reads as the rate it is at
 its first late arrival (a cut to 4 Hz: 0.24 s after it). A stream that stops is not a rate
 question but a staleness one (``companion.supervisor``). Below ``MIN_FRACTION`` of the design
