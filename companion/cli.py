@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the schedule's t_s counts from the first engagement or vehicle boot")
     p.add_argument("--engage-now", action="store_true",
                    help="engage without waiting for a pilot's act (CI and scripted flights)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="the vehicle is a simulator in lockstep (its clock waits for our "
+                   "answers): its silence is a dead link only after 10 s, not stale_s")
     p.add_argument("--no-longitudinal", action="store_true",
                    help="fly only the lateral loop (throttle and elevator left alone)")
     p.add_argument("--tlog", help="telemetry log of every message in and out, and of the "
@@ -125,7 +128,8 @@ def make_companion(args: argparse.Namespace, conn: mavfile | None = None,
         link.add_monitor(args.monitor)
     say(f"companion: {budget}")
     return Companion(link, config, schedule=schedule, longitudinal=not args.no_longitudinal,
-                     say=say, engage_now=args.engage_now, schedule_clock=args.schedule_clock)
+                     say=say, engage_now=args.engage_now, schedule_clock=args.schedule_clock,
+                     lockstep=args.lockstep)
 
 
 def latency_text(companion: Companion) -> str:

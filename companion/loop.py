@@ -72,7 +72,9 @@ class Companion:
     def __init__(self, link: mavlink_link.Link, config: ControllerConfig, *,
                  schedule: CommandSchedule | None = None, longitudinal: bool = True,
                  say: Callable[[str], None] = print, engage_now: bool = False,
-                 schedule_clock: str = "engaged") -> None:
+                 schedule_clock: str = "engaged", lockstep: bool = False) -> None:
+        """``lockstep``: the vehicle is a simulator whose clock waits for our answers
+        (``companion.supervisor``)."""
         if schedule_clock not in SCHEDULE_CLOCKS:
             raise ValueError(f"schedule clock must be one of {SCHEDULE_CLOCKS}")
         self.link = link
@@ -82,7 +84,7 @@ class Companion:
         self.longitudinal = longitudinal
         self.say = say
         self.intake = Intake(config)
-        self.supervisor = Supervisor(config.safety, engage_now=engage_now)
+        self.supervisor = Supervisor(config.safety, engage_now=engage_now, lockstep=lockstep)
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)

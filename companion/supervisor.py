@@ -8,7 +8,11 @@ fresh, the aircraft is inside the envelope and (if configured) the pilot's switc
 Freshness: the clock stream (ATTITUDE) is stale when nothing came for ``stale_s`` on the
 companion's clock (and since our last answer, so that our own computing time is not counted
 against a lockstep vehicle, which waits for it); every other required stream is stale when it
-is ``stale_s`` older than the newest ATTITUDE on the vehicle's clock, by itself.
+is ``stale_s`` older than the newest ATTITUDE on the vehicle's clock, by itself. With
+``lockstep`` (a simulator whose clock waits for our answers: it flies nothing while it sends
+nothing, and on a loaded machine it may be starved of the CPU for longer than ``stale_s``)
+the clock stream's limit on the companion's clock is ``LOCKSTEP_SILENCE_S`` instead: a vehicle
+that went away is still noticed, a slow one is not taken for a dead link.
 
 Disengage (the loop then releases every channel) on stale telemetry, an envelope exceedance, a
 non-finite number anywhere in the loop, the pilot's switch, a mode change, disarming, or a stop
@@ -28,6 +32,7 @@ from .telemetry import VehicleState
 
 REQUIRED_SOURCES = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "SERVO_OUTPUT_RAW")
 CLOCK_SOURCE = "ATTITUDE"
+LOCKSTEP_SILENCE_S = 10.0
 MANUAL = 0
 # ranges of each [safety] value: (minimum, maximum, what it is)
 RANGES = {
@@ -77,8 +82,9 @@ class Supervisor:
     """Tracks the engaged flag and says why it changed."""
 
     def __init__(self, limits: SafetyLimits, required: tuple[str, ...] = REQUIRED_SOURCES,
-                 engage_now: bool = False) -> None:
+                 engage_now: bool = False, lockstep: bool = False) -> None:
         self.limits = limits
+        self.lockstep = lockstep
         self.required = required
         self.engaged = False
         self.stopped = False
@@ -104,11 +110,13 @@ class Supervisor:
         if state.custom_mode != lim.engage_mode:
             reasons.append(f"mode {state.custom_mode} is not {lim.engage_mode}")
         for source in self.required:
+            limit = lim.stale_s
             if source == CLOCK_SOURCE:
                 age = min(state.age(source, now), now - answered_at)
+                limit = LOCKSTEP_SILENCE_S if self.lockstep else limit
             else:
                 age = state.vehicle_age(source)
-            if age > lim.stale_s:
+            if age > limit:
                 reasons.append(f"{source} stale" if math.isinf(age)
                                else f"{source} stale ({age:.2f} s)")
         if abs(state.roll) > lim.max_bank_rad:

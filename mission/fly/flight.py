@@ -50,13 +50,14 @@ def bridge_args(scn: Scenario, truth_log: Path, realtime: bool, seed: int = 0) -
     return args + ["--clock", "lockstep", "--lockstep-timeout-s", repr(LOCKSTEP_TIMEOUT_S)]
 
 
-def companion_args(scn: Scenario, law: str, tlog: Path) -> list[str]:
+def companion_args(scn: Scenario, law: str, tlog: Path, realtime: bool = True) -> list[str]:
     """companion's arguments for the scenario (all but ``--connect``): controller from
-    [controller], schedule from the file."""
+    [controller], schedule from the file; ``--lockstep`` unless ``realtime``."""
     args = ["--controller", str(scn.controller_file), "--law", law,
             "--schedule", str(scn.path), "--tlog", str(tlog),
             "--sysid", str(COMPANION_SYSID), "--compid", str(COMPANION_COMPID),
-            "--duration-s", repr(scn.duration_s), "--engage-now"]
+            "--duration-s", repr(scn.duration_s), "--engage-now",
+            *([] if realtime else ["--lockstep"])]
     return args if scn.longitudinal else args + ["--no-longitudinal"]
 
 

@@ -78,7 +78,7 @@ class PipeFlight(BaseFlight):
         self._logs = [blog, clog]
         self._clog = clog
         c_args = companion_parser().parse_args(
-            companion_args(self.scenario, self.law, self.tlog))
+            companion_args(self.scenario, self.law, self.tlog, self.realtime))
         b_args = bridge_parser(require_out=False).parse_args(
             bridge_args(self.scenario, self.truth_log, self.realtime, self.seed))
         try:

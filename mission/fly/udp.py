@@ -51,10 +51,11 @@ def bridge_command(scn: Scenario, port: int, truth_log: Path, realtime: bool,
             + bridge_args(scn, truth_log, realtime, seed))
 
 
-def companion_command(scn: Scenario, law: str, port: int, tlog: Path) -> list[str]:
+def companion_command(scn: Scenario, law: str, port: int, tlog: Path,
+                      realtime: bool = True) -> list[str]:
     """The companion process, listening on ``port``."""
     return (_console("companion", "companion.cli") + ["--connect", f"udpin:127.0.0.1:{port}"]
-            + companion_args(scn, law, tlog))
+            + companion_args(scn, law, tlog, realtime))
 
 
 def _last_line(path: Path, errors_only: bool = False) -> str:
@@ -105,7 +106,8 @@ class Flight(BaseFlight):
         self._t0 = time.monotonic()
         try:
             self.companion = self._spawn(
-                companion_command(self.scenario, self.law, self.port, self.tlog),
+                companion_command(self.scenario, self.law, self.port, self.tlog,
+                                  self.realtime),
                 self.companion_log)
             self.bridge = self._spawn(
                 bridge_command(self.scenario, self.port, self.truth_log, self.realtime,

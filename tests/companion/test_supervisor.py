@@ -129,3 +129,18 @@ def test_our_own_computing_time_is_not_counted_as_stale_telemetry():
     assert sup.update(state, 0.0) == "ENGAGED"
     assert sup.update(state, 0.55, answered_at=0.5) is None  # 0.05 s since our answer
     assert "stale" in sup.update(state, 0.85, answered_at=0.5)  # 0.35 s since our answer
+
+
+def test_a_lockstep_vehicle_slower_than_stale_s_is_not_a_dead_link():
+    """Told the vehicle is a simulator in lockstep, a vehicle silent for 2 s (starved on a
+    loaded machine) is not stale; silent for LOCKSTEP_SILENCE_S it is. Not told (a real
+    link), 0.35 s of silence is."""
+    from companion.supervisor import LOCKSTEP_SILENCE_S
+
+    for lockstep, quiet_s, stale in ((True, 2.0, False), (True, LOCKSTEP_SILENCE_S + 0.1, True),
+                                     (False, 0.35, True)):
+        sup = Supervisor(SafetyLimits(), engage_now=True, lockstep=lockstep)
+        state = fed(VehicleState(), 0.0)
+        assert sup.update(state, 0.0, answered_at=0.0) == "ENGAGED"
+        event = sup.update(state, quiet_s, answered_at=0.0)
+        assert (event == "DISENGAGED: ATTITUDE stale" + f" ({quiet_s:.2f} s)") is stale, event
