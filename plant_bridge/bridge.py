@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -224,6 +225,8 @@ class Bridge:
                 face.publish(state, self.frame_time(self.frame))
                 if self.summary.crash is not None:
                     break
+            for link in face.links:  # datagrams in flight on an impaired link still arrive
+                link.flush(math.inf)
         finally:
             if self.truth_log is not None:
                 self.truth_log.close()
