@@ -136,6 +136,7 @@ class SampleGate:
                     return self._reject(f"ATTITUDE clock jump {self.clock_ms} -> {t} ms")
                 event = "restart" if t < self.clock_ms else "jump"
                 self.last = None
+                self._inputs.clear()
         self._candidate = None
         self.clock_ms = t  # the time stamp is plausible, whatever the values
         x = (m.roll, m.pitch, m.rollspeed, m.pitchspeed, m.yawspeed)

@@ -7,10 +7,13 @@ the streams the loops need with SET_MESSAGE_INTERVAL.
 
 Each ATTITUDE from the vehicle is one frame: every sample passes the gate first
 (``companion.gate``: a rejected one is not folded in; engaged, the last override is held and
-the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Of the frames a read brings,
-only the newest is flown (a backlog after a stall is dropped, and counted); engaged, a frame
-more than ``stale_s`` of vehicle time after the last one flown (the companion stalled while the
-vehicle flew on) disengages. The supervisor decides whether we fly; engaged,
+the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Every frame steps the law, in
+the vehicle's order (frames bunched by a router or jitter are stepped each at its own time,
+never skipped); of the frames a read brings only the newest's override is sent, and a frame
+computed while a newer one waits is not sent either (counted). A frame not sent, or held, is
+still engaged: our last override is in force. Engaged, a frame more than ``stale_s`` of
+vehicle time after the last override sent (the companion stalled while the vehicle flew on)
+disengages. The supervisor decides whether we fly; engaged,
 the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
 latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
 RC_CHANNELS_OVERRIDE goes out at once. Once engaged, RC_CHANNELS must show the overrides and
