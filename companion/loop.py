@@ -8,10 +8,11 @@ the streams the loops need with SET_MESSAGE_INTERVAL.
 Each ATTITUDE from the vehicle is one frame: every sample passes the gate first
 (``companion.gate``: a rejected one is not folded in; engaged, the last override is held and
 the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Every frame steps the law, in
-the vehicle's order (frames bunched by a router or jitter are stepped each at its own time,
-never skipped); of the frames a read brings only the newest's override is sent, and a frame
-computed while a newer one waits is not sent either (counted). A frame not sent, or held, is
-still engaged: our last override is in force. Engaged, a frame more than ``stale_s`` of
+the vehicle's order (frames bunched by a router or jitter, up to ``BUNCH_FRAMES`` before a
+read's newest, are stepped each at its own time; an older backlog is folded only); of the
+frames a read brings only the newest's override is sent, and a frame computed while a newer
+one waits is not sent either (counted), though never two in a row. A frame not sent, or
+held, is still engaged: our last override is in force. Engaged, a frame more than ``stale_s`` of
 vehicle time after the last override sent (the companion stalled while the vehicle flew on)
 disengages. The supervisor decides whether we fly; engaged,
 the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
@@ -65,6 +66,10 @@ from .telemetry import VehicleState
 mavlink = mavlink_link.mavlink
 
 RELEASE_FRAMES = 3
+BUNCH_FRAMES = 2
+"""Frames older than a read's newest that are still stepped (jitter and routers bunch one or
+two); a longer backlog (the companion fell behind) is folded only, as stepping it would put
+it further behind."""
 SCHEDULE_CLOCKS = ("engaged", "vehicle")
 MAX_EVENTS = 1000
 
@@ -97,6 +102,7 @@ class Companion:
         self._engaged_at_ms: int | None = None  # flight time of the first engagement
         self._last_override: list[int] | None = None
         self._sent_ms = 0  # flight time of the frame of the last override sent
+        self._skipped = False  # the last frame flown was not sent: a newer one waited
         self._said_waiting = False
         self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
@@ -152,17 +158,21 @@ class Companion:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
-                last = max((i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
-                            and self.link.from_vehicle(m)), default=-1)
+                frames = [i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
+                          and self.link.from_vehicle(m)]
+                last = frames[-1] if frames else -1
+                first = frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1
                 framed = False
                 for i, msg in enumerate(messages):
-                    # a frame at the newest ATTITUDE, with what was folded in before it: the
-                    # same data whatever the batching of the reads (lockstep runs repeat
-                    # exactly); older ATTITUDEs of the same read are a backlog, folded only
+                    # a frame at each ATTITUDE, with what was folded in before it: the same
+                    # data whatever the batching of the reads (lockstep runs repeat exactly);
+                    # a read's older ATTITUDEs beyond BUNCH_FRAMES are a backlog, folded only
                     verdict = self._receive(msg, now)
                     if verdict is None:
                         continue
-                    if verdict == "frame":
+                    if i < first:
+                        self.dropped_frames += verdict == "frame"
+                    elif verdict == "frame":
                         self._frame(getattr(msg, "t_rx", now), send=i == last)
                         framed = True
                     elif verdict == "rejected":
@@ -304,10 +314,13 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
-        if not send or self.link.newer_frame_waiting(self.state.vehicle_time_ms):
+        if not send or (not self._skipped
+                        and self.link.newer_frame_waiting(self.state.vehicle_time_ms)):
             self.dropped_frames += 1  # a newer frame is there: fly it instead
+            self._skipped = send  # but never twice in a row: a slow loop would never send
             self._publish(None, commands)
             return
+        self._skipped = False
         self._last_override = self.channels.override_channels(surfaces)
         self.link.rc_override(self._last_override)
         self.monitor.sent(self.flight_s, self._last_override)
