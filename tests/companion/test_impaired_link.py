@@ -20,6 +20,9 @@ from mission.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "mission" / "scenarios"
 ENVELOPE_DEG = math.degrees(SafetyLimits().max_bank_rad)
+ROUND_TRIP_S = 2 * (0.040 + 0.020) + 0.02
+"""The poor link's longest way from a frame to the plant: its ATTITUDE down, our answer up
+(latency + jitter each way), and the frame boundary the vehicle serves it at."""
 
 
 def shortened(name: str, tmp_path: Path, duration_s: float = 40.0) -> Path:
@@ -65,7 +68,7 @@ def test_flies_the_impaired_link_untold_delay(tmp_path, name):
     # 0.5 s: the first override is on its way), the plant has our override in force
     engaged_t = rec.t_s[rec.engaged & (rec.t_s >= 0.5)]
     in_force = dict(zip(np.round(t["t_s"], 3), t["rc_roll_pwm"], strict=True))
-    assert engaged_t.size > 0.99 * (scn.duration_s - 0.5) * 50
+    assert engaged_t.size >= 0.99 * np.sum(rec.t_s >= 0.5)
     assert all(in_force[round(x, 3)] > 0 for x in engaged_t)
 
 
@@ -120,7 +123,7 @@ def test_a_stream_that_stays_below_its_rate_is_handed_back_on_the_poor_link(tmp_
     assert asked and 8.0 < asked[0] <= 8.5, f.text
     assert why.startswith("VFR_HUD at") and "below the design's 50 Hz" in why, why
     assert t_back - asked[0] <= 0.5 + 0.03, f.text
-    assert released_at(f, t_back) <= t_back + 0.1  # the release crosses the poor uplink
+    assert released_at(f, t_back) <= t_back + ROUND_TRIP_S
     assert f.max_bank_deg() < ENVELOPE_DEG
     statustexts = [m for m in f.relay_messages if m.get_type() == "STATUSTEXT"
                    and m.text.startswith("companion: DISENGAGED")]
@@ -145,5 +148,5 @@ def test_an_override_the_servos_do_not_follow_is_handed_back_on_the_poor_link(tm
     t_back, why = one_disengagement(f)
     assert why.startswith("servos not following our overrides"), why
     assert 8.0 < t_back <= 8.0 + 0.5 + 0.1, f.text
-    assert released_at(f, t_back) <= t_back + 0.1
+    assert released_at(f, t_back) <= t_back + ROUND_TRIP_S
     assert f.max_bank_deg() < ENVELOPE_DEG
