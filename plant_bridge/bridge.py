@@ -225,8 +225,9 @@ class Bridge:
                 face.publish(state, self.frame_time(self.frame))
                 if self.summary.crash is not None:
                     break
-            for link in face.links:  # datagrams in flight on an impaired link still arrive
-                link.flush(math.inf)
+            if self.duration_s is not None and self.frame_time(self.frame) >= self.duration_s:
+                for link in face.links:  # the flight's end: what is in flight still arrives
+                    link.flush(math.inf)
         finally:
             if self.truth_log is not None:
                 self.truth_log.close()
