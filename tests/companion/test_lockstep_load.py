@@ -8,28 +8,18 @@ import signal
 import time
 
 import pytest
+from flight_harness import WINGS_LEVEL
 
 from mission.fly.results import flight_results
 from mission.fly.tlog import read_tlog
 from mission.fly.udp import Flight
 from mission.scenario import load_scenario
 
-SCENARIO = """name = "paused"
-duration_s = 20.0
-[aircraft]
-name = "c172p"
-airspeed_mps = 50.0
-altitude_m = 1000.0
-[controller]
-file = "c172p.toml"
-law = "ir_mrac"
+SCENARIO = WINGS_LEVEL.format(duration=20.0) + """
 [metrics]
 fault_t_s = 15.0
 airspeed_step = [0.0, 1.0]
 altitude_step = [1.0, 2.0]
-[[command]]
-t_s = 0.0
-bank_deg = 0.0
 [[command]]
 t_s = 5.0
 bank_deg = 20.0
