@@ -7,10 +7,14 @@ the streams the loops need with SET_MESSAGE_INTERVAL.
 
 Each ATTITUDE from the vehicle is one frame: every sample passes the gate first
 (``companion.gate``: a rejected one is not folded in; engaged, the last override is held and
-the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Of the frames a read brings,
-only the newest is flown (a backlog after a stall is dropped, and counted); engaged, a frame
-more than ``stale_s`` of vehicle time after the last one flown (the companion stalled while the
-vehicle flew on) disengages. The supervisor decides whether we fly; engaged,
+the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Every frame steps the law, in
+the vehicle's order (frames bunched by a router or jitter, up to ``BUNCH_FRAMES`` before a
+read's newest, are stepped each at its own time; an older backlog is folded only); of the
+frames a read brings only the newest's override is sent, and a frame computed while a newer
+one waits is not sent either (counted), though never two in a row. A frame not sent, or
+held, is still engaged: our last override is in force. Engaged, a frame more than ``stale_s`` of
+vehicle time after the last override sent (the companion stalled while the vehicle flew on)
+disengages. The supervisor decides whether we fly; engaged,
 the ``FlightController`` (built afresh at every engagement) computes the surfaces from the
 latest telemetry and the input the autopilot reports it applied (SERVO_OUTPUT_RAW), and an
 RC_CHANNELS_OVERRIDE goes out at once. Once engaged, RC_CHANNELS must show the overrides and
@@ -62,6 +66,10 @@ from .telemetry import VehicleState
 mavlink = mavlink_link.mavlink
 
 RELEASE_FRAMES = 3
+BUNCH_FRAMES = 2
+"""Frames older than a read's newest that are still stepped (jitter and routers bunch one or
+two); a longer backlog (the companion fell behind) is folded only, as stepping it would put
+it further behind."""
 SCHEDULE_CLOCKS = ("engaged", "vehicle")
 MAX_EVENTS = 1000
 
@@ -72,7 +80,9 @@ class Companion:
     def __init__(self, link: mavlink_link.Link, config: ControllerConfig, *,
                  schedule: CommandSchedule | None = None, longitudinal: bool = True,
                  say: Callable[[str], None] = print, engage_now: bool = False,
-                 schedule_clock: str = "engaged") -> None:
+                 schedule_clock: str = "engaged", lockstep: bool = False) -> None:
+        """``lockstep``: the vehicle is a simulator whose clock waits for our answers
+        (``companion.supervisor``)."""
         if schedule_clock not in SCHEDULE_CLOCKS:
             raise ValueError(f"schedule clock must be one of {SCHEDULE_CLOCKS}")
         self.link = link
@@ -82,7 +92,7 @@ class Companion:
         self.longitudinal = longitudinal
         self.say = say
         self.intake = Intake(config)
-        self.supervisor = Supervisor(config.safety, engage_now=engage_now)
+        self.supervisor = Supervisor(config.safety, engage_now=engage_now, lockstep=lockstep)
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)
@@ -91,7 +101,8 @@ class Companion:
         self.dropped_frames = 0
         self._engaged_at_ms: int | None = None  # flight time of the first engagement
         self._last_override: list[int] | None = None
-        self._flown_ms = 0  # flight time of the last frame flown
+        self._sent_ms = 0  # flight time of the frame of the last override sent
+        self._skipped = False  # the last frame flown was not sent: a newer one waited
         self._said_waiting = False
         self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
                                altitude_m=config.longitudinal.model.altitude_m)
@@ -147,23 +158,25 @@ class Companion:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
-                last = max((i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
-                            and self.link.from_vehicle(m)), default=-1)
+                frames = [i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
+                          and self.link.from_vehicle(m)]
+                last = frames[-1] if frames else -1
+                first = frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1
                 framed = False
                 for i, msg in enumerate(messages):
-                    # a frame at the newest ATTITUDE, with what was folded in before it: the
-                    # same data whatever the batching of the reads (lockstep runs repeat
-                    # exactly); older ATTITUDEs of the same read are a backlog, folded only
+                    # a frame at each ATTITUDE, with what was folded in before it: the same
+                    # data whatever the batching of the reads (lockstep runs repeat exactly);
+                    # a read's older ATTITUDEs beyond BUNCH_FRAMES are a backlog, folded only
                     verdict = self._receive(msg, now)
                     if verdict is None:
                         continue
-                    if i < last:
+                    if i < first:
                         self.dropped_frames += verdict == "frame"
                     elif verdict == "frame":
-                        self._frame(getattr(msg, "t_rx", now))
+                        self._frame(getattr(msg, "t_rx", now), send=i == last)
                         framed = True
                     elif verdict == "rejected":
-                        self._hold(now)
+                        self._hold(now, send=i == last)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
@@ -190,7 +203,8 @@ class Companion:
         t_rx = getattr(msg, "t_rx", now)
         if kind == "ATTITUDE":
             applied = self.channels.applied(self.state.servo_pwm)
-            verdict, v = self.intake.attitude(msg, t_rx, (applied["aileron"], applied["rudder"]))
+            verdict, v = self.intake.attitude(msg, t_rx, tuple(applied[s] for s in (
+                "aileron", "rudder", "throttle", "elevator")))
             if verdict == "clock":
                 self._clock_event(v.clock_event, msg)
                 return self.intake.new_clock(msg, t_rx)
@@ -222,13 +236,13 @@ class Companion:
         self._answered_at = -math.inf
         self._setup(2.0)
 
-    def _hold(self, now: float) -> None:
+    def _hold(self, now: float, send: bool = True) -> None:
         """An implausible frame: the law is not stepped; engaged, the last override holds
-        (and answers a lockstep vehicle) unless it is stale_s old; too many in a row, or a
-        stale hold, disengage."""
+        (sent again if no newer frame waits: it answers a lockstep vehicle) unless it is
+        stale_s old on the vehicle's clock; too many in a row, or a stale hold, disengage."""
         if not self.supervisor.engaged:
             return
-        gate, age = self.intake.gate, now - self._answered_at
+        gate, age = self.intake.gate, self._override_age()
         if gate.consecutive >= MAX_CONSECUTIVE or age > self.config.safety.stale_s:
             self._on_event(self.supervisor.update(self.state, now, extra=(
                 f"{gate.consecutive} implausible samples in a row (last: {gate.last_reason})"
@@ -236,8 +250,10 @@ class Companion:
                 f"no plausible frame for {age:.2f} s (a stall?)")))
             self._release()
         elif self._last_override is not None:
-            self.link.rc_override(self._last_override)
-            self._answered_at = time.monotonic()
+            if send:
+                self.link.rc_override(self._last_override)
+                self._answered_at = time.monotonic()
+            self._publish(None, self._commands())  # our override in force: engaged
 
     def _notice(self, kind: str, text: str, now: float) -> None:
         n = self.notices.due(kind, now)
@@ -260,15 +276,23 @@ class Companion:
             self._notice(text.split()[0], text, time.monotonic())
         return failure
 
-    def _frame(self, t_rx: float) -> None:
+    def _override_age(self) -> float:
+        """Vehicle seconds since the frame of the last override we sent."""
+        return (self.intake.flight_ms - self._sent_ms) / 1000.0
+
+    def _frame(self, t_rx: float, send: bool = True) -> None:
+        """Fly one frame: the law is stepped on every frame, in the vehicle's order, so that
+        it runs on the vehicle's time whatever the batching; the override goes out only if no
+        newer frame waits (``send`` false: a newer one came in the same read). A frame not
+        sent is still engaged (published so): our last override is in force and younger than
+        stale_s, else this frame hands back as a stall."""
         self.frames += 1
         failure = self._stream_rates()
         if self.supervisor.engaged:
-            gap = (self.intake.flight_ms - self._flown_ms) / 1000.0
+            gap = self._override_age()
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
-        self._flown_ms = self.intake.flight_ms
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
@@ -290,13 +314,18 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
-        if self.link.newer_frame_waiting(self.state.vehicle_time_ms):
-            self.dropped_frames += 1  # stopped while computing: fly the newer frame instead
+        if not send or (not self._skipped
+                        and self.link.newer_frame_waiting(self.state.vehicle_time_ms)):
+            self.dropped_frames += 1  # a newer frame is there: fly it instead
+            self._skipped = send  # but never twice in a row: a slow loop would never send
+            self._publish(None, commands)
             return
+        self._skipped = False
         self._last_override = self.channels.override_channels(surfaces)
         self.link.rc_override(self._last_override)
         self.monitor.sent(self.flight_s, self._last_override)
         self._answered_at = time.monotonic()
+        self._sent_ms = self.intake.flight_ms
         self.intake.answered_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
@@ -310,6 +339,7 @@ class Companion:
             self.controller, self._spare = self._spare or new_controller(self), None
             self.monitor.start(self.flight_s)
             self._said_waiting = False
+            self._sent_ms = self.intake.flight_ms
             if self._engaged_at_ms is None:
                 self._engaged_at_ms = self.intake.flight_ms
             self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
@@ -359,7 +389,7 @@ class Companion:
             self.link.command_ack(msg.command, result, msg.get_srcSystem(),
                                   msg.get_srcComponent())
 
-    def _publish(self, latency_us: float, c: Commands) -> None:
+    def _publish(self, latency_us: float | None, c: Commands) -> None:
         publish(self.link, self.state.vehicle_time_ms, self.controller.internals(), c,
                 latency_us)
 

@@ -34,6 +34,7 @@ re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -185,6 +186,9 @@ class Bridge:
                 face.publish(state, self.frame_time(self.frame))
                 if self.summary.crash is not None:
                     break
+            if self.duration_s is not None and self.frame_time(self.frame) >= self.duration_s:
+                for link in face.links:  # the flight's end: what is in flight still arrives
+                    link.flush(math.inf)
         finally:
             if self.truth_log is not None:
                 self.truth_log.close()
