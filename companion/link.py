@@ -37,6 +37,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
+from .internals_wire import InternalsWire  # noqa: E402
 from .tlog import TlogWriter  # noqa: E402
 
 MAV_COMP_ID_ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
@@ -165,7 +166,7 @@ class Link:
                                                               signing_key)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.monitor: mavutil.mavfile | None = None
-        self._internal_mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._wire = InternalsWire(sysid, compid)
         self.expected_system = target_system
         self.target_system = 0
         self.target_component = 0
@@ -385,30 +386,34 @@ class Link:
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open monitor {connection!r}: {exc}") from exc
 
-    def internal(self, msg) -> None:
-        """One of the laws' internals: to the tlog and to the monitor if any, never to the
-        vehicle (the autopilot forwards what it gets to every other link, a telemetry radio
-        among them). Numbered by an encoder of its own, so that the vehicle's link sees no
-        gaps in our sequence."""
-        buf = msg.pack(self._internal_mav)
+    def internal_frames(self, frames: list[bytes]) -> None:
+        """Frames of the laws' internals (``companion.internals_wire``): to the tlog in one
+        write, and to the monitor if any, never to the vehicle (the autopilot forwards what it
+        gets to every other link, a telemetry radio among them)."""
         if self.tlog is not None:
-            self.tlog.write(buf)
+            self.tlog.write_frames(frames)
         if self.monitor is not None:
             try:
-                self.monitor.write(msg.get_msgbuf())
+                for frame in frames:
+                    self.monitor.write(frame)
             except OSError:
                 pass  # a ground tool gone away never stops the flight
+
+    def internals(self, time_boot_ms: int, named: list[tuple[bytes, float]],
+                  arrays: list[tuple[bytes, int, list[float]]] = ()) -> None:
+        """One frame's internals: a NAMED_VALUE_FLOAT per (name, value) (names of at most 10
+        bytes), then a DEBUG_FLOAT_ARRAY per (name, array id, data), stamped with the frame's
+        vehicle time (DEBUG_FLOAT_ARRAY: in microseconds)."""
+        wire = self._wire
+        frames = [wire.named_value_float(time_boot_ms, name, value) for name, value in named]
+        for name, array_id, data in arrays:
+            frames.append(wire.debug_float_array(time_boot_ms * 1000, name, array_id, data))
+        self.internal_frames(frames)
 
     def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
         if len(name) > 10:
             raise ValueError(f"NAMED_VALUE_FLOAT names have at most 10 characters: {name!r}")
-        self.internal(self.conn.mav.named_value_float_encode(time_boot_ms, name.encode(), value))
-
-    def debug_float_array(self, time_usec: int, name: str, array_id: int,
-                          data: list[float]) -> None:
-        padded = (list(data) + [0.0] * 58)[:58]
-        self.internal(self.conn.mav.debug_float_array_encode(time_usec, name.encode()[:10],
-                                                             array_id, padded))
+        self.internals(time_boot_ms, [(name.encode(), value)])
 
     def command_ack(self, command: int, result: int, target_system: int,
                     target_component: int) -> None:

@@ -22,23 +22,31 @@ PUBLISHED = {
     "lon_dth_n": ("lon.delta_th_nominal", None), "lon_dth_a": ("lon.delta_th_adaptive", None),
     "lon_de_n": ("lon.delta_e_nominal", None), "lon_de_a": ("lon.delta_e_adaptive", None),
 }
+_ENTRIES = tuple((name.encode(), key, index) for name, (key, index) in PUBLISHED.items())
+_COMMANDS = tuple(name.encode() for name in ("lat_phi_c", "lat_bet_c", "lon_V_c", "lon_h_c"))
+_LOOP_US, _ENGAGED, _WEIGHTS = b"loop_us", b"engaged", b"lat_W"
+assert all(len(name) <= 10 for name, _, _ in _ENTRIES), "NAMED_VALUE_FLOAT names: 10 bytes"
+
+
+def _element(value, index: int) -> float:
+    return float(value.flat[index] if isinstance(value, np.ndarray) else np.ravel(value)[index])
 
 
 def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float) -> None:
-    """One frame's internals, commands, loop latency and the engaged flag on ``link``."""
-    for name, (key, index) in PUBLISHED.items():
+    """One frame's internals, commands, loop latency and the engaged flag on ``link``, in one
+    write (non-finite internals are left out)."""
+    named = []
+    for name, key, index in _ENTRIES:
         value = internals.get(key)
         if value is None:
             continue
-        v = float(value if index is None else np.asarray(value).ravel()[index])
+        v = float(value) if index is None else _element(value, index)
         if math.isfinite(v):
-            link.named_value_float(t_ms, name, v)
-    for name, v in (("lat_phi_c", c.bank_rad), ("lat_bet_c", c.sideslip_rad),
-                    ("lon_V_c", c.airspeed_mps), ("lon_h_c", c.altitude_m),
-                    ("loop_us", latency_us), ("engaged", 1.0)):
-        link.named_value_float(t_ms, name, float(v))
+            named.append((name, v))
+    named += zip(_COMMANDS, (float(c.bank_rad), float(c.sideslip_rad), float(c.airspeed_mps),
+                             float(c.altitude_m)), strict=True)
+    named += ((_LOOP_US, float(latency_us)), (_ENGAGED, 1.0))
     W = internals.get("lat.W_hat")
-    if W is not None:
-        W = np.asarray(W)
-        for j in range(W.shape[1]):
-            link.debug_float_array(t_ms * 1000, "lat_W", j, W[:, j].tolist())
+    arrays = [] if W is None else [(_WEIGHTS, j, column.tolist())
+                                   for j, column in enumerate(np.asarray(W).T)]
+    link.internals(t_ms, named, arrays)

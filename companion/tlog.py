@@ -14,6 +14,9 @@ import time
 from pathlib import Path
 
 _STAMP = struct.Struct(">Q")
+BUFFER_BYTES = 1 << 16
+"""Written to the file in blocks of this size (about 45 frames of 50 Hz flight), or at the
+latest every ``flush_s``."""
 
 
 class TlogWriter:
@@ -22,7 +25,7 @@ class TlogWriter:
     def __init__(self, path: str | Path, flush_s: float = 1.0) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "ab")  # noqa: SIM115 - closed in close()
+        self._file = open(self.path, "ab", buffering=BUFFER_BYTES)  # noqa: SIM115 - closed in close()
         self._flush_s = flush_s
         self._last_flush = time.monotonic()
         self.frames = 0
@@ -32,6 +35,15 @@ class TlogWriter:
         t = time.time() if t_unix_s is None else t_unix_s
         self._file.write(_STAMP.pack(int(t * 1e6)) + frame)
         self.frames += 1
+        self.flush_if_due()
+
+    def write_frames(self, frames: list[bytes], t_unix_s: float | None = None) -> None:
+        """Log raw frames with one time stamp (now unless given), in one write."""
+        if not frames:
+            return
+        stamp = _STAMP.pack(int((time.time() if t_unix_s is None else t_unix_s) * 1e6))
+        self._file.write(stamp + stamp.join(frames))
+        self.frames += len(frames)
         self.flush_if_due()
 
     def flush_if_due(self) -> None:
