@@ -26,6 +26,7 @@ import os
 import re
 import socket
 import struct
+import sys
 import time
 from collections import deque
 from pathlib import Path
@@ -37,6 +38,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
+from .frame_decoder import FrameDecoder  # noqa: E402
 from .internals_wire import InternalsWire  # noqa: E402
 from .tlog import TlogWriter  # noqa: E402
 
@@ -44,6 +46,9 @@ MAV_COMP_ID_ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 
 _NET = re.compile(r"^(udpin|udpout|udp|tcp|tcpin):([^:]+):(\d{1,5})$")
 _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,(\d+))?$")
+FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW",
+                "RC_CHANNELS", "HEARTBEAT")
+"""The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 
 
 class LinkError(RuntimeError):
@@ -130,6 +135,14 @@ def signature_checker(signing, key: bytes):
     return check_signature
 
 
+def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
+    """The fast decoder of ``FAST_DECODED`` with the classes of the dialect ``mav`` decodes
+    with (whatever dialect the connection was opened with)."""
+    dialect = sys.modules[type(mav).__module__]
+    by_name = {cls.msgname: cls for cls in dialect.mavlink_map.values()}
+    return FrameDecoder([by_name[name] for name in FAST_DECODED], dialect.MAVLink_header)
+
+
 class Link:
     """One MAVLink connection with tlog, heartbeat and the vehicle it talks to."""
 
@@ -164,6 +177,7 @@ class Link:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
             self.conn.mav.check_signature = signature_checker(self.conn.mav.signing,
                                                               signing_key)
+        self._fast = None if signing_key is not None else _frame_decoder(self.conn.mav)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.monitor: mavutil.mavfile | None = None
         self._wire = InternalsWire(sysid, compid)
@@ -239,7 +253,9 @@ class Link:
     def _receive(self) -> list:
         """Messages from the transport. On UDP each datagram is parsed on its own and what is
         left of it afterwards (a truncated frame) is dropped: pymavlink's stream parser would
-        otherwise complete the fragment with the next datagram's bytes and lose a good frame."""
+        otherwise complete the fragment with the next datagram's bytes and lose a good frame.
+        Unsigned, the per-frame streams (``FAST_DECODED``) are decoded by the fast decoder
+        while it can; pymavlink parses what is left."""
         if not self._datagrams:
             msg = self.conn.recv_match(blocking=False)
             return [] if msg is None else [msg]
@@ -257,13 +273,22 @@ class Link:
             data = self.conn.recv()
         if not data:
             return []
-        mav = self.conn.mav
-        msgs = mav.parse_buffer(data) or []
-        if mav.buf_len() > 0:
-            self.bad_frames += 1
-            mav.buf = bytearray()
-            mav.buf_index = 0
-            mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        msgs = []
+        i = 0
+        while self._fast is not None and i < len(data):
+            decoded = self._fast.decode(data, i)
+            if decoded is None:
+                break
+            msgs.append(decoded[0])
+            i = decoded[1]
+        if i < len(data):
+            mav = self.conn.mav
+            msgs += mav.parse_buffer(data[i:] if i else data) or []
+            if mav.buf_len() > 0:
+                self.bad_frames += 1
+                mav.buf = bytearray()
+                mav.buf_index = 0
+                mav.expected_length = mavlink.HEADER_LEN_V1 + 2
         for msg in msgs:
             msg.src_address = address
         return msgs
