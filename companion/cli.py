@@ -3,7 +3,8 @@
     companion --connect udpin:0.0.0.0:14550 --controller c172p.toml [--law ir_mrac]
 
 It engages only on a pilot's act after it started (a transition into MANUAL, or the switch
-channel going high), or at once with ``--engage-now`` (CI, scripted flights).
+channel going high), or at once with ``--engage-now`` (CI, scripted flights). Off by default:
+``--rt-priority N`` (SCHED_FIFO where the OS grants it) and ``--cpu N`` (``companion.realtime``).
 
 Exit codes: 0 flown; 2 a user's mistake (a bad connection string, option, controller or
 schedule file, no vehicle: one line on stderr); 3 the run ended without the vehicle ever
@@ -27,6 +28,7 @@ from .controller_config import load_controller
 from .lateral import LAWS
 from .link import Link, LinkError, load_signing_key, parse_connection
 from .loop import SCHEDULE_CLOCKS, Companion
+from .realtime import set_realtime
 from .schedule import CommandSchedule
 from .streams import check_budget, link_budget
 
@@ -100,6 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stop after this much vehicle time (none: run until stopped)")
     p.add_argument("--connect-timeout-s", type=positive_seconds, default=30.0,
                    help="give up if no vehicle heartbeat comes within this time")
+    p.add_argument("--rt-priority", type=int, metavar="N",
+                   help="run at SCHED_FIFO priority N (1..99) where the OS grants it (root or "
+                   "CAP_SYS_NICE), else say so and run at normal priority")
+    p.add_argument("--cpu", type=int, metavar="N", help="run on CPU N only")
     return p
 
 
@@ -143,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     companion = None
     try:
+        for line in set_realtime(args.rt_priority, args.cpu):
+            print(f"companion: {line}")
         companion = make_companion(args)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: companion.request_stop())

@@ -44,6 +44,7 @@ import time
 from collections.abc import Callable
 from dataclasses import replace
 
+from . import frame_gc
 from . import link as mavlink_link
 from .actuators import ChannelMap
 from .control.validation import NonFiniteError
@@ -142,6 +143,7 @@ class Companion:
         """Fly until stopped or until the vehicle time (continued across restarts) reaches
         ``duration_s``."""
         link = self.link
+        frame_gc.start()
         try:
             while not self._stop:
                 link.heartbeat_if_due()
@@ -167,9 +169,11 @@ class Companion:
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
+                frame_gc.safe_point()
                 if duration_s is not None and self.flight_s >= duration_s:
                     break
         finally:
+            frame_gc.stop()
             event = self.supervisor.stop()
             if event:
                 self._announce(event)
