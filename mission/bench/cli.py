@@ -19,7 +19,10 @@ def _bench(args: argparse.Namespace) -> None:
         raise ConfigError("mission bench", "--campaign-cases/--control-steps",
                           "at least 2 cases (one per law) and 1 step",
                           [args.campaign_cases, args.control_steps])
-    figures = run_bench(args.scenario, args.campaign_cases, args.control_steps, args.law)
+    options = [*(["--rt-priority", str(args.rt_priority)] if args.rt_priority else []),
+               *(["--cpu", str(args.cpu)] if args.cpu is not None else [])]
+    figures = run_bench(args.scenario, args.campaign_cases, args.control_steps, args.law,
+                        realtime_options=tuple(options))
     width = max(len(k) for k in KEYS)
     for key in KEYS:
         print(f"{key:{width}s}  {figures[key]}")
@@ -45,6 +48,11 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     p.add_argument("--campaign-cases", type=int, default=20,
                    help="cases of the campaign (8 s flights, half per law)")
     p.add_argument("--control-steps", type=int, default=5000, help="control steps timed")
+    p.add_argument("--rt-priority", type=int, metavar="N",
+                   help="the real-time flight's companion at SCHED_FIFO priority N (companion "
+                   "--rt-priority)")
+    p.add_argument("--cpu", type=int, metavar="N",
+                   help="the real-time flight's companion on CPU N (companion --cpu)")
     p.set_defaults(func=lambda args: run_command(
         "bench", lambda: _bench(args), (ConfigError, FlyError, CampaignError, BenchError)))
     return p

@@ -59,8 +59,9 @@ def _internals():
 
 def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
     """Microseconds per frame (median, mean, p99) of the companion's link work on ``frames``
-    replayed frames after ``WARMUP_FRAMES``, the parts' means, the tlog's bytes per frame and
-    the garbage collections during the timed frames."""
+    replayed frames after ``WARMUP_FRAMES``, the parts' means, the tlog's bytes per frame, the
+    garbage collections during the timed frames and the objects they left tracked by the
+    collector (what the frames allocated and kept)."""
     from companion.link import Link
     from companion.publish import publish
     from mission.pipe import pipe_pair
@@ -93,6 +94,8 @@ def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
         n = min(frames + WARMUP_FRAMES, len(recorded) - 1)
         for k in range(1, n + 1):
             if k == WARMUP_FRAMES + 1:
+                gc.collect()
+                tracked = len(gc.get_objects())
                 gc.callbacks.append(gc_watch)
             for datagram in recorded[k]:
                 vehicle.write(datagram)
@@ -113,6 +116,8 @@ def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
                 tx.append(t2 - t1)
                 pub.append(t3 - t2)
         gc.callbacks.remove(gc_watch)
+        gc.collect()
+        tracked = len(gc.get_objects()) - tracked
         link.close()
         size = out.stat().st_size / n
     total.sort()
@@ -122,7 +127,8 @@ def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
             "p99_us": total[min(timed - 1, int(0.99 * timed))] * 1e6,
             "receive_us": statistics.fmean(rx) * 1e6, "override_us": statistics.fmean(tx) * 1e6,
             "publish_us": statistics.fmean(pub) * 1e6, "tlog_bytes_per_frame": size,
-            "gc_runs": len(pauses), "gc_pause_max_us": max(pauses, default=0.0) * 1e6}
+            "gc_runs": len(pauses), "gc_pause_max_us": max(pauses, default=0.0) * 1e6,
+            "tracked_objects_kept": tracked}
 
 
 def main(argv: list[str]) -> None:

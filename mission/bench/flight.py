@@ -22,8 +22,10 @@ class BenchError(RuntimeError):
 
 
 def measure_flight(scenario: str | Path | None = None, law: str | None = None,
-                   transport: str = "udp", realtime: bool = False) -> dict[str, float]:
-    """Fly once into a temporary folder; the figures of the module docstring."""
+                   transport: str = "udp", realtime: bool = False,
+                   companion_options: tuple[str, ...] = ()) -> dict[str, float]:
+    """Fly once into a temporary folder (``companion_options``: more options of the
+    companion's process, UDP only); the figures of the module docstring."""
     from ..fly import fly
     from ..scenario import load_scenario
 
@@ -31,7 +33,8 @@ def measure_flight(scenario: str | Path | None = None, law: str | None = None,
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "flight"
         t0 = time.perf_counter()
-        results = fly(scn.path, law, out, realtime, echo=False, transport=transport)
+        results = fly(scn.path, law, out, realtime, echo=False, transport=transport,
+                      companion_options=companion_options)
         wall_total = time.perf_counter() - t0
         timing = json.loads((out / "timing.json").read_text())
         bridge = (out / "bridge.log").read_text()
@@ -40,7 +43,8 @@ def measure_flight(scenario: str | Path | None = None, law: str | None = None,
         raise BenchError(f"plant-bridge's summary line not found in its log: {bridge[-200:]!r}")
     frames, sim_s, bridge_wall, held = (float(g) for g in m.groups())
     return {"scenario": scn.name, "law": results["law"], "transport": transport,
-            "realtime": realtime, "sim_s": sim_s, "frames": frames,
+            "realtime": realtime, "companion_options": " ".join(companion_options),
+            "sim_s": sim_s, "frames": frames,
             "flight_wall_s": timing["wall_s"], "fly_call_wall_s": wall_total,
             "flight_rtf": sim_s / timing["wall_s"],
             "bridge_rtf": sim_s / max(1e-9, bridge_wall - held), "held_s": held,
@@ -49,6 +53,8 @@ def measure_flight(scenario: str | Path | None = None, law: str | None = None,
 
 def report_flight(r: dict[str, float]) -> str:
     clock = "real time" if r["realtime"] else "lockstep"
+    if r["companion_options"]:
+        clock += f" (companion {r['companion_options']})"
     return (f"mission fly {r['scenario']}/{r['law']} over {r['transport']} in {clock}: "
             f"{r['sim_s']:.0f} s sim in {r['flight_wall_s']:.1f} s wall (x{r['flight_rtf']:.1f} "
             f"real time, start-up and {r['held_s']:.1f} s frame-0 hold included; fly() call "

@@ -21,10 +21,12 @@ KEYS = ("jsbsim_alone_x", "lockstep_pipe_x", "lockstep_udp_x", "control_step_us_
 
 def run_bench(scenario: str | Path = BENCH_SCENARIO, campaign_cases: int = 20,
               control_steps: int = 5000, law: str = "ir_mrac",
-              log: TextIO | None = None) -> dict[str, float]:
+              log: TextIO | None = None, realtime_options: tuple[str, ...] = ()
+              ) -> dict[str, float]:
     """Fly the benchmark flights of ``scenario`` with ``law`` (lockstep over the pipe and over
-    UDP, then real time over UDP), time the control step and a campaign of
-    ``campaign_cases`` 8 s flights on 1 and 2 workers; each part's line goes to ``log``."""
+    UDP, then real time over UDP, its companion with ``realtime_options``), time the control
+    step and a campaign of ``campaign_cases`` 8 s flights on 1 and 2 workers; each part's
+    line goes to ``log``."""
     from ..scenario import load_scenario
 
     log = log or sys.stderr
@@ -43,7 +45,8 @@ def run_bench(scenario: str | Path = BENCH_SCENARIO, campaign_cases: int = 20,
     step = control_step_us(law, control_steps)
     say(f"control step ({law}, c172p, {control_steps} steps): median {step['median']:.1f} us, "
         f"p99 {step['p99']:.1f} us")
-    live = measure_flight(scn.path, law, "udp", realtime=True)
+    live = measure_flight(scn.path, law, "udp", realtime=True,
+                          companion_options=realtime_options)
     say(report_flight(live))
     camp = measure_campaign(campaign_cases, "pipe")
     say(report_campaign(camp, "pipe"))

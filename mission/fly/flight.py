@@ -74,6 +74,8 @@ class BaseFlight(ABC):
     out_dir: Path
     realtime: bool = False
     seed: int = 0
+    companion_options: tuple[str, ...] = ()
+    """More ``companion`` options (over UDP: its process's, e.g. ``--rt-priority 10``)."""
     wall_s: float = 0.0
 
     @property

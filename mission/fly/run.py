@@ -31,9 +31,11 @@ process over the in-memory byte pipe (``pipe_flight.PipeFlight``): the same byte
 def fly(scenario_path: str | Path | None = None, law: str | None = None,
         out_dir: Path | None = None, realtime: bool = False, *,
         timeout_s: float | None = None, echo: bool = True, seed: int = 0,
-        transport: str = "udp", progress: bool = False) -> dict[str, object]:
+        transport: str = "udp", progress: bool = False,
+        companion_options: tuple[str, ...] = ()) -> dict[str, object]:
     """Fly one scenario (the shipped default if None) with ``law`` (the scenario's if None) and
     the plant's ``seed`` over ``transport`` (``TRANSPORTS``); returns results.json's content.
+    ``companion_options``: more options of the companion process (UDP only).
     ``progress``: the progress line on stderr, if it is a terminal. ConfigError for a bad
     scenario, FlyError for a flight that could not be flown (logs kept)."""
     from companion.lateral import LAWS
@@ -48,11 +50,13 @@ def fly(scenario_path: str | Path | None = None, law: str | None = None,
         raise FlyError(f"transport must be one of {', '.join(TRANSPORTS)}, got {transport!r}")
     out = Path(out_dir) if out_dir is not None else default_out_dir(scn, law)
     if transport == "pipe":
+        if companion_options:
+            raise FlyError("companion options are for the companion's process: over UDP only")
         from .pipe_flight import PipeFlight
 
         flight: Flight | PipeFlight = PipeFlight(scn, law, out, realtime, seed)
     else:
-        flight = Flight(scn, law, out, realtime, seed)
+        flight = Flight(scn, law, out, realtime, seed, companion_options)
     line = FlightProgress(f"{scn.name} / {law}", scn.duration_s, flight.tlog) if progress \
         else None
     with flight:

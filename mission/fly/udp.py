@@ -105,8 +105,8 @@ class Flight(BaseFlight):
         self._t0 = time.monotonic()
         try:
             self.companion = self._spawn(
-                companion_command(self.scenario, self.law, self.port, self.tlog),
-                self.companion_log)
+                companion_command(self.scenario, self.law, self.port, self.tlog)
+                + list(self.companion_options), self.companion_log)
             self.bridge = self._spawn(
                 bridge_command(self.scenario, self.port, self.truth_log, self.realtime,
                                self.seed),

@@ -41,7 +41,7 @@ def mission(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 def test_bench_prints_every_figure_and_json_last(tmp_path: Path) -> None:
     assert KEYS == ISSUE_KEYS
     proc = mission("bench", "--json", "--scenario", str(tiny_scenario(tmp_path)),
-                   "--campaign-cases", "2", "--control-steps", "50", cwd=tmp_path)
+                   "--campaign-cases", "2", "--control-steps", "50", "--cpu", "0", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     figures = json.loads(lines[-1])
@@ -54,7 +54,8 @@ def test_bench_prints_every_figure_and_json_last(tmp_path: Path) -> None:
     # each part said what it flew, on stderr (the campaign: 2 cases, none failed)
     assert proc.stderr.count("mission bench: ") == 6, proc.stderr
     assert "campaign of 2 cases" in proc.stderr and "failed cases 0 / 0" in proc.stderr
-    assert " over pipe in lockstep" in proc.stderr and " over udp in real time" in proc.stderr
+    assert " over pipe in lockstep" in proc.stderr
+    assert " over udp in real time (companion --cpu 0)" in proc.stderr
 
 
 def test_bench_without_json_and_a_bad_setting_is_one_line(tmp_path: Path) -> None:

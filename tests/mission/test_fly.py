@@ -496,3 +496,10 @@ def test_mission_fly_on_a_terminal_shows_its_progress(tmp_path):
     assert len(updates) > 2 and all(u.startswith("fly short / ir_mrac [") for u in updates)
     assert "30.0/30.0 s simulated" in updates[-1] and "real time" in updates[-1], updates
     assert "bank_rms_before_deg" in proc.stdout
+
+
+def test_companion_options_are_for_the_companion_s_process_only(tmp_path):
+    with pytest.raises(FlyError, match="over UDP only"):
+        fly(None, "nominal", tmp_path, echo=False, transport="pipe",
+            companion_options=("--cpu", "0"))
+    assert not (tmp_path / "companion.tlog").exists()
