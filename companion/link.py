@@ -29,6 +29,7 @@ import struct
 import sys
 import time
 from collections import deque
+from collections.abc import Sequence
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -425,7 +426,7 @@ class Link:
                 pass  # a ground tool gone away never stops the flight
 
     def internals(self, time_boot_ms: int, named: list[tuple[bytes, float]],
-                  arrays: list[tuple[bytes, int, list[float]]] = ()) -> None:
+                  arrays: Sequence[tuple[bytes, int, list[float]]] = ()) -> None:
         """One frame's internals: a NAMED_VALUE_FLOAT per (name, value) (names of at most 10
         bytes), then a DEBUG_FLOAT_ARRAY per (name, array id, data), stamped with the frame's
         vehicle time (DEBUG_FLOAT_ARRAY: in microseconds)."""

@@ -3,8 +3,8 @@ timestamp in microseconds since the Unix epoch followed by the raw frame, as MAV
 Mission Planner write it (pymavlink's ``mavlogfile`` reads it back).
 
 pymavlink's own ``setup_logfile`` writes nothing for UDP connections, so the companion writes
-the log itself, for frames in and out alike. It is flushed at least once a second so that a
-crash or a killed process loses at most the last second.
+the log itself, for frames in and out alike, in blocks of 64 kB; it is flushed at least once
+a second so that a crash or a killed process loses at most the last second.
 """
 
 from __future__ import annotations
@@ -37,11 +37,11 @@ class TlogWriter:
         self.frames += 1
         self.flush_if_due()
 
-    def write_frames(self, frames: list[bytes], t_unix_s: float | None = None) -> None:
-        """Log raw frames with one time stamp (now unless given), in one write."""
+    def write_frames(self, frames: list[bytes]) -> None:
+        """Log raw frames with one time stamp, now, in one write."""
         if not frames:
             return
-        stamp = _STAMP.pack(int((time.time() if t_unix_s is None else t_unix_s) * 1e6))
+        stamp = _STAMP.pack(int(time.time() * 1e6))
         self._file.write(stamp + stamp.join(frames))
         self.frames += len(frames)
         self.flush_if_due()

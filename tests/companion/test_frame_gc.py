@@ -13,7 +13,8 @@ class _Cycle:
 
 
 def test_frozen_and_off_while_flying_back_after_the_last_loop():
-    assert gc.isenabled() and gc.get_freeze_count() == 0
+    before = (gc.isenabled(), gc.get_freeze_count() == 0)
+    assert before == (True, True) or frame_gc._flying  # no loop flying: the default
     frame_gc.start()
     try:
         assert not gc.isenabled() and gc.get_freeze_count() > 0
@@ -22,7 +23,7 @@ def test_frozen_and_off_while_flying_back_after_the_last_loop():
         assert not gc.isenabled() and gc.get_freeze_count() > 0
     finally:
         frame_gc.stop()
-    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert (gc.isenabled(), gc.get_freeze_count() == 0) == before
 
 
 def test_garbage_made_before_the_freeze_is_freed_not_frozen():
