@@ -3,15 +3,17 @@ pass a threshold, in the middle of whatever is computing, and a full collection 
 object of the process (pymavlink's dialect alone is some 10^5): pauses of milliseconds in the
 frame. So, while a loop flies (``flying()``):
 
-- what exists after the warm-up (modules, the controller, the link) is collected once and then
-  frozen (``gc.freeze``): no later collection walks it;
+- what exists after the warm-up (modules, the controller, the link) is frozen (``gc.freeze``,
+  after a collection of the young generations only: a full one takes 50-160 ms here, which
+  would delay the first frame): no later collection walks it;
 - the automatic collector is off; the loop calls ``safe_point()`` after each frame's override
   is sent, which collects by CPython's own rule (the oldest generation whose count passed its
   threshold), on the objects made since the freeze only.
 
 Process-wide (the collector is one per process; a pipe flight's two sides share it): the first
 loop to start freezes and disables, the last to end unfreezes (what was frozen can be freed
-again: a campaign worker flies flight after flight) and enables the collector again.
+again, old garbage frozen with it included: a campaign worker flies flight after flight) and
+enables the collector again.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ def start() -> None:
     global _flying
     with _lock:
         if _flying == 0:
-            gc.collect()
+            gc.collect(1)
             gc.freeze()
             gc.disable()
         _flying += 1

@@ -26,15 +26,23 @@ def test_frozen_and_off_while_flying_back_after_the_last_loop():
     assert (gc.isenabled(), gc.get_freeze_count() == 0) == before
 
 
-def test_garbage_made_before_the_freeze_is_freed_not_frozen():
-    before = _Cycle()
-    gone = weakref.ref(before)
-    del before
+def test_young_garbage_is_freed_at_the_freeze_old_garbage_after_the_last_loop():
+    old = _Cycle()
+    gc.collect()  # survives into the oldest generation (referenced)
+    old_gone = weakref.ref(old)
+    del old
+    young = _Cycle()
+    young_gone = weakref.ref(young)
+    del young
     frame_gc.start()
     try:
-        assert gone() is None
+        assert young_gone() is None
+        frame_gc.safe_point()
+        assert old_gone() is not None  # frozen: no collection in the flight walks it
     finally:
         frame_gc.stop()
+    gc.collect()
+    assert old_gone() is None  # unfrozen: the next collection frees it
 
 
 def test_the_safe_point_collects_what_the_frames_leave():
