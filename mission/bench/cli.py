@@ -19,7 +19,8 @@ def _bench(args: argparse.Namespace) -> None:
         raise ConfigError("mission bench", "--campaign-cases/--control-steps",
                           "at least 2 cases (one per law) and 1 step",
                           [args.campaign_cases, args.control_steps])
-    options = [*(["--rt-priority", str(args.rt_priority)] if args.rt_priority else []),
+    options = [*(["--rt-priority", str(args.rt_priority)] if args.rt_priority is not None
+                 else []),
                *(["--cpu", str(args.cpu)] if args.cpu is not None else [])]
     figures = run_bench(args.scenario, args.campaign_cases, args.control_steps, args.law,
                         realtime_options=tuple(options))

@@ -131,19 +131,24 @@ def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
             "tracked_objects_kept": tracked}
 
 
-def main(argv: list[str]) -> None:
-    if argv:
-        tlog = Path(argv[0])
-        print(companion_io_us(tlog))
-        return
-    from mission.fly import fly
+def main(argv: list[str]) -> int:
+    """The figures of ``TLOG`` (else of a short flight flown now); a bad file: one line."""
+    from mission.fly import FlyError, fly
     from mission.scenario import DEFAULT_SCENARIO
 
-    with tempfile.TemporaryDirectory() as tmp:
-        fly(DEFAULT_SCENARIO.parent / "short.toml", "ir_mrac", Path(tmp), echo=False,
-            transport="pipe")
-        print(companion_io_us(Path(tmp) / "companion.tlog"))
+    try:
+        if argv:
+            print(companion_io_us(Path(argv[0])))
+            return 0
+        with tempfile.TemporaryDirectory() as tmp:
+            fly(DEFAULT_SCENARIO.parent / "short.toml", "ir_mrac", Path(tmp), echo=False,
+                transport="pipe")
+            print(companion_io_us(Path(tmp) / "companion.tlog"))
+        return 0
+    except (OSError, ValueError, FlyError) as exc:
+        print(f"companion_io: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(main(sys.argv[1:]))

@@ -64,3 +64,40 @@ def test_bench_without_json_and_a_bad_setting_is_one_line(tmp_path: Path) -> Non
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("mission bench: error:"), err
     assert "--campaign-cases" in err[0]
+
+
+def _vehicle_tlog(path: Path, frames: int) -> Path:
+    """A tlog of a fixed-wing vehicle's heartbeat and ``frames`` 50 Hz frames."""
+    import os
+    import struct
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    records = [mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING,
+                                    mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 0, 4)]
+    for k in range(frames):
+        t = 20 * k
+        records += [mav.servo_output_raw_encode(t * 1000, 0, *[1500] * 8),
+                    mav.attitude_encode(t, 0.01 * k, 0.05, 0.0, 0.01, 0.0, 0.0),
+                    mav.aoa_ssa_encode(t * 1000, 3.0, 0.1),
+                    mav.vfr_hud_encode(50.0, 50.0, 0, 40, 1000.0, 0.0)]
+    out = bytearray()
+    for i, msg in enumerate(records):
+        mav.seq = i % 256
+        out += struct.pack(">Q", 1_700_000_000_000_000 + i) + msg.pack(mav)
+    path.write_bytes(bytes(out))
+    return path
+
+
+def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None:
+    from mission.bench.companion_io import WARMUP_FRAMES, companion_io_us, main
+
+    figures = companion_io_us(_vehicle_tlog(tmp_path / "v.tlog", WARMUP_FRAMES + 60), 50)
+    assert figures["frames"] == 50
+    assert 0 < figures["median_us"] and 0 < figures["publish_us"] < figures["median_us"] * 50
+    # per frame: 4 vehicle messages, the override and some 26 internals, all logged
+    assert 1000 < figures["tlog_bytes_per_frame"] < 2000
+    assert figures["tracked_objects_kept"] == 0
+    assert main([str(tmp_path / "missing.tlog")]) == 2
