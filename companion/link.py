@@ -144,6 +144,29 @@ def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
     return FrameDecoder([by_name[name] for name in FAST_DECODED], dialect.MAVLink_header)
 
 
+def _parse_datagram(data: bytes, fast: FrameDecoder | None, mav: mavlink.MAVLink
+                    ) -> tuple[list, bool]:
+    """The messages of one datagram: the fast decoder's while it can, then pymavlink's parser
+    on the rest; and whether a cut frame was left over (dropped: the parser starts afresh)."""
+    msgs = []
+    i = 0
+    while fast is not None and i < len(data):
+        decoded = fast.decode(data, i)
+        if decoded is None:
+            break
+        msgs.append(decoded[0])
+        i = decoded[1]
+    if i == len(data):
+        return msgs, False
+    msgs += mav.parse_buffer(data[i:] if i else data) or []
+    if mav.buf_len() == 0:
+        return msgs, False
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+    return msgs, True
+
+
 class Link:
     """One MAVLink connection with tlog, heartbeat and the vehicle it talks to."""
 
@@ -274,22 +297,8 @@ class Link:
             data = self.conn.recv()
         if not data:
             return []
-        msgs = []
-        i = 0
-        while self._fast is not None and i < len(data):
-            decoded = self._fast.decode(data, i)
-            if decoded is None:
-                break
-            msgs.append(decoded[0])
-            i = decoded[1]
-        if i < len(data):
-            mav = self.conn.mav
-            msgs += mav.parse_buffer(data[i:] if i else data) or []
-            if mav.buf_len() > 0:
-                self.bad_frames += 1
-                mav.buf = bytearray()
-                mav.buf_index = 0
-                mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        msgs, cut = _parse_datagram(data, self._fast, self.conn.mav)
+        self.bad_frames += cut
         for msg in msgs:
             msg.src_address = address
         return msgs
