@@ -26,8 +26,10 @@ import os
 import re
 import socket
 import struct
+import sys
 import time
 from collections import deque
+from collections.abc import Sequence
 from pathlib import Path
 
 os.environ.setdefault("MAVLINK20", "1")
@@ -37,12 +39,17 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
+from .frame_decoder import FrameDecoder  # noqa: E402
+from .internals_wire import InternalsWire  # noqa: E402
 from .tlog import TlogWriter  # noqa: E402
 
 MAV_COMP_ID_ONBOARD_COMPUTER = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 
 _NET = re.compile(r"^(udpin|udpout|udp|tcp|tcpin):([^:]+):(\d{1,5})$")
 _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,(\d+))?$")
+FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW",
+                "RC_CHANNELS", "HEARTBEAT")
+"""The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 
 
 class LinkError(RuntimeError):
@@ -129,6 +136,37 @@ def signature_checker(signing, key: bytes):
     return check_signature
 
 
+def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
+    """The fast decoder of ``FAST_DECODED`` with the classes of the dialect ``mav`` decodes
+    with (whatever dialect the connection was opened with)."""
+    dialect = sys.modules[type(mav).__module__]
+    by_name = {cls.msgname: cls for cls in dialect.mavlink_map.values()}
+    return FrameDecoder([by_name[name] for name in FAST_DECODED], dialect.MAVLink_header)
+
+
+def _parse_datagram(data: bytes, fast: FrameDecoder | None, mav: mavlink.MAVLink
+                    ) -> tuple[list, bool]:
+    """The messages of one datagram: the fast decoder's while it can, then pymavlink's parser
+    on the rest; and whether a cut frame was left over (dropped: the parser starts afresh)."""
+    msgs = []
+    i = 0
+    while fast is not None and i < len(data):
+        decoded = fast.decode(data, i)
+        if decoded is None:
+            break
+        msgs.append(decoded[0])
+        i = decoded[1]
+    if i == len(data):
+        return msgs, False
+    msgs += mav.parse_buffer(data[i:] if i else data) or []
+    if mav.buf_len() == 0:
+        return msgs, False
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+    return msgs, True
+
+
 class Link:
     """One MAVLink connection with tlog, heartbeat and the vehicle it talks to."""
 
@@ -163,9 +201,10 @@ class Link:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
             self.conn.mav.check_signature = signature_checker(self.conn.mav.signing,
                                                               signing_key)
+        self._fast = None if signing_key is not None else _frame_decoder(self.conn.mav)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.monitor: mavutil.mavfile | None = None
-        self._internal_mav = mavlink.MAVLink(None, srcSystem=sysid, srcComponent=compid)
+        self._wire = InternalsWire(sysid, compid)
         self.expected_system = target_system
         self.target_system = 0
         self.target_component = 0
@@ -238,7 +277,9 @@ class Link:
     def _receive(self) -> list:
         """Messages from the transport. On UDP each datagram is parsed on its own and what is
         left of it afterwards (a truncated frame) is dropped: pymavlink's stream parser would
-        otherwise complete the fragment with the next datagram's bytes and lose a good frame."""
+        otherwise complete the fragment with the next datagram's bytes and lose a good frame.
+        Unsigned, the per-frame streams (``FAST_DECODED``) are decoded by the fast decoder
+        while it can; pymavlink parses what is left."""
         if not self._datagrams:
             msg = self.conn.recv_match(blocking=False)
             return [] if msg is None else [msg]
@@ -256,13 +297,8 @@ class Link:
             data = self.conn.recv()
         if not data:
             return []
-        mav = self.conn.mav
-        msgs = mav.parse_buffer(data) or []
-        if mav.buf_len() > 0:
-            self.bad_frames += 1
-            mav.buf = bytearray()
-            mav.buf_index = 0
-            mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+        msgs, cut = _parse_datagram(data, self._fast, self.conn.mav)
+        self.bad_frames += cut
         for msg in msgs:
             msg.src_address = address
         return msgs
@@ -385,30 +421,34 @@ class Link:
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open monitor {connection!r}: {exc}") from exc
 
-    def internal(self, msg) -> None:
-        """One of the laws' internals: to the tlog and to the monitor if any, never to the
-        vehicle (the autopilot forwards what it gets to every other link, a telemetry radio
-        among them). Numbered by an encoder of its own, so that the vehicle's link sees no
-        gaps in our sequence."""
-        buf = msg.pack(self._internal_mav)
+    def internal_frames(self, frames: list[bytes]) -> None:
+        """Frames of the laws' internals (``companion.internals_wire``): to the tlog in one
+        write, and to the monitor if any, never to the vehicle (the autopilot forwards what it
+        gets to every other link, a telemetry radio among them)."""
         if self.tlog is not None:
-            self.tlog.write(buf)
+            self.tlog.write_frames(frames)
         if self.monitor is not None:
             try:
-                self.monitor.write(msg.get_msgbuf())
+                for frame in frames:
+                    self.monitor.write(frame)
             except OSError:
                 pass  # a ground tool gone away never stops the flight
+
+    def internals(self, time_boot_ms: int, named: list[tuple[bytes, float]],
+                  arrays: Sequence[tuple[bytes, int, list[float]]] = ()) -> None:
+        """One frame's internals: a NAMED_VALUE_FLOAT per (name, value) (names of at most 10
+        bytes), then a DEBUG_FLOAT_ARRAY per (name, array id, data), stamped with the frame's
+        vehicle time (DEBUG_FLOAT_ARRAY: in microseconds)."""
+        wire = self._wire
+        frames = [wire.named_value_float(time_boot_ms, name, value) for name, value in named]
+        for name, array_id, data in arrays:
+            frames.append(wire.debug_float_array(time_boot_ms * 1000, name, array_id, data))
+        self.internal_frames(frames)
 
     def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
         if len(name) > 10:
             raise ValueError(f"NAMED_VALUE_FLOAT names have at most 10 characters: {name!r}")
-        self.internal(self.conn.mav.named_value_float_encode(time_boot_ms, name.encode(), value))
-
-    def debug_float_array(self, time_usec: int, name: str, array_id: int,
-                          data: list[float]) -> None:
-        padded = (list(data) + [0.0] * 58)[:58]
-        self.internal(self.conn.mav.debug_float_array_encode(time_usec, name.encode()[:10],
-                                                             array_id, padded))
+        self.internals(time_boot_ms, [(name.encode(), value)])
 
     def command_ack(self, command: int, result: int, target_system: int,
                     target_component: int) -> None:

@@ -107,8 +107,7 @@ class Flight(BaseFlight):
         try:
             self.companion = self._spawn(
                 companion_command(self.scenario, self.law, self.port, self.tlog,
-                                  self.realtime),
-                self.companion_log)
+                                  self.realtime) + list(self.companion_options), self.companion_log)
             self.bridge = self._spawn(
                 bridge_command(self.scenario, self.port, self.truth_log, self.realtime,
                                self.seed),
