@@ -8,7 +8,7 @@ below, nested dataclasses as sub-tables)::
     rate_hz = 50.0
     [trim]            absolute normalized commands holding trim (ArduPilot signs)
     [surfaces.*]      per surface: minimum, maximum (absolute), rate_per_s (0: none)
-    [actuators]       input_delay_s: the servo path's transport delay (companion.input_delay)
+    [actuators]       input_delay_s: the servo path's transport delay, s, or "auto"
     [safety]          engage mode, staleness, envelope, pilot switch (companion.supervisor)
     [commands]        what the companion accepts from the ground
     [lateral]         companion.lateral.LateralDesign
@@ -27,7 +27,7 @@ from .airdata import calibrated_from_true
 from .config import ConfigError, Table, load_toml
 from .control.energy.params import AirframeModel, ControllerParams
 from .dataclass_toml import dumps, from_table, to_table
-from .input_delay import MAX_DELAY_S
+from .input_delay import AUTO, check_delay
 from .lateral import LateralDesign
 from .supervisor import SafetyLimits
 
@@ -63,14 +63,20 @@ class Actuators:
 
     ``input_delay_s``: its transport delay; the companion delays its record of the applied
     input by it before the laws and the energy controller see it (``companion.input_delay``).
-    0 (the default) takes the reported command as applied."""
+    "auto" (the default): the delay identified in flight (``companion.actuator_delay``), 0
+    until that estimate is ready; a number of seconds fixes it (0 takes the reported command
+    as applied)."""
 
-    input_delay_s: float = 0.0
+    input_delay_s: float | str = AUTO
 
     def __post_init__(self) -> None:
-        d = self.input_delay_s
-        if not (math.isfinite(d) and 0.0 <= d <= MAX_DELAY_S):
-            raise ValueError(f"input_delay_s must be in 0..{MAX_DELAY_S} s, got {d}")
+        object.__setattr__(self, "input_delay_s", check_delay(self.input_delay_s,
+                                                               "input_delay_s"))
+
+    @property
+    def auto(self) -> bool:
+        """The delay follows the loop's estimate."""
+        return self.input_delay_s == AUTO
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,8 @@
 """Frozen dataclasses to and from TOML tables, every value checked (``companion.config``).
 
-A dataclass field becomes a key of the same name: floats and ints as numbers, strings, bools,
-tuples of numbers as lists, numpy arrays as lists of rows, nested dataclasses as sub-tables.
+A dataclass field becomes a key of the same name: floats and ints as numbers, strings, bools
+(``float | str``: a number or a string), tuples of numbers as lists, numpy arrays as lists of
+rows, nested dataclasses as sub-tables.
 The dataclass's own checks (``__post_init__`` raising ValueError naming the parameter) are
 reported with the file and the table, so a bad value is one line naming file, key and reason.
 """
@@ -69,6 +70,9 @@ def _read(tp: Any, name: str, table: Table, optional: bool) -> Any:
         return table.number(name)
     if tp is str:
         return table.string(name)
+    if set(typing.get_args(tp)) == {float, str}:  # a number or a word ("auto")
+        value = table.data[name]
+        return table.string(name) if isinstance(value, str) else table.number(name)
     if tp is np.ndarray:
         value = table.data[name]
         if isinstance(value, list) and value and isinstance(value[0], list):

@@ -37,25 +37,56 @@ import numpy as np
 
 MAX_DELAY_S = 0.5
 """Largest delay the controller file accepts (well past every law's measured margin)."""
+AUTO = "auto"
+"""``[actuators] input_delay_s = "auto"``: the delay follows the loop's estimate."""
+AUTO_PRIOR_S = 0.0
+"""The delay an "auto" line applies until the estimate is ready: today's fixed default."""
+
+
+def check_delay(delay_s: float | str, name: str = "input delay") -> float | str:
+    """``delay_s`` if it is "auto" or a number of seconds in 0..MAX_DELAY_S, else ValueError
+    (one line naming ``name``)."""
+    if delay_s == AUTO:
+        return AUTO
+    if isinstance(delay_s, bool) or not isinstance(delay_s, int | float) or not (
+            math.isfinite(delay_s) and 0.0 <= delay_s <= MAX_DELAY_S):
+        raise ValueError(f'{name} must be "{AUTO}" or a number of seconds in 0..{MAX_DELAY_S}, '
+                         f"got {delay_s!r}")
+    return float(delay_s)
 
 
 class InputDelayLine:
-    """Vectors in, the same vectors ``delay_s`` later out (interval means, module docstring)."""
+    """Vectors in, the same vectors ``delay_s`` later out (interval means, module docstring).
 
-    def __init__(self, delay_s: float, rate_hz: float) -> None:
-        if not (math.isfinite(delay_s) and 0.0 <= delay_s <= MAX_DELAY_S):
-            raise ValueError(f"input delay must be in 0..{MAX_DELAY_S} s, got {delay_s}")
+    ``delay_s = "auto"`` starts at ``AUTO_PRIOR_S`` and follows ``set_delay`` (the loop's
+    estimate): its history reaches ``MAX_DELAY_S`` back, so that after a change the output is
+    at once the interval mean at the new delay, from the samples recorded (no restart)."""
+
+    def __init__(self, delay_s: float | str, rate_hz: float) -> None:
+        delay_s = check_delay(delay_s)
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f"rate_hz must be positive and finite, got {rate_hz}")
-        frames = delay_s * rate_hz
+        self.rate_hz = rate_hz
+        self.auto = delay_s == AUTO
+        self._set(AUTO_PRIOR_S if self.auto else delay_s)
+        reach = MAX_DELAY_S if self.auto else self.delay_s
+        frames = math.floor(reach * rate_hz + 1e-9)
+        self._history: deque[np.ndarray] = deque(maxlen=frames + 2)
+
+    def _set(self, delay_s: float) -> None:
+        frames = delay_s * self.rate_hz
         whole = round(frames)
         if abs(frames - whole) < 1e-9:
             self.frames, self.fraction = int(whole), 0.0
         else:
             self.frames, self.fraction = int(math.floor(frames)), frames - math.floor(frames)
         self.delay_s = delay_s
-        depth = self.frames + (2 if self.fraction else 1)
-        self._history: deque[np.ndarray] = deque(maxlen=depth)
+
+    def set_delay(self, delay_s: float) -> None:
+        """Follow a new delay (an "auto" line only: a configured number is not overridden)."""
+        if not self.auto:
+            raise ValueError("the input delay is fixed by the controller file")
+        self._set(float(check_delay(delay_s)))
 
     def push(self, sample: np.ndarray) -> np.ndarray:
         """Record this frame's reported input; the input the plant received over the frame."""

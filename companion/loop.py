@@ -49,9 +49,11 @@ from .actuators import ChannelMap
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .core import Commands, FlightController, Measurement
+from .delay_estimate import DelayEstimate
 from .gate import MAX_CONSECUTIVE
 from .ground import Notices, ground_command
 from .intake import Intake
+from .loop_delay import LoopDelay
 from .obedience import OverrideMonitor
 from .publish import publish
 from .schedule import CommandSchedule
@@ -102,6 +104,12 @@ class Companion:
         self._stop = False
         self._answered_at = -math.inf
         self._spare = new_controller(self)
+        self.delay_meter = LoopDelay(config)
+
+    @property
+    def delay(self) -> DelayEstimate:
+        """The loop's delay as measured so far (``companion.loop_delay``)."""
+        return self.delay_meter.estimate
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
         """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
@@ -196,8 +204,12 @@ class Companion:
                 return self.intake.new_clock(msg, t_rx)
             if verdict == "rejected":
                 self._notice("rejected", f"rejected {v.reason}", t_rx)
+            elif verdict == "frame":
+                self.delay_meter.message(msg, t_rx, self.channels)
             return verdict
         source, rejected = self.intake.other(msg, t_rx)
+        if source is not None:
+            self.delay_meter.message(msg, t_rx, self.channels)
         if rejected:
             self._notice("rejected", f"rejected {rejected}", now)
         elif self.supervisor.engaged and source == "SERVO_OUTPUT_RAW":
@@ -276,6 +288,7 @@ class Companion:
         if not self.supervisor.engaged:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
+            self._delay_frame(None)
             if self.supervisor.waiting_for_pilot and not self._said_waiting \
                     and not self.supervisor.blockers(self.state, t_rx, self._answered_at):
                 self._said_waiting = True
@@ -297,10 +310,17 @@ class Companion:
         self.link.rc_override(self._last_override)
         self.monitor.sent(self.flight_s, self._last_override)
         self._answered_at = time.monotonic()
+        self.delay_meter.sent(self._answered_at, self._last_override, self.channels)
         self.intake.answered_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
         self._publish(latency, commands)
+        self._delay_frame(self.controller.applied_delay)
+
+    def _delay_frame(self, applied_delay) -> None:
+        text = self.delay_meter.frame(self.link, self.state.vehicle_time_ms, applied_delay)
+        if text:
+            self._announce(text)
 
     def _on_event(self, event: str) -> None:
         if not event:

@@ -11,7 +11,14 @@ plant, through the same 1100/1500/1900 us PWM quantization as the link), its com
 for 50 Hz frames, alternating as in ``plant_bridge.bridge``). Engaged from the first frame:
 the supervisor's envelope is the MAVLink loop's business, not the design's.
 
-Returns the time series and ``mission.metrics.flight_metrics``.
+The loop delay as the companion measures it (``companion.loop_delay``), without MAVLink: the
+actuator part identified from the frames (``companion.actuator_delay``, fed the measured
+state and the reported input), the link part 0 (a command is in force from the frame it
+answers: on the report convention of the applied input, the fake vehicle's lockstep link over
+a perfect pipe). With ``[actuators] input_delay_s = "auto"`` the applied input follows the
+actuator part once it is ready, after each frame's step as in the loop.
+
+Returns the time series, ``mission.metrics.flight_metrics`` and the final delay estimate.
 """
 
 from __future__ import annotations
@@ -23,9 +30,11 @@ from pathlib import Path
 
 import numpy as np
 
+from companion.actuator_delay import ActuatorDelayEstimator
 from companion.actuators import PwmRange
 from companion.controller_config import ControllerConfig, load_controller
 from companion.core import Commands, FlightController, Measurement
+from companion.delay_estimate import DelayEstimate
 from mission.metrics import flight_metrics
 from mission.scenario import Scenario, load_scenario
 from plant_bridge.aircraft import Controls
@@ -48,6 +57,10 @@ class FlightResult:
     frames: int
     controller_step_s: float = 0.0  # mean wall time of one FlightController.step
     notes: list[str] = field(default_factory=list)
+    delay: DelayEstimate = DelayEstimate()
+    """The loop delay measured by the end of the flight (module docstring)."""
+    actuator_delay_s: np.ndarray | None = None
+    """The actuator part each frame, NaN while not ready."""
 
 
 def _quantize_angle(v: float) -> float:
@@ -83,6 +96,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     if cfg.aircraft != sc.aircraft:
         notes.append(f"controller designed for {cfg.aircraft}, flown on {sc.aircraft}")
     controller = FlightController(cfg, longitudinal=use_lon)
+    estimator = ActuatorDelayEstimator(cfg.lateral.A_p, cfg.lateral.B_p, cfg.rate_hz)
     link = [e for e in sc.faults.events if e.name in LINK_PARAMS]
     if link:
         notes.append("no link in process: " + ", ".join(sorted({e.name for e in link}))
@@ -94,6 +108,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     steps_per_frame = (1.0 / plant.dt_s) / rate
     n_frames = int(round(duration * rate))
     out = {k: np.empty(n_frames) for k in SERIES}
+    actuator_delay = np.full(n_frames, np.nan)
     trim = plant.trim
     commanded = {"aileron": trim.aileron, "elevator": trim.elevator, "rudder": trim.rudder,
                  "throttle": trim.throttle}
@@ -113,6 +128,12 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         t0 = time.perf_counter()
         u = controller.step(m, c)
         ctl_time += time.perf_counter() - t0
+        estimator.add(t, np.array([s.beta_rad, s.p_rps, s.r_rps, s.roll_rad]),
+                      np.array([reported["aileron"], reported["rudder"]]))
+        if estimator.ready:
+            actuator_delay[k] = estimator.estimate_s
+            if cfg.actuators.auto:
+                controller.applied_delay.set_delay(estimator.estimate_s)
         if not use_lon:
             u = {**u, "elevator": trim.elevator, "throttle": trim.throttle}
         if quantize:
@@ -140,8 +161,10 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     metrics = flight_metrics(out["t"], out["bank_deg"], out["bank_ref_deg"], out["sideslip_deg"],
                              out["airspeed_mps"], out["altitude_m"], np.ones(n_frames, bool),
                              sc.fault_t_s, sc.airspeed_step, sc.altitude_step)
+    delay = DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
+                          confidence=estimator.confidence, ready=estimator.ready)
     return FlightResult(cfg.lateral.law, out, metrics, wall, n_frames,
-                        ctl_time / max(n_frames, 1), notes)
+                        ctl_time / max(n_frames, 1), notes, delay, actuator_delay)
 
 
 __all__ = ["FlightResult", "fly", "SERIES"]

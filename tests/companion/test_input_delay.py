@@ -66,14 +66,18 @@ def test_controller_file_key_is_read_and_checked(tmp_path):
     doc.pop("actuators", None)
     text = dumps(doc)
     plain = tmp_path / "plain.toml"
-    plain.write_text(text)  # a file from before the table: still valid, delay 0
-    assert load_controller(plain).actuators.input_delay_s == 0.0
+    plain.write_text(text)  # a file from before the table: still valid, the default "auto"
+    assert load_controller(plain).actuators.auto
     good = tmp_path / "good.toml"
     good.write_text(text + "\n[actuators]\ninput_delay_s = 0.025\n")
     assert load_controller(good).actuators.input_delay_s == 0.025
-    for bad_value, why in (("0.6", "input_delay_s must be in 0..0.5"),
-                           ("-0.01", "input_delay_s must be in 0..0.5"),
-                           ('"fast"', "a finite number")):
+    assert not load_controller(good).actuators.auto
+    auto = tmp_path / "auto.toml"
+    auto.write_text(text + '\n[actuators]\ninput_delay_s = "auto"\n')
+    assert load_controller(auto).actuators.input_delay_s == "auto"
+    range_ = 'input_delay_s must be "auto" or a number of seconds in 0..0.5'
+    for bad_value, why in (("0.6", range_), ("-0.01", range_), ('"fast"', range_),
+                           ('"aut"', f"{range_}, got 'aut'"), ("true", "a finite number")):
         bad = tmp_path / "bad.toml"
         bad.write_text(text + f"\n[actuators]\ninput_delay_s = {bad_value}\n")
         with pytest.raises(ConfigError) as err:
@@ -136,10 +140,10 @@ def _step_as_before(fc: FlightController, m: Measurement, c: Commands) -> dict[s
     return limited
 
 
-@pytest.mark.parametrize("law", ["mrac", "ir_mrac"])
-def test_zero_delay_is_bit_identical_to_the_undelayed_step(config, law):
-    cfg = config.with_law(law)
-    assert cfg.actuators.input_delay_s == 0.0
+@pytest.mark.parametrize("law, delay", [("mrac", 0.0), ("ir_mrac", 0.0), ("ir_mrac", "auto")])
+def test_zero_delay_is_bit_identical_to_the_undelayed_step(config, law, delay):
+    # "auto" before its estimate is ready applies the prior, 0: today's behaviour
+    cfg = replace(config.with_law(law), actuators=Actuators(input_delay_s=delay))
     new, old = FlightController(cfg), FlightController(cfg)
     for m, c in _stream(cfg, 150):
         a, b = new.step(m, c), _step_as_before(old, m, c)

@@ -1,0 +1,222 @@
+"""The actuator part of the loop delay, identified in flight from the lateral model.
+
+Telemetry reports the servo command (SERVO_OUTPUT_RAW), not the surface: the transport delay
+after it (servo, linkage; on the fake vehicle ``SIM_ACT_DELAY`` and JSBSim's one integration
+step between a surface and its force) shows only in how the aircraft responds.
+
+Method. Samples live on the frame grid ``k = round(t * rate_hz)`` of vehicle time: the state
+x_k = [beta, p, r, phi] at t_k and the report R_k = [aileron, rudder], the command held over
+[t_{k-1}, t_k) (``companion.input_delay``'s convention). For each candidate tau on a grid
+(0 .. ``MAX_DELAY_S``, ``GRID_S`` apart) the input the plant received over [t_k, t_{k+1}) is
+R's interval mean delayed by tau, ``u_tau = (1 - f) R_{k+1-n} + f R_{k-n}`` with
+tau = (n + f) dt (``InputDelayLine``'s rule), and the roll and yaw rate derivatives are fitted
+by least squares to the structure of the design's model (rows p and r of A_p, B_p, 3.5.3):
+
+    (x_{k+1} - x_k)_row / dt = a A_p[row] (x_k + x_{k+1}) / 2 + g_a u_a + g_r u_r + c,
+
+with a free scale a of the state term (the dynamic pressure), free input gains g_a, g_r (an
+aileron effectiveness fault does not bias tau) and a bias c per row. The cost J(tau) sums
+over both rows the residual sum of squares over the derivative's variance (the unexplained
+fraction). tau is the least J among candidates whose roll-row aileron gain is plausible,
+``GAIN_RANGE`` times the design's B_p (a negative or tiny gain is a fit of the response to an
+input that left the window, not of the surface). Window: the last ``WINDOW_S`` (10 s) of
+frames with every sample present, evaluated every ``EVERY_S``.
+
+A window counts (``Window.accepted``) when the aileron command varied (variance >=
+``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
+turn does not), the model explains it (J / 2 <= ``MAX_UNEXPLAINED``) and the minimum is sharp:
+the confidence ``1 - J(tau) / min J(tau +- 10 ms)`` >= ``MIN_CONFIDENCE``. The estimate is the
+median of the last ``KEEP`` accepted windows (ready from the first), its confidence that of the
+newest accepted window; windows that do not count leave it as it was. The aileron carries the
+estimate: the rudder, held near trim for zero sideslip, rarely excites the yaw row.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .input_delay import MAX_DELAY_S
+
+GRID_S = 0.005
+WINDOW_S = 10.0
+EVERY_S = 0.5
+MIN_AILERON_VAR = 1e-3
+MAX_UNEXPLAINED = 0.08
+MIN_CONFIDENCE = 0.05
+CONFIDENCE_SPAN_S = 0.01
+KEEP = 5
+GAIN_RANGE = (0.25, 4.0)
+ROWS = (1, 2)  # p and r in x_p = [beta, p, r, phi]
+
+
+@dataclass(frozen=True)
+class Window:
+    """One evaluation: the best tau, its confidence, the unexplained fraction, the aileron
+    variance, and whether it counts."""
+
+    t_s: float
+    tau_s: float
+    confidence: float
+    unexplained: float
+    aileron_var: float
+    accepted: bool
+
+
+class ActuatorDelayEstimator:
+    """Fed samples on the vehicle clock; ``estimate_s`` / ``confidence`` / ``ready``."""
+
+    def __init__(self, A_p: np.ndarray, B_p: np.ndarray, rate_hz: float) -> None:
+        self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
+        self.rate_hz = rate_hz
+        self.dt = 1.0 / rate_hz
+        self.taus = np.arange(0.0, MAX_DELAY_S + 1e-9, GRID_S)
+        frames = self.taus * rate_hz
+        self._n = np.floor(frames + 1e-9).astype(np.int64)
+        self._f = np.where(frames - self._n > 1e-9, frames - self._n, 0.0)
+        # W[c] picks candidate c's regressors out of Z (``_fit``): the model's state term,
+        # the input delayed by tau_c (its interval mean) and the bias
+        self._shifts = int(self._n.max()) + 2
+        self._W = np.zeros((len(self.taus), 2 * self._shifts + 2, 4))
+        for c, (n, f) in enumerate(zip(self._n, self._f, strict=True)):
+            self._W[c, 0, 0] = 1.0
+            for i in range(2):
+                self._W[c, 1 + 2 * n + i, 1 + i] = 1.0 - f
+                self._W[c, 1 + 2 * (n + 1) + i, 1 + i] = f
+            self._W[c, -1, -1] = 1.0
+        self._lag = int(math.ceil(MAX_DELAY_S * rate_hz)) + 2
+        self._window = int(round(WINDOW_S * rate_hz))
+        self._capacity = self._window + self._lag + 2
+        self._every = max(1, int(round(EVERY_S * rate_hz)))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample and estimate (a restarted vehicle clock)."""
+        n = self._capacity
+        self._x = np.zeros((n, 4))  # slot k % n holds grid index k (``*_at``: which k, -1 none)
+        self._x_at = np.full(n, -1, dtype=np.int64)
+        self._beta_at = np.full(n, -1, dtype=np.int64)
+        self._u = np.zeros((n, 2))
+        self._u_at = np.full(n, -1, dtype=np.int64)
+        self._newest = -1
+        self._next_eval = -1
+        self._accepted: list[float] = []
+        self.last: Window | None = None
+        self.estimate_s: float | None = None
+        self.confidence = 0.0
+
+    @property
+    def ready(self) -> bool:
+        return self.estimate_s is not None
+
+    def _slot(self, t_s: float) -> int | None:
+        k = int(round(t_s * self.rate_hz))
+        if self._newest >= 0 and k < self._newest - self._capacity + 1:
+            if k < self._newest - 10 * self._capacity:
+                self.reset()  # the clock went back: a restart
+            else:
+                return None  # too old to keep
+        self._newest = max(self._newest, k)
+        return k
+
+    def add_state(self, t_s: float, p: float, r: float, phi: float) -> None:
+        """Roll and yaw rate, bank (rad, rad/s) at vehicle time ``t_s`` (ATTITUDE)."""
+        k = self._slot(t_s)
+        if k is not None and all(math.isfinite(v) for v in (p, r, phi)):
+            i = k % self._capacity
+            self._x[i, 1:] = (p, r, phi)
+            self._x_at[i] = k
+
+    def add_sideslip(self, t_s: float, beta: float) -> None:
+        """Sideslip (rad) at vehicle time ``t_s`` (AOA_SSA)."""
+        k = self._slot(t_s)
+        if k is not None and math.isfinite(beta):
+            i = k % self._capacity
+            self._x[i, 0] = beta
+            self._beta_at[i] = k
+
+    def add_input(self, t_s: float, aileron: float, rudder: float) -> None:
+        """The servo command reported at vehicle time ``t_s``, held over the frame before it
+        (normalized, trim included)."""
+        k = self._slot(t_s)
+        if k is not None and math.isfinite(aileron) and math.isfinite(rudder):
+            i = k % self._capacity
+            self._u[i] = (aileron, rudder)
+            self._u_at[i] = k
+
+    def add(self, t_s: float, x_p: np.ndarray, u: np.ndarray) -> Window | None:
+        """One whole frame: x_p = [beta, p, r, phi] and its input report [aileron, rudder];
+        evaluates when due (``update``)."""
+        self.add_sideslip(t_s, float(x_p[0]))
+        self.add_state(t_s, float(x_p[1]), float(x_p[2]), float(x_p[3]))
+        self.add_input(t_s, float(u[0]), float(u[1]))
+        return self.update()
+
+    def update(self) -> Window | None:
+        """Evaluate the window if ``EVERY_S`` has passed since the last evaluation."""
+        if self._newest < 0 or self._newest < self._next_eval:
+            return None
+        self._next_eval = self._newest + self._every
+        window = self.evaluate()
+        if window is None:
+            return None
+        self.last = window
+        if window.accepted:
+            self._accepted = [*self._accepted[-(KEEP - 1):], window.tau_s]
+            self.estimate_s = float(np.median(self._accepted))
+            self.confidence = window.confidence
+        return window
+
+    def evaluate(self) -> Window | None:
+        """The window ending two frames before the newest sample (late arrivals are in)."""
+        end = self._newest - 2
+        k = np.arange(end - self._window, end)  # rows: intervals [t_k, t_k+1]
+        span = np.arange(k[0] - self._lag, end + 1)
+        slots = span % self._capacity
+        full = (self._x_at[slots] == span) & (self._beta_at[slots] == span)
+        have_u = self._u_at[slots] == span
+        x, u = self._x[slots], self._u[slots]
+        # a row needs x at k and k + 1 and every input report the grid can reach
+        j = k - span[0]
+        u_ok = np.convolve(have_u, np.ones(self._lag + 1), "full")[j + 1] == self._lag + 1
+        rows = j[full[j] & full[j + 1] & u_ok]
+        if len(rows) < self._window // 2:
+            return None
+        return self._fit(x, u, rows, float(end) / self.rate_hz)
+
+    def _fit(self, x: np.ndarray, u: np.ndarray, rows: np.ndarray, t_s: float) -> Window:
+        # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressors are
+        # Z W_c (``_W``), so one Gram matrix of Z per row serves every candidate
+        mid = 0.5 * (x[rows] + x[rows + 1])
+        Z = np.empty((len(rows), self._W.shape[1]))
+        Z[:, 1:-1] = u[rows[:, None] + 1 - np.arange(self._shifts)].reshape(len(rows), -1)
+        Z[:, -1] = 1.0
+        Wt = self._W.transpose(0, 2, 1)
+        eye = np.eye(self._W.shape[2])
+        costs = np.zeros(len(self.taus))
+        for row in ROWS:
+            Z[:, 0] = mid @ self.A_p[row]
+            y = (x[rows + 1, row] - x[rows, row]) * self.rate_hz
+            S = Z.T @ Z
+            gram = Wt @ S @ self._W + 1e-12 * np.trace(S) * eye
+            rhs = Wt @ (Z.T @ y)  # (candidates, parameters)
+            theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
+            rss = float(y @ y) - np.sum(theta * rhs, axis=1)  # normal equations
+            costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
+            if row == ROWS[0]:
+                gain = theta[:, 1] / self.B_p[row, 0]  # aileron's, relative to the design's
+        plausible = (gain >= GAIN_RANGE[0]) & (gain <= GAIN_RANGE[1])
+        if not plausible.any():
+            return Window(t_s, 0.0, 0.0, 1.0, 0.0, False)
+        best = int(np.argmin(np.where(plausible, costs, np.inf)))
+        span = int(round(CONFIDENCE_SPAN_S / GRID_S))
+        neighbours = [costs[j] for j in (best - span, best + span) if 0 <= j < len(costs)]
+        confidence = max(0.0, 1.0 - costs[best] / min(neighbours)) if neighbours else 0.0
+        unexplained = costs[best] / len(ROWS)
+        aileron_var = float(np.var(u[rows + 1, 0]))
+        accepted = (aileron_var >= MIN_AILERON_VAR and unexplained <= MAX_UNEXPLAINED
+                    and confidence >= MIN_CONFIDENCE)
+        return Window(t_s, float(self.taus[best]), float(confidence), float(unexplained),
+                      aileron_var, accepted)

@@ -1,0 +1,219 @@
+"""The loop's delay measured in flight (issue 12 item 2): the link + autopilot part from our
+overrides to the SERVO_OUTPUT_RAW that reports them, the actuator part after the servo command
+identified from the aircraft's response (``companion.actuator_delay``).
+
+Link part (``LinkDelayMeter``). Clocks: the vehicle's time stamps (ATTITUDE.time_boot_ms,
+SERVO_OUTPUT_RAW.time_usec) against the companion's monotonic clock, aligned by the offset
+``t_rx - t_vehicle`` of each ATTITUDE, min-filtered over the last ``OFFSET_WINDOW_S`` of
+receipts: the clock offset plus the *least* downlink latency of that window. (The fake vehicle
+answers no TIMESYNC, so that is not used.) A sending time t on our clock is then vehicle time
+``t - offset``; the least downlink latency stays unknown and makes sent times look that much
+earlier, i.e. the link part that much longer (over-estimating the delay costs the laws less
+than under-estimating it). In lockstep the vehicle's clock runs ahead of the wall clock, so the
+minimum is the newest receipt: a sending time maps to the newest frame's stamp plus our own
+wall time since (the compute time, a few ms the link part then misses).
+
+An override is a probe when the servo PWM it implies (through the vehicle's RC and SERVO
+ranges, ``ChannelMap``) differs by more than ``DISTINCT_PWM`` on some channel from every
+override sent in the last ``MATCH_WINDOW_S``: a repeated PWM would be ambiguous. The first
+SERVO_OUTPUT_RAW at or after its sending that reports it on every channel (within
+``MATCH_PWM``) gives one sample: ``t_report - report interval - t_sent``. A report at t shows
+the output in force over the interval before it (the fake vehicle: the frame that just ended;
+ArduPilot: since some time after the previous report), so ``t_report - interval`` is when the
+command went into force at the earliest, the same convention as the applied input's
+(``companion.input_delay``: report R_k held over [t_{k-1}, t_k)); on the fake vehicle it is
+exact. The link part is the median of the last ``KEEP`` samples (never below 0), ready from
+``MIN_SAMPLES``.
+
+Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
+unknown), ``dly_conf`` and ``dly_ready`` (tlog and monitor, ``Link.named_value_float``); a
+STATUSTEXT when the estimate first becomes ready and when its total moves by more than
+``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
+laws' applied input follows the actuator part once it is ready (``InputDelayLine.set_delay``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from .actuator_delay import ActuatorDelayEstimator
+from .actuators import SURFACES, ChannelMap
+from .controller_config import ControllerConfig
+from .delay_estimate import DelayEstimate
+
+OFFSET_WINDOW_S = 2.0
+MATCH_WINDOW_S = 0.5
+DISTINCT_PWM = 2
+MATCH_PWM = 1
+KEEP = 25
+MIN_SAMPLES = 5
+ANNOUNCE_STEP_S = 0.01
+_WRAP_S = 2.0 ** 32 / 1e6  # SERVO_OUTPUT_RAW.time_usec is 32 bits
+
+
+@dataclass(frozen=True)
+class _Probe:
+    t_sent: float  # vehicle seconds
+    servo: dict[int, int]  # servo index (1-based) -> the PWM it should report
+
+
+class LinkDelayMeter:
+    """Overrides sent against the servo reports that first show them (module docstring)."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.frame_s = 1.0 / rate_hz
+        self._offsets: deque[tuple[float, float]] = deque()  # (t_rx, offset), offset rising
+        self._last_vehicle = -math.inf
+        self._recent: deque[_Probe] = deque()  # every override of the match window
+        self._pending: deque[_Probe] = deque()  # probes not yet reported
+        self._last_report: float | None = None
+        self._intervals: deque[float] = deque(maxlen=9)
+        self.samples: deque[float] = deque(maxlen=KEEP)
+
+    @property
+    def estimate_s(self) -> float | None:
+        if len(self.samples) < MIN_SAMPLES:
+            return None
+        ordered = sorted(self.samples)
+        mid = len(ordered) // 2
+        median = ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
+        return max(0.0, median)
+
+    def received(self, t_vehicle: float, t_rx: float) -> None:
+        """A frame stamped ``t_vehicle`` (s) arrived at ``t_rx`` on our clock."""
+        if t_vehicle < self._last_vehicle - 1.0:  # the vehicle restarted: a new clock
+            self._offsets.clear()
+            self._pending.clear()
+            self._recent.clear()
+            self._last_report = None
+        self._last_vehicle = t_vehicle
+        offset = t_rx - t_vehicle
+        q = self._offsets
+        while q and q[-1][1] >= offset:
+            q.pop()
+        q.append((t_rx, offset))
+        while q[0][0] < t_rx - OFFSET_WINDOW_S:
+            q.popleft()
+
+    def vehicle_time(self, t: float) -> float | None:
+        """Our clock's ``t`` on the vehicle's clock (None before any frame)."""
+        return t - self._offsets[0][1] if self._offsets else None
+
+    def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
+        """An override went out at ``t`` (our clock) with these RC channel PWMs."""
+        t_sent = self.vehicle_time(t)
+        if t_sent is None:
+            return
+        servo = {}
+        for surface in SURFACES:
+            pwm = channels_pwm[channels.rc_channel[surface] - 1]
+            if not 0 < pwm < 65535:
+                continue
+            rc, out = channels.rc_range[surface], channels.servo_range[surface]
+            servo[channels.servo_index[surface]] = (
+                out.range_to_pwm(rc.pwm_to_range(pwm)) if surface == "throttle"
+                else out.angle_to_pwm(rc.pwm_to_angle(pwm)))
+        if not servo:
+            return
+        probe = _Probe(t_sent, servo)
+        while self._recent and self._recent[0].t_sent < t_sent - MATCH_WINDOW_S:
+            self._recent.popleft()
+        if all(any(abs(p.servo.get(i, -99) - v) > DISTINCT_PWM for i, v in servo.items())
+               for p in self._recent):
+            self._pending.append(probe)
+        self._recent.append(probe)
+
+    def servo(self, t_report: float, servo_pwm: list[int]) -> None:
+        """A SERVO_OUTPUT_RAW stamped ``t_report`` (vehicle s) reporting ``servo_pwm``."""
+        if self._last_report is not None and 0.0 < t_report - self._last_report < 1.0:
+            self._intervals.append(t_report - self._last_report)
+        self._last_report = t_report
+        interval = sorted(self._intervals)[len(self._intervals) // 2] if self._intervals \
+            else self.frame_s
+        pending = self._pending
+        while pending and t_report - pending[0].t_sent > MATCH_WINDOW_S:
+            pending.popleft()  # never reported (lost, or overtaken by the next override)
+        for i, probe in enumerate(pending):
+            if t_report < probe.t_sent:
+                break
+            if all(abs(servo_pwm[n - 1] - v) <= MATCH_PWM for n, v in probe.servo.items()):
+                self.samples.append(t_report - interval - probe.t_sent)
+                for _ in range(i + 1):
+                    pending.popleft()
+                return
+
+
+def _unwrap(t_s: float, near_s: float) -> float:
+    """A 32-bit microsecond stamp as the time nearest ``near_s`` (both s)."""
+    return t_s + round((near_s - t_s) / _WRAP_S) * _WRAP_S
+
+
+class LoopDelay:
+    """The loop's delay: fed the vehicle's messages and our overrides, ``estimate`` out."""
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.auto = config.actuators.auto
+        self.actuator = ActuatorDelayEstimator(config.lateral.A_p, config.lateral.B_p,
+                                               config.rate_hz)
+        self.link = LinkDelayMeter(config.rate_hz)
+        self._vehicle_s = 0.0
+        self._said: float | None = None  # the total last announced
+
+    @property
+    def estimate(self) -> DelayEstimate:
+        link, actuator = self.link.estimate_s, self.actuator.estimate_s
+        return DelayEstimate(link_s=link, actuator_s=actuator,
+                             confidence=self.actuator.confidence,
+                             ready=link is not None and actuator is not None)
+
+    def message(self, msg, t_rx: float, channels: ChannelMap) -> None:
+        """One accepted message from the vehicle (ATTITUDE, AOA_SSA, SERVO_OUTPUT_RAW used)."""
+        kind = msg.get_type()
+        if kind == "ATTITUDE":
+            self._vehicle_s = msg.time_boot_ms / 1000.0
+            self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
+            self.link.received(self._vehicle_s, t_rx)
+        elif kind == "AOA_SSA":
+            self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
+                                       math.radians(msg.SSA))
+        elif kind == "SERVO_OUTPUT_RAW":
+            t = _unwrap(msg.time_usec / 1e6, self._vehicle_s)
+            pwm = [getattr(msg, f"servo{i}_raw", 0) or 0 for i in range(1, 17)]
+            applied = channels.applied(pwm)
+            self.actuator.add_input(t, applied["aileron"], applied["rudder"])
+            self.link.servo(t, pwm)
+
+    def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
+        """An override went out at ``t`` (our monotonic clock)."""
+        self.link.sent(t, channels_pwm, channels)
+
+    def frame(self, link, time_boot_ms: int, applied_delay) -> str | None:
+        """Once a frame, after the override went out: evaluate when due, hand the actuator
+        part to ``applied_delay`` (the flying controller's ``InputDelayLine``, or None) when
+        "auto", publish; the text to announce, if any."""
+        self.actuator.update()
+        est = self.estimate
+        if self.auto and applied_delay is not None and est.actuator_s is not None \
+                and applied_delay.delay_s != est.actuator_s:
+            applied_delay.set_delay(est.actuator_s)
+        for name, value in (("dly_link", est.link_s), ("dly_act", est.actuator_s),
+                            ("dly_tot", est.total_s), ("dly_conf", est.confidence),
+                            ("dly_ready", float(est.ready))):
+            link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
+        return self._news(est)
+
+    def _news(self, est: DelayEstimate) -> str | None:
+        if not est.ready:
+            return None
+        total = est.total_s
+        first = self._said is None
+        if not first and abs(total - self._said) <= ANNOUNCE_STEP_S:
+            return None
+        was = "" if first else f", was {self._said * 1000:.0f} ms"
+        self._said = total
+        use = " (the laws' applied input follows the actuator part)" if self.auto else ""
+        return (f"loop delay {'measured' if first else 'now'} {total * 1000:.0f} ms: link "
+                f"{est.link_s * 1000:.0f} + actuator {est.actuator_s * 1000:.0f} ms, "
+                f"confidence {est.confidence:.2f}{was}{use}")
