@@ -111,20 +111,17 @@ class ActuatorDelayEstimator:
     def ready(self) -> bool:
         return self.estimate_s is not None
 
-    def _slot(self, t_s: float) -> int | None:
+    def _slot(self, t_s: float) -> int:
         k = int(round(t_s * self.rate_hz))
-        if self._newest >= 0 and k < self._newest - self._capacity + 1:
-            if k < self._newest - 10 * self._capacity:
-                self.reset()  # the clock went back: a restart
-            else:
-                return None  # too old to keep
+        if self._newest >= 0 and k <= self._newest - self._capacity:
+            self.reset()  # older than anything kept: the vehicle's clock went back (a restart)
         self._newest = max(self._newest, k)
         return k
 
     def add_state(self, t_s: float, p: float, r: float, phi: float) -> None:
         """Roll and yaw rate, bank (rad, rad/s) at vehicle time ``t_s`` (ATTITUDE)."""
         k = self._slot(t_s)
-        if k is not None and all(math.isfinite(v) for v in (p, r, phi)):
+        if all(math.isfinite(v) for v in (p, r, phi)):
             i = k % self._capacity
             self._x[i, 1:] = (p, r, phi)
             self._x_at[i] = k
@@ -132,7 +129,7 @@ class ActuatorDelayEstimator:
     def add_sideslip(self, t_s: float, beta: float) -> None:
         """Sideslip (rad) at vehicle time ``t_s`` (AOA_SSA)."""
         k = self._slot(t_s)
-        if k is not None and math.isfinite(beta):
+        if math.isfinite(beta):
             i = k % self._capacity
             self._x[i, 0] = beta
             self._beta_at[i] = k
@@ -141,7 +138,7 @@ class ActuatorDelayEstimator:
         """The servo command reported at vehicle time ``t_s``, held over the frame before it
         (normalized, trim included)."""
         k = self._slot(t_s)
-        if k is not None and math.isfinite(aileron) and math.isfinite(rudder):
+        if math.isfinite(aileron) and math.isfinite(rudder):
             i = k % self._capacity
             self._u[i] = (aileron, rudder)
             self._u_at[i] = k

@@ -22,11 +22,13 @@ the output in force over the interval before it (the fake vehicle: the frame tha
 ArduPilot: since some time after the previous report), so ``t_report - interval`` is when the
 command went into force at the earliest, the same convention as the applied input's
 (``companion.input_delay``: report R_k held over [t_{k-1}, t_k)); on the fake vehicle it is
-exact. The link part is the median of the last ``KEEP`` samples (never below 0), ready from
-``MIN_SAMPLES``.
+exact. The link part is the mean of the last ``KEEP`` samples without their highest and
+lowest tenth (a jittered link's delay is a spread, its mean what the loop sees on average;
+never below 0), ready from ``MIN_SAMPLES``.
 
 Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
-unknown), ``dly_conf`` and ``dly_ready`` (tlog and monitor, ``Link.named_value_float``); a
+unknown), ``dly_conf``, ``dly_ready`` and ``dly_used`` (the delay the laws' applied input has,
+NaN while not flying) to the tlog and monitor (``Link.named_value_float``); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
 ``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
 laws' applied input follows the actuator part once it is ready (``InputDelayLine.set_delay``).
@@ -77,9 +79,9 @@ class LinkDelayMeter:
         if len(self.samples) < MIN_SAMPLES:
             return None
         ordered = sorted(self.samples)
-        mid = len(ordered) // 2
-        median = ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
-        return max(0.0, median)
+        cut = len(ordered) // 10
+        central = ordered[cut:len(ordered) - cut]
+        return max(0.0, sum(central) / len(central))
 
     def received(self, t_vehicle: float, t_rx: float) -> None:
         """A frame stamped ``t_vehicle`` (s) arrived at ``t_rx`` on our clock."""
@@ -198,9 +200,10 @@ class LoopDelay:
         if self.auto and applied_delay is not None and est.actuator_s is not None \
                 and applied_delay.delay_s != est.actuator_s:
             applied_delay.set_delay(est.actuator_s)
+        used = applied_delay.delay_s if applied_delay is not None else None
         for name, value in (("dly_link", est.link_s), ("dly_act", est.actuator_s),
                             ("dly_tot", est.total_s), ("dly_conf", est.confidence),
-                            ("dly_ready", float(est.ready))):
+                            ("dly_ready", float(est.ready)), ("dly_used", used)):
             link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
         return self._news(est)
 

@@ -1,0 +1,105 @@
+"""The actuator delay identified from the lateral model (``companion.actuator_delay``) on a
+simulated linear aircraft (the shipped c172p design's A_p, B_p) flown in closed loop: known
+delays recovered, an aileron effectiveness loss not biasing them, low excitation refused."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import companion.controller_config
+from companion.actuator_delay import GRID_S, ActuatorDelayEstimator
+from companion.controller_config import load_controller
+
+DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
+RATE_HZ = 50.0
+NOISE_DPS = 0.01  # rate gyro noise, deg/s (1 sigma per frame)
+SUB = 40  # integration substeps per frame (0.5 ms): delays resolved to 0.5 ms
+
+
+@pytest.fixture(scope="module")
+def model():
+    lat = load_controller(DESIGN).lateral
+    return lat.A_p, lat.B_p
+
+
+def fly(A_p, B_p, delay_s: float, duration_s: float, bank_deg: float, *,
+        effectiveness: float = 1.0, seed: int = 0):
+    """Frames (t, x_p, reported input) of the linear lateral model with the servo command
+    reaching the plant ``delay_s`` late, a bank P-D loop flying +-``bank_deg`` steps every 5 s,
+    gyro noise ``NOISE_DPS`` and the reports quantized to PWM steps (1/400)."""
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / RATE_HZ
+    h = dt / SUB
+    lag = int(round(delay_s / h))
+    B = B_p.copy()
+    B[:, 0] *= effectiveness
+    x = np.zeros(4)
+    queue = [np.zeros(2)] * (lag + 1)
+    command = np.zeros(2)
+    frames = []
+    for k in range(int(duration_s * RATE_HZ) + 1):
+        t = k * dt
+        measured = x + np.array([0.0, 1.0, 1.0, 0.0]) * rng.normal(0, math.radians(NOISE_DPS), 4)
+        frames.append((t, measured, command.copy()))  # the report: held over the last frame
+        target = math.radians(bank_deg) * (1 if int(t // 5.0) % 2 else -1)
+        command = np.round(np.array([0.8 * (target - x[3]) - 0.3 * x[1], 0.5 * x[0] + 0.2 * x[2]])
+                           * 400) / 400
+        for _ in range(SUB):
+            queue.append(command)
+            u = queue.pop(0)
+            x = x + h * (A_p @ x + B @ u)
+    return frames
+
+
+def estimate(A_p, B_p, frames):
+    est = ActuatorDelayEstimator(A_p, B_p, RATE_HZ)
+    for t, x, u in frames:
+        est.add(t, x, u)
+    return est
+
+
+@pytest.mark.parametrize("delay_s, effectiveness", [
+    (0.0, 1.0), (0.03, 1.0), (0.0333, 1.0), (0.05, 0.4), (0.07, 1.0), (0.13, 0.4)])
+def test_known_delays_are_recovered(model, delay_s, effectiveness):
+    est = estimate(*model, fly(*model, delay_s, 30.0, 20.0, effectiveness=effectiveness))
+    assert est.ready
+    # the grid is 5 ms: the nearest point or the next
+    assert abs(est.estimate_s - delay_s) <= GRID_S, (est.estimate_s, est.last)
+    assert 0.0 < est.confidence <= 1.0
+
+
+def test_low_excitation_stays_not_ready(model):
+    # +-0.5 deg of bank: the aileron moves a few PWM steps, below the excitation requirement
+    est = estimate(*model, fly(*model, 0.04, 30.0, 0.5))
+    assert est.last is not None and not est.last.accepted  # windows were evaluated
+    assert not est.ready and est.estimate_s is None
+
+
+def test_missing_samples_and_late_reports_are_placed_by_their_time_stamps(model):
+    frames = fly(*model, 0.05, 30.0, 20.0, seed=3)
+    est = ActuatorDelayEstimator(*model, RATE_HZ)
+    rng = np.random.default_rng(4)
+    late = []
+    for t, x, u in frames:
+        if rng.random() < 0.02:
+            continue  # a lost frame
+        est.add_sideslip(t, x[0])
+        est.add_state(t, x[1], x[2], x[3])
+        late.append((t, u))
+        if rng.random() < 0.7:  # the input report often arrives a frame late
+            for t_u, u_late in late:
+                est.add_input(t_u, *u_late)
+            late = []
+        est.update()
+    assert est.ready and abs(est.estimate_s - 0.05) <= GRID_S
+
+
+def test_a_restarted_clock_starts_over(model):
+    est = estimate(*model, fly(*model, 0.05, 30.0, 20.0))
+    assert est.ready
+    est.add_state(0.0, 0.0, 0.0, 0.0)  # the vehicle's clock back at 0
+    assert not est.ready
