@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,8 @@ from companion.input_delay import InputDelayLine
 from companion.loop_delay import LinkDelayMeter
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
-from test_fly import CONTROLLER, needs_companion  # noqa: E402
+from flight_harness import WINGS_LEVEL  # noqa: E402
+from test_fly import needs_companion  # noqa: E402
 
 from mission.fly import fly  # noqa: E402
 from mission.fly.tlog import tlog_messages  # noqa: E402
@@ -98,27 +98,9 @@ def _scenario(folder: Path) -> Path:
     faults = "".join(f'[[fault]]\nt_s = 0.0\nname = "{n}"\nvalue = {v}\n' for n, v in (
         ("SIM_ACT_DELAY", 0.05), ("SIM_LINK_LAT_MS", 10.0), ("SIM_LINK_JIT_MS", 5.0)))
     path = folder / "delayed.toml"
-    path.write_text(textwrap.dedent(f"""
-        name = "delayed"
-        duration_s = 30.0
-        [aircraft]
-        name = "c172p"
-        airspeed_mps = 50.0
-        altitude_m = 1000.0
-        [controller]
-        file = "{CONTROLLER.as_posix()}"
-        law = "ir_mrac"
-        [metrics]
-        fault_t_s = 30.0
-        airspeed_step = [0.0, 30.0]
-        altitude_step = [0.0, 30.0]
-        [[command]]
-        t_s = 0.0
-        bank_deg = 0.0
-        sideslip_deg = 0.0
-        airspeed_mps = 50.0
-        altitude_m = 1000.0
-        """) + steps + faults)
+    metrics = ("[metrics]\nfault_t_s = 30.0\nairspeed_step = [0.0, 30.0]\n"
+               "altitude_step = [0.0, 30.0]\n")
+    path.write_text(WINGS_LEVEL.format(duration=30.0) + metrics + steps + faults)
     return path
 
 
