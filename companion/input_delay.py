@@ -7,7 +7,8 @@ the filtered uncertainty Delta_f (Eq 2.14) is inconsistent with x_f by B (u_f(t)
 and IR-MRAC, which trusts Delta_f most, loses the delay margin Table 3.1 credits it with
 (INDEX.md: measured on the wing rock; on the c172p it becomes the least delay-tolerant law).
 ``InputDelayLine`` turns the reported commands back into what the plant saw, for a configured
-tau (``[actuators] input_delay_s`` of the controller file).
+tau (``[actuators] input_delay_s`` of the controller file) or, with "auto", for the tau the
+loop identifies in flight (``companion.actuator_delay``, handed on by ``set_delay``).
 
 Decision (fractional delays). Reported sample R_k (frame k) is the command held over
 [t_{k-1}, t_k). Delayed by tau = (n + f) dt (n whole frames, 0 <= f < 1), the plant's input over

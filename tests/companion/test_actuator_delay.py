@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import companion.controller_config
-from companion.actuator_delay import GRID_S, ActuatorDelayEstimator
+from companion.actuator_delay import GRID_S, MIN_AILERON_VAR, ActuatorDelayEstimator
 from companion.controller_config import load_controller
 
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
@@ -27,10 +27,10 @@ def model():
 
 
 def fly(A_p, B_p, delay_s: float, duration_s: float, bank_deg: float, *,
-        effectiveness: float = 1.0, seed: int = 0):
+        effectiveness: float = 1.0, seed: int = 0, noise_dps: float = NOISE_DPS):
     """Frames (t, x_p, reported input) of the linear lateral model with the servo command
     reaching the plant ``delay_s`` late, a bank P-D loop flying +-``bank_deg`` steps every 5 s,
-    gyro noise ``NOISE_DPS`` and the reports quantized to PWM steps (1/400)."""
+    gyro noise ``noise_dps`` and the reports quantized to PWM steps (1/400)."""
     rng = np.random.default_rng(seed)
     dt = 1.0 / RATE_HZ
     h = dt / SUB
@@ -43,7 +43,7 @@ def fly(A_p, B_p, delay_s: float, duration_s: float, bank_deg: float, *,
     frames = []
     for k in range(int(duration_s * RATE_HZ) + 1):
         t = k * dt
-        measured = x + np.array([0.0, 1.0, 1.0, 0.0]) * rng.normal(0, math.radians(NOISE_DPS), 4)
+        measured = x + np.array([0.0, 1.0, 1.0, 0.0]) * rng.normal(0, math.radians(noise_dps), 4)
         frames.append((t, measured, command.copy()))  # the report: held over the last frame
         target = math.radians(bank_deg) * (1 if int(t // 5.0) % 2 else -1)
         command = np.round(np.array([0.8 * (target - x[3]) - 0.3 * x[1], 0.5 * x[0] + 0.2 * x[2]])
@@ -73,10 +73,14 @@ def test_known_delays_are_recovered(model, delay_s, effectiveness):
 
 
 def test_low_excitation_stays_not_ready(model):
-    # +-0.5 deg of bank: the aileron moves a few PWM steps, below the excitation requirement
-    est = estimate(*model, fly(*model, 0.04, 30.0, 0.5))
-    assert est.last is not None and not est.last.accepted  # windows were evaluated
-    assert not est.ready and est.estimate_s is None
+    # +-0.5 deg of bank steps: the aileron moves a few PWM steps, below the excitation
+    # requirement; without gyro noise the fit is otherwise clean (so the requirement is what
+    # refuses it), with noise the model explains little as well
+    for noise in (0.0, NOISE_DPS):
+        est = estimate(*model, fly(*model, 0.04, 30.0, 0.5, noise_dps=noise))
+        assert est.last is not None and not est.last.accepted  # windows were evaluated
+        assert est.last.aileron_var < MIN_AILERON_VAR
+        assert not est.ready and est.estimate_s is None
 
 
 def test_missing_samples_and_late_reports_are_placed_by_their_time_stamps(model):
