@@ -52,6 +52,7 @@ from .core import Commands, FlightController, Measurement
 from .delay_estimate import DelayEstimate
 from .gate import MAX_CONSECUTIVE
 from .ground import Notices, ground_command
+from .input_delay import InputDelayLine
 from .intake import Intake
 from .loop_delay import LoopDelay
 from .obedience import OverrideMonitor
@@ -317,7 +318,7 @@ class Companion:
         self._publish(latency, commands)
         self._delay_frame(self.controller.applied_delay)
 
-    def _delay_frame(self, applied_delay) -> None:
+    def _delay_frame(self, applied_delay: InputDelayLine | None) -> None:
         text = self.delay_meter.frame(self.link, self.state.vehicle_time_ms, applied_delay)
         if text:
             self._announce(text)

@@ -44,6 +44,7 @@ from .actuator_delay import ActuatorDelayEstimator
 from .actuators import SURFACES, ChannelMap
 from .controller_config import ControllerConfig
 from .delay_estimate import DelayEstimate
+from .input_delay import InputDelayLine
 
 OFFSET_WINDOW_S = 2.0
 MATCH_WINDOW_S = 0.5
@@ -191,7 +192,8 @@ class LoopDelay:
         """An override went out at ``t`` (our monotonic clock)."""
         self.link.sent(t, channels_pwm, channels)
 
-    def frame(self, link, time_boot_ms: int, applied_delay) -> str | None:
+    def frame(self, link, time_boot_ms: int,
+              applied_delay: InputDelayLine | None) -> str | None:
         """Once a frame, after the override went out: evaluate when due, hand the actuator
         part to ``applied_delay`` (the flying controller's ``InputDelayLine``, or None) when
         "auto", publish; the text to announce, if any."""
