@@ -76,16 +76,18 @@ class ActuatorDelayEstimator:
         frames = self.taus * rate_hz
         self._n = np.floor(frames + 1e-9).astype(np.int64)
         self._f = np.where(frames - self._n > 1e-9, frames - self._n, 0.0)
-        # W[c] picks candidate c's regressors out of Z (``_fit``): the model's state term,
-        # the input delayed by tau_c (its interval mean) and the bias
+        # candidate c's regressors in Z (``_fit``): the model's state term, the input delayed
+        # by tau_c (its interval mean: two columns of Z, weights 1 - f and f) and the bias
         self._shifts = int(self._n.max()) + 2
-        self._W = np.zeros((len(self.taus), 2 * self._shifts + 2, 4))
+        self._I = np.zeros((len(self.taus), 4, 2), dtype=np.int64)
+        self._V = np.zeros((len(self.taus), 4, 2))
         for c, (n, f) in enumerate(zip(self._n, self._f, strict=True)):
-            self._W[c, 0, 0] = 1.0
+            self._V[c, 0, 0] = 1.0  # column 0: the state term
             for i in range(2):
-                self._W[c, 1 + 2 * n + i, 1 + i] = 1.0 - f
-                self._W[c, 1 + 2 * (n + 1) + i, 1 + i] = f
-            self._W[c, -1, -1] = 1.0
+                self._I[c, 1 + i] = (1 + 2 * n + i, 1 + 2 * (n + 1) + i)
+                self._V[c, 1 + i] = (1.0 - f, f)
+            self._I[c, 3, 0] = 2 * self._shifts + 1  # the bias
+            self._V[c, 3, 0] = 1.0
         self._lag = int(math.ceil(MAX_DELAY_S * rate_hz)) + 2
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
@@ -184,23 +186,28 @@ class ActuatorDelayEstimator:
         return self._fit(x, u, rows, float(end) / self.rate_hz)
 
     def _fit(self, x: np.ndarray, u: np.ndarray, rows: np.ndarray, t_s: float) -> Window:
-        # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressors are
-        # Z W_c (``_W``), so one Gram matrix of Z per row serves every candidate
+        # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressor p is
+        # sum_a V[c, p, a] Z[:, I[c, p, a]] (``_I``, ``_V``), so one Gram matrix of Z per row
+        # serves every candidate. No BLAS call: small sums in numpy's own loops, which start
+        # no threads to contend with the loop on a small computer.
         mid = 0.5 * (x[rows] + x[rows + 1])
-        Z = np.empty((len(rows), self._W.shape[1]))
+        Z = np.empty((len(rows), 2 * self._shifts + 2))
         Z[:, 1:-1] = u[rows[:, None] + 1 - np.arange(self._shifts)].reshape(len(rows), -1)
         Z[:, -1] = 1.0
-        Wt = self._W.transpose(0, 2, 1)
-        eye = np.eye(self._W.shape[2])
+        I, V = self._I, self._V
+        weights = V[:, :, None, :, None] * V[:, None, :, None, :]
+        eye = np.eye(I.shape[1])
         costs = np.zeros(len(self.taus))
         for row in ROWS:
-            Z[:, 0] = mid @ self.A_p[row]
+            Z[:, 0] = np.einsum("nj,j->n", mid, self.A_p[row])
             y = (x[rows + 1, row] - x[rows, row]) * self.rate_hz
-            S = Z.T @ Z
-            gram = Wt @ S @ self._W + 1e-12 * np.trace(S) * eye
-            rhs = Wt @ (Z.T @ y)  # (candidates, parameters)
+            S = np.einsum("ni,nj->ij", Z, Z)
+            gram = np.einsum("cpqab,cpqab->cpq", weights,
+                             S[I[:, :, None, :, None], I[:, None, :, None, :]])
+            gram += 1e-12 * np.trace(S) * eye
+            rhs = np.einsum("cpa,cpa->cp", V, np.einsum("ni,n->i", Z, y)[I])
             theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
-            rss = float(y @ y) - np.sum(theta * rhs, axis=1)  # normal equations
+            rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
             costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
             if row == ROWS[0]:
                 gain = theta[:, 1] / self.B_p[row, 0]  # aileron's, relative to the design's

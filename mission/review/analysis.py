@@ -16,8 +16,10 @@
   an oscillation when it stands PROMINENCE times above the spectrum around it and holds at least
   PEAK_SHARE of the band's power.
 - Loop: frame rate (median interval) and the slowest rate over any RATE_WINDOW_S window;
-  ``loop_us`` quantiles; dropped frames = engaged ATTITUDE frames with no control override
-  before the next frame; gaps = ATTITUDE intervals above 1.5 times the median.
+  ``loop_us`` quantiles; the loop delay estimate at the segment's end (``dly_*``: link,
+  actuator, total in ms, confidence; ``companion.loop_delay``); dropped frames = engaged
+  ATTITUDE frames with no control override before the next frame; gaps = ATTITUDE intervals
+  above 1.5 times the median.
 - Adaptation: weight norm ||W|| (DEBUG_FLOAT_ARRAY lat_W), the uncertainty estimate against its
   filtered value (lat_ua_ad vs lat_df_a, lat_ur_ad vs lat_df_r: RMS difference, correlation),
   Lambda_hat as surface effectiveness (lat_lam_a, lat_lam_r) when published.
@@ -280,6 +282,15 @@ def _frames(log: FlightLog, seg: Segment) -> dict:
             q = np.percentile(v, [50, 95, 99])
             out["loop_us"] = {"median": _f(q[0]), "p95": _f(q[1]), "p99": _f(q[2]),
                               "max": _f(float(v.max()))}
+    delay = {}
+    for key in ("link", "act", "tot", "conf"):  # the loop delay estimate at the segment's end
+        series = log.get(f"nv.dly_{key}")
+        v = _in(series, seg)[1] if series is not None else np.array([])
+        v = v[np.isfinite(v)]
+        if v.size:
+            delay[key] = _f(round(float(v[-1]) * (1.0 if key == "conf" else 1e3), 3))
+    if delay:
+        out["loop_delay_ms"] = delay
     return out
 
 

@@ -166,14 +166,16 @@ def _segment_tables(review: Review) -> str:
     rows = []
     for m in review.metrics:
         f = m["frames"]
-        lat = f.get("loop_us", {})
+        lat, dly = f.get("loop_us", {}), f.get("loop_delay_ms", {})
         rows.append([m["index"], f["frames"], f.get("rate_hz"), f.get("min_rate_hz"),
                      f.get("gaps"), f.get("missing_frames"), f.get("dropped_frames"),
-                     lat.get("median"), lat.get("p95"), lat.get("p99"), lat.get("max")])
+                     lat.get("median"), lat.get("p95"), lat.get("p99"), lat.get("max"),
+                     dly.get("link"), dly.get("act"), dly.get("tot"), dly.get("conf")])
     out += "<h3>Loop and frames</h3>" + _table(
         ["#", "ATTITUDE frames", "rate (Hz)", "slowest 2 s (Hz)", "gaps", "missing frames",
          "frames without override", "latency median (us)", "p95 (us)", "p99 (us)",
-         "max (us)"], rows)
+         "max (us)", "loop delay: link (ms)", "actuator (ms)", "total (ms)", "confidence"],
+        rows)
     rows = []
     for m in review.metrics:
         a = m.get("adaptation")

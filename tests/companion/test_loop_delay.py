@@ -5,6 +5,7 @@ companion is not told, its estimate read back from the tlog."""
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -20,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mission"))
 from flight_harness import WINGS_LEVEL  # noqa: E402
 from test_fly import needs_companion  # noqa: E402
 
+from mission import cli as mission_cli  # noqa: E402
 from mission.fly import fly  # noqa: E402
 from mission.fly.tlog import tlog_messages  # noqa: E402
 
@@ -126,3 +128,10 @@ def test_a_lockstep_flight_measures_the_delay_it_was_not_told(tmp_path):
     assert last["dly_used"] == pytest.approx(last["dly_act"], abs=1e-6)  # "auto" followed it
     assert 0.0 < last["dly_conf"] <= 1.0 and math.isfinite(last["dly_conf"])
     assert any(t.startswith("companion: loop delay measured") for t in texts), texts
+    # mission review reports it: the estimate at the end of the engaged segment, in ms
+    assert mission_cli.main(["review", str(tmp_path / "run" / "companion.tlog"),
+                             "--out", str(tmp_path / "review")]) == 0
+    review = json.loads((tmp_path / "review" / "results.json").read_text())
+    shown = [s["frames"]["loop_delay_ms"] for s in review["logs"][0]["segments"]
+             if "tot" in s["frames"].get("loop_delay_ms", {})]
+    assert shown and shown[-1]["act"] == pytest.approx(1e3 * last["dly_act"], abs=0.01)
