@@ -71,7 +71,6 @@ class ActuatorDelayEstimator:
     def __init__(self, A_p: np.ndarray, B_p: np.ndarray, rate_hz: float) -> None:
         self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
         self.rate_hz = rate_hz
-        self.dt = 1.0 / rate_hz
         self.taus = np.arange(0.0, MAX_DELAY_S + 1e-9, GRID_S)
         frames = self.taus * rate_hz
         self._n = np.floor(frames + 1e-9).astype(np.int64)
@@ -220,7 +219,7 @@ class ActuatorDelayEstimator:
         confidence = max(0.0, 1.0 - costs[best] / min(neighbours)) if neighbours else 0.0
         unexplained = costs[best] / len(ROWS)
         aileron_var = float(np.var(u[rows + 1, 0]))
-        accepted = (aileron_var >= MIN_AILERON_VAR and unexplained <= MAX_UNEXPLAINED
-                    and confidence >= MIN_CONFIDENCE)
+        accepted = bool(aileron_var >= MIN_AILERON_VAR and unexplained <= MAX_UNEXPLAINED
+                        and confidence >= MIN_CONFIDENCE)
         return Window(t_s, float(self.taus[best]), float(confidence), float(unexplained),
                       aileron_var, accepted)
