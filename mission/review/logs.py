@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -127,6 +128,7 @@ def read_log(path: str | Path, refuse_truncated: bool = False) -> FlightLog:
         return read_ulog(path, refuse_truncated)
     data = path.read_bytes()
     frames, warnings, clean = _tlog_frames(path, data, refuse_truncated)
+    os.environ.setdefault("MAVLINK20", "1")  # else mavutil picks MAVLink 1 for the process
     from pymavlink import mavutil
 
     sink = io.StringIO()  # pymavlink prints its own complaints; they go into the warnings
