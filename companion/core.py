@@ -32,6 +32,10 @@ import numpy as np
 from .actuators import SurfaceLimiter
 from .airdata import true_from_calibrated
 from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
+from .control.gains import RangedGains
+from .control.kernels.energy import CompiledEnergy
+from .control.kernels.energy import supported as energy_supported
+from .control.kernels.limiter import CompiledLimiter
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .input_delay import InputDelayLine
@@ -64,38 +68,57 @@ class Commands:
 
 
 class FlightController:
-    """Lateral + longitudinal control step; build anew at each engagement."""
+    """Lateral + longitudinal control step; build anew at each engagement.
 
-    def __init__(self, config: ControllerConfig, longitudinal: bool = True) -> None:
+    ``compiled`` (the default): the laws, the energy controller and the limiter step on the
+    compiled kernels of ``companion.control.kernels`` (one call per loop per frame), compiled
+    or loaded from numba's on-disk cache and warmed here, with the constants of the reference
+    classes built from the same file. False: the reference classes themselves (numpy). The
+    energy controller's IR-MRAC pitch element and an outer element on both channels have no
+    kernel and fly the reference class in either case."""
+
+    def __init__(self, config: ControllerConfig, longitudinal: bool = True,
+                 compiled: bool = True) -> None:
         self.config = config
         self.dt = 1.0 / config.rate_hz
-        self.lateral = LateralLoop(config.lateral)
-        self.longitudinal = (AdaptiveEnergyController(config.longitudinal.model,
-                                                      config.longitudinal.params)
-                             if longitudinal else None)
+        self.compiled = compiled
+        self.lateral = LateralLoop(config.lateral, compiled=compiled)
+        self.longitudinal: AdaptiveEnergyController | CompiledEnergy | None = None
+        if longitudinal:
+            ref = AdaptiveEnergyController(config.longitudinal.model, config.longitudinal.params)
+            self.longitudinal = CompiledEnergy(ref) if compiled and energy_supported(ref) else ref
         s = config.surfaces
-        self.limiter = SurfaceLimiter({"aileron": s.aileron, "elevator": s.elevator,
-                                       "rudder": s.rudder, "throttle": s.throttle})
+        surfaces = {"aileron": s.aileron, "rudder": s.rudder, "throttle": s.throttle,
+                    "elevator": s.elevator}  # the order of a frame's command
+        if not longitudinal:
+            surfaces = {"aileron": s.aileron, "rudder": s.rudder}
+        self.limiter = (CompiledLimiter(surfaces, self.dt) if compiled
+                        else SurfaceLimiter(surfaces))
         self.applied_delay = InputDelayLine(config.actuators.input_delay_s, config.rate_hz)
         self._lateral_limited = False
         self.last: dict[str, float] = {}
 
     def step(self, m: Measurement, c: Commands) -> dict[str, float]:
         """Absolute normalized surface commands for this frame."""
-        values = [m.roll, m.pitch, m.p, m.q, m.r, m.airspeed, m.altitude, m.climb, m.alpha,
-                  m.beta, *m.applied.values(), c.bank_rad, c.sideslip_rad, c.airspeed_mps,
-                  c.altitude_m]
-        if not all(math.isfinite(v) for v in values):
-            raise NonFiniteError("non-finite measurement, applied input or command")
+        a = m.applied
+        ail, ele, rud, thr = a["aileron"], a["elevator"], a["rudder"], a["throttle"]
+        # one sum on the hot path (finite only if every term is); the per-value test only
+        # when it is not (an overflowing sum of finite numbers passes)
+        if not math.isfinite(m.roll + m.pitch + m.p + m.q + m.r + m.airspeed + m.altitude
+                             + m.climb + m.alpha + m.beta + sum(a.values()) + c.bank_rad
+                             + c.sideslip_rad + c.airspeed_mps + c.altitude_m):
+            values = [m.roll, m.pitch, m.p, m.q, m.r, m.airspeed, m.altitude, m.climb,
+                      m.alpha, m.beta, *a.values(), c.bank_rad, c.sideslip_rad,
+                      c.airspeed_mps, c.altitude_m]
+            if not all(math.isfinite(v) for v in values):
+                raise NonFiniteError("non-finite measurement, applied input or command")
         trim = self.config.trim
-        x_p = np.array([m.beta, m.p, m.r, m.roll])
-        received = self.applied_delay.push(np.array([
-            m.applied["aileron"], m.applied["elevator"], m.applied["rudder"]]))
-        applied_lat = np.array([received[0] - trim.aileron, received[2] - trim.rudder])
-        u_lat = self.lateral.step(x_p, np.array([c.sideslip_rad, c.bank_rad]), applied_lat,
-                                  hold_integrators=self._lateral_limited)
-        command = {"aileron": trim.aileron + float(u_lat[0]),
-                   "rudder": trim.rudder + float(u_lat[1])}
+        r_ail, r_ele, r_rud = self.applied_delay.push(np.array([ail, ele, rud])).tolist()
+        u0, u1 = self.lateral.step_values(m.beta, m.p, m.r, m.roll, c.sideslip_rad, c.bank_rad,
+                                          r_ail - trim.aileron, r_rud - trim.rudder,
+                                          self._lateral_limited)
+        aileron, rudder = trim.aileron + u0, trim.rudder + u1
+        throttle = elevator = 0.0
         if self.longitudinal is not None:
             # the energies want true airspeed; the autopilot and the ground speak calibrated
             try:
@@ -103,22 +126,48 @@ class FlightController:
                 v_true_cmd = true_from_calibrated(c.airspeed_mps, m.altitude)
             except ValueError as exc:  # telemetry no aircraft flies: the loop cannot use it
                 raise NonFiniteError(f"air data out of range: {exc}") from None
-            out = self.longitudinal.step(LongitudinalInputs(
-                airspeed_mps=v_true, altitude_m=m.altitude, climb_mps=m.climb,
-                pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
-                throttle_applied=m.applied["throttle"], elevator_applied=float(received[1]),
-                airspeed_cmd_mps=v_true_cmd, altitude_cmd_m=c.altitude_m))
-            command["throttle"], command["elevator"] = out.throttle, out.elevator
-        limited, _ = self.limiter.apply(command, self.dt)
-        self._lateral_limited = any(abs(limited[s] - command[s]) > 1e-12
-                                    for s in ("aileron", "rudder"))
-        if not all(math.isfinite(v) for v in limited.values()):
+            if isinstance(self.longitudinal, CompiledEnergy) and v_true > 0 and v_true_cmd > 0:
+                throttle, elevator = self.longitudinal.step_values(
+                    v_true, m.altitude, m.climb, m.pitch, m.q, m.alpha, thr, r_ele,
+                    v_true_cmd, c.altitude_m)
+            else:
+                out = self.longitudinal.step(LongitudinalInputs(
+                    airspeed_mps=v_true, altitude_m=m.altitude, climb_mps=m.climb,
+                    pitch_rad=m.pitch, pitch_rate_rps=m.q, alpha_rad=m.alpha,
+                    throttle_applied=thr, elevator_applied=r_ele,
+                    airspeed_cmd_mps=v_true_cmd, altitude_cmd_m=c.altitude_m))
+                throttle, elevator = out.throttle, out.elevator
+        if isinstance(self.limiter, CompiledLimiter):
+            status = self.limiter.apply_values(aileron, rudder, throttle, elevator)
+            values = self.limiter.state[:self.limiter.count].tolist()
+            limited = dict(zip(self.limiter.names, values, strict=True))
+            self._lateral_limited = status == 1
+        else:
+            command = {"aileron": aileron, "rudder": rudder}
+            if self.longitudinal is not None:
+                command["throttle"], command["elevator"] = throttle, elevator
+            limited, _ = self.limiter.apply(command, self.dt)
+            self._lateral_limited = any(abs(limited[s] - command[s]) > 1e-12
+                                        for s in ("aileron", "rudder"))
+            status = 0 if all(math.isfinite(v) for v in limited.values()) else 2
+        if status == 2:
             raise NonFiniteError(f"non-finite surface command {limited}")
         self.last = limited
         return limited
 
+    def retune(self, gains: RangedGains) -> None:
+        """Fly the lateral law's gains ``gains`` (its gains dataclass) from the next step, every
+        state kept (``LateralLoop.retune``)."""
+        self.lateral.retune(gains)
+
+    def fall_back_to_nominal(self) -> None:
+        """Fly the nominal lateral law from the next step, the adaptive contribution faded out
+        over 1 s (``LateralLoop.fall_back_to_nominal``)."""
+        self.lateral.fall_back_to_nominal()
+
     def internals(self) -> dict[str, float | np.ndarray]:
-        """Lateral internals prefixed ``lat.``, longitudinal ``lon.``."""
+        """Lateral internals prefixed ``lat.``, longitudinal ``lon.`` (compiled: arrays are
+        views on the kernels' state, valid until the next step)."""
         out = {f"lat.{k}": v for k, v in self.lateral.internals().items()}
         if self.longitudinal is not None:
             out.update({f"lon.{k}": v for k, v in self.longitudinal.internals().items()})

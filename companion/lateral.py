@@ -21,7 +21,7 @@ estimate stays consistent through saturation.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,10 +45,14 @@ from .control.cmrac import CMRACGains
 from .control.design import Design, lqr
 from .control.gains import RangedGains, gain
 from .control.ir_mrac import IRMRACGains
+from .control.kernels.ccf import CompiledCCF
+from .control.kernels.lateral import CompiledLateral
 from .control.law import Internals, Law
 from .control.mrac import MRACGains
+from .control.nominal import NominalLaw
 from .control.projection import ProjectionBound
 from .control.registry import NominalGains, build_law
+from .control.validation import NonFiniteError
 
 STATES = ("beta", "p", "r", "phi")
 INPUTS = ("aileron", "rudder")
@@ -308,28 +312,116 @@ class LateralDesign:
                          self.gains.of(self.law), **options)
 
 
-class LateralLoop:
-    """One lateral control step per telemetry frame."""
+FALLBACK_FADE_S = 1.0
+"""``LateralLoop.fall_back_to_nominal``: the adaptive contribution fades out over this time."""
 
-    def __init__(self, design: LateralDesign) -> None:
+
+class LateralLoop:
+    """One lateral control step per telemetry frame: the law of the design on the reference
+    classes, or (``compiled``) on the compiled kernels (``companion.control.kernels``) with
+    the same constants, built and warmed here. ``law`` is the one stepped (a kernel wrapper
+    when compiled); both have ``internals()``."""
+
+    def __init__(self, design: LateralDesign, compiled: bool = False) -> None:
         self.design = design
-        self.law = design.build_law()
         self.z = np.zeros(2)
         self._x = np.zeros(6)
+        self._r = np.zeros(2)
+        self._u = np.zeros(2)
+        law = design.build_law()
+        self._law_kernel = self._kernel(law, compiled)
+        self.law = self._law_kernel or law
+        nominal = NominalLaw(design.design(), design.dt)
+        self._nominal_kernel = self._kernel(nominal, compiled)
+        self._nominal = self._nominal_kernel or nominal
+        self._fade: list[float] | None = None  # [du_aileron, du_rudder, frames left]
+        self._fade_frames = max(1.0, round(FALLBACK_FADE_S / design.dt))
+
+    @staticmethod
+    def _kernel(law: Law, compiled: bool):
+        if not compiled:
+            return None
+        if isinstance(law, CCFLateralLaw):
+            return CompiledCCF(law, law.dt, (0, 3))
+        return CompiledLateral(law, law.dt, (0, 3))
 
     def step(self, x_p: np.ndarray, command: np.ndarray, applied: np.ndarray,
              hold_integrators: bool) -> np.ndarray:
         """u (aileron, rudder from trim) for the measured x_p, the [beta, phi] command and the
         input the autopilot applied over the last frame (from trim)."""
-        x = np.concatenate([x_p, self.z])
-        self._x = x
-        u = self.law.step(x, command, applied)
-        if not hold_integrators:
-            self.z = self.z + self.design.dt * (command - E_P @ x_p)
-        return u
+        return np.array(self.step_values(*map(float, x_p), *map(float, command),
+                                         *map(float, applied), hold_integrators))
+
+    def step_values(self, beta: float, p: float, r: float, phi: float, beta_cmd: float,
+                    phi_cmd: float, aileron: float, rudder: float,
+                    hold: bool) -> tuple[float, float]:
+        """``step`` on numbers: x_p = [beta, p, r, phi], command [beta_cmd, phi_cmd]."""
+        kernel = self._nominal_kernel if self._fade is not None else self._law_kernel
+        if kernel is not None:
+            status = kernel.step(beta, p, r, phi, beta_cmd, phi_cmd, aileron, rudder, hold)
+            if status:
+                raise NonFiniteError(f"{self.design.law} lateral step: " + (
+                    "the information step has no finite solution" if status == 1
+                    else "non-finite control output"))
+            u0, u1 = kernel.views["u"].tolist()
+        else:
+            law = self._nominal if self._fade is not None else self.law
+            x_p = np.array([beta, p, r, phi])
+            command = np.array([beta_cmd, phi_cmd])
+            x = np.concatenate([x_p, self.z])
+            self._x, self._r = x, command
+            u = law.step(x, command, np.array([aileron, rudder]))
+            self._u = u
+            if not hold:
+                self.z = self.z + self.design.dt * (command - E_P @ x_p)
+            u0, u1 = float(u[0]), float(u[1])
+        if self._fade is not None:
+            self._fade[2] = max(0.0, self._fade[2] - 1.0)
+            share = self._fade[2] / self._fade_frames
+            u0, u1 = u0 + share * self._fade[0], u1 + share * self._fade[1]
+        return u0, u1
+
+    def retune(self, gains: RangedGains) -> None:
+        """Fly the law's gains ``gains`` (its own gains dataclass) from the next step, every
+        state kept (weights, filters, information matrices, reference models, integrators)."""
+        law = self.design.law
+        if not isinstance(gains, type(self.design.gains.of(law))):
+            raise TypeError(f"{law} takes {type(self.design.gains.of(law)).__name__}, got "
+                            f"{type(gains).__name__}")
+        if self._fade is not None:
+            raise ValueError("the lateral loop has fallen back to the nominal law: no gains")
+        if law == "nominal":
+            return
+        design = replace(self.design, gains=replace(self.design.gains, **{law: gains}))
+        if self._law_kernel is not None:
+            self._law_kernel.set_law(design.build_law())
+        else:
+            self.law.retune(design.build_law())
+        self.design = design
+
+    def fall_back_to_nominal(self) -> None:
+        """From the next step fly the nominal law (Eq 2.4 on the integrator-augmented design:
+        u = -K [x_p, z], the baseline every adaptive law of the registry adds to), the
+        integrators kept. The adaptive contribution of the last step (its command minus the
+        nominal command at the same state) is added, held, and faded linearly to zero over
+        ``FALLBACK_FADE_S``, so that the surfaces do not jump."""
+        if self._fade is not None:
+            return
+        if self._law_kernel is not None:
+            v = self._law_kernel.views
+            x, r, u = v["x"].copy(), v["cmd"].copy(), v["u"].copy()
+            self._nominal_kernel.views["z"][:] = v["z"]
+        else:
+            x, r, u = self._x, self._r, self._u
+        du = u - self.design.design().nominal(x, r)
+        self._fade = [float(du[0]), float(du[1]), self._fade_frames + 1.0]
 
     def internals(self) -> dict[str, float | np.ndarray]:
-        out = dict(self.law.internals())
+        if self._law_kernel is not None:
+            return (self._nominal_kernel if self._fade is not None
+                    else self._law_kernel).internals()
+        law = self._nominal if self._fade is not None else self.law
+        out = dict(law.internals())
         out["z"] = self.z.copy()
         out["x"] = self._x.copy()
         return out

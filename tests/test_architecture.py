@@ -100,7 +100,7 @@ def test_layering(importer: str, forbidden: str) -> None:
 
 
 def test_control_math_imports_numpy_scipy_and_the_standard_library_only() -> None:
-    allowed = {"numpy", "scipy", "__future__"} | set(sys.stdlib_module_names)
+    allowed = {"numpy", "scipy", "numba", "__future__"} | set(sys.stdlib_module_names)
     bad = sorted(f"{name} imports {imp}" for name in MODULES
                  if name == "companion.control" or name.startswith("companion.control.")
                  for imp in _imported(name, MODULES[name])
