@@ -211,6 +211,9 @@ class CCFLateralLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return self._u
 
+    def retune(self, other: CCFLateralLaw) -> None:
+        self.inner.retune(other.inner)
+
     def internals(self) -> CCFLateralInternals:
         i = self.inner.internals()
         T_inv = self.ccf.T_inv

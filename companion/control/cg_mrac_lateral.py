@@ -317,6 +317,25 @@ class LateralCGMRAC(GovernedReferenceLaw):
         self._e_Y = np.zeros(m)
         self._delta_uf = np.zeros(n - m)
 
+    def retune(self, other: LateralCGMRAC) -> None:
+        """Take ``other``'s gains and all they shape (reference models of Eq 7.29 and 7.13,
+        P, the governors, the filters' cut-off), keeping every state."""
+        self.design, self.gains, self.PB, self.PD = other.design, other.gains, other.PB, \
+            other.PD
+        self.reference.take_matrices(other.reference)
+        for name in ("Ad", "Bd", "G0", "G1"):
+            setattr(self.auxiliary, name, getattr(other.auxiliary, name))
+        for mine, theirs in zip(self.governor.governors, other.governor.governors,
+                                strict=True):
+            mine.coeffs, mine.gammas = theirs.coeffs, theirs.gammas
+            mine.Gamma_f, mine.k_lambda = theirs.Gamma_f, theirs.k_lambda
+            for a, b in zip(mine.cascade.stages, theirs.cascade.stages, strict=True):
+                a.take_coefficients(b)
+        self.governor.k_lambda = other.governor.k_lambda
+        self.governor._A_r, self.governor._B_r = other.governor._A_r, other.governor._B_r
+        for name in ("f_x", "f_phi_x", "f_phi_u", "f_u_n", "f_u_ad"):
+            getattr(self, name).take_coefficients(getattr(other, name))
+
     # --- signals -----------------------------------------------------------------------------
 
     def _phi_m(self, phi_x: np.ndarray, u_n: np.ndarray) -> np.ndarray:

@@ -148,6 +148,10 @@ class FilteredMRAC(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi
 
+    def retune(self, other: FilteredMRAC) -> None:
+        self.gains, self.Gamma = other.gains, other.Gamma
+        self.filters.take_coefficients(other.filters)
+
     def internals(self) -> FilteredInternals:
         return FilteredInternals(**self._filtered_internals())
 
@@ -189,6 +193,10 @@ class CMRAC(FilteredMRAC):
         super().__init__(design, basis, gains, dt, W0, projection, discretization,
                          max_weight_step)
         self.gamma_c = gains.gamma_c
+
+    def retune(self, other: CMRAC) -> None:
+        super().retune(other)
+        self.gamma_c = other.gamma_c
 
     def _update_weights(self) -> None:
         phi, phi_f = self._phi, self.filters.phi.value

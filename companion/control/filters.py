@@ -44,6 +44,10 @@ class FirstOrderLowPass:
         self.value: np.ndarray = np.zeros(0)
         self._last_input: np.ndarray = np.zeros(0)
 
+    def take_coefficients(self, other: FirstOrderLowPass) -> None:
+        """Filter with ``other``'s cut-off (a retune), keeping this filter's state."""
+        self.omega, self._a, self._b0, self._b1 = other.omega, other._a, other._b0, other._b1
+
     def reset(self, value: np.ndarray, input_value: np.ndarray | None = None) -> None:
         """Set the filter state (Eq 2.12: ``y(t0) = v(t0)`` unless told otherwise)."""
         self.value = np.array(value, dtype=float)
@@ -81,6 +85,14 @@ class FilterBank:
         self.r = FirstOrderLowPass(omega_f, dt, "foh")
         self.phi = FirstOrderLowPass(omega_f, dt, "foh")
         self.psi = FirstOrderLowPass(omega_f, dt, "foh") if with_psi else None
+
+    def take_coefficients(self, other: FilterBank) -> None:
+        """Filter with ``other``'s cut-off (a retune), keeping every filter's state."""
+        self.omega_f = other.omega_f
+        for mine, theirs in ((self.x, other.x), (self.u, other.u), (self.r, other.r),
+                             (self.phi, other.phi), (self.psi, other.psi)):
+            if mine is not None:
+                mine.take_coefficients(theirs)
 
     def reset(self, x, u, r, phi, psi=None) -> None:
         """Eq 2.12's initial conditions: every filter starts at its input's initial value, so

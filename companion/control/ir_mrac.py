@@ -154,6 +154,11 @@ class IRMRAC(FilteredMRAC):
         self.M += half * (phi_f_prev[:, None] * delta_f_prev[None, :]
                           + self._phi_f[:, None] * self._delta_f[None, :])
 
+    def retune(self, other: IRMRAC) -> None:
+        super().retune(other)
+        self.Gamma_inv, self._rates = other.Gamma_inv, other._rates
+        self.gamma_1, self.gamma_2, self.gamma_m = other.gamma_1, other.gamma_2, other.gamma_m
+
     def learning_rate(self) -> np.ndarray:
         """The current L = (Gamma^-1 + gamma_m phi_f phi_f^T)^-1 (Lemma 3.3)."""
         return lemma_3_3(self.Gamma, self._phi_f, self.gamma_m)

@@ -71,6 +71,10 @@ class ReferenceModel:
         self.B_r = B_r
         self.x_r = np.zeros(n)
 
+    def take_matrices(self, other: ReferenceModel) -> None:
+        """Advance with ``other``'s model (a retune), keeping x_r."""
+        self.Ad, self.Bd, self.A_r, self.B_r = other.Ad, other.Bd, other.A_r, other.B_r
+
     def reset(self, x_r0: np.ndarray) -> None:
         self.x_r = np.array(x_r0, dtype=float)
 
@@ -130,3 +134,8 @@ class Law(ABC):
     @abstractmethod
     def internals(self) -> Internals:
         """Named internals for logging."""
+
+    def retune(self, other: Law) -> None:
+        """Fly with the gains (and what is derived from them) of ``other``, a law of the same
+        class on the same design, from the next step, keeping every state."""
+        raise NotImplementedError(f"{self.name} cannot be retuned")

@@ -78,6 +78,9 @@ class StandardMRAC(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r) - self.W_hat.T @ self._phi_prev
 
+    def retune(self, other: StandardMRAC) -> None:
+        self.gains, self.Gamma = other.gains, other.Gamma
+
     def internals(self) -> MRACInternals:
         return MRACInternals(W_hat=self.W_hat.copy(), e=self._e.copy(),
                              x_r=self.reference.x_r.copy(),

@@ -43,5 +43,8 @@ class NominalLaw(Law):
     def _control(self, x, r) -> np.ndarray:
         return self.design.nominal(x, r)
 
+    def retune(self, other: NominalLaw) -> None:
+        """Eq 2.4 has no gains: nothing changes."""
+
     def internals(self) -> NominalInternals:
         return NominalInternals(x_r=self.reference.x_r.copy(), e=self._e.copy())

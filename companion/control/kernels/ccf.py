@@ -365,7 +365,6 @@ class CompiledCCF:
         self.set_law(law)
         self.views = STATE.views(self.state)
         self._internals = {name: self.views[s] for name, s in INTERNALS.items()}
-        self._internals["z_gov"] = self.views["z_gov"]
         state = self.state.copy()
         for _ in range(2):  # compile (or load from the cache) and warm, on a scratch copy
             ccf_step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, state, self.par, self.idx)

@@ -40,8 +40,9 @@ KINDS = {NominalLaw: NOMINAL, StandardMRAC: MRAC, CMRAC: CMRAC_KIND, IRMRAC: IR_
 # state and scratch segments (order = the kernel's indices below)
 (X, Z, X_R, R_PREV, PHI, E, DELTA_F, XF, XF_LAST, UF, RF, RF_LAST, PHIF, PHIF_LAST, U,
  DELTA_HAT, DELTA_F_HAT, DELTA_F_TILDE, PHI_TRACE, M_TILDE_NORM, FLAGS, W_HAT, PHI_INT,
- M_INT, TMP_N, V_M, PHIF_PREV, DF_PREV, G_V, C_M, W_NEW, LHS, Y4, CMD, APPLIED) = range(35)
-N_STATE = 35
+ M_INT, PHIF_RATE, TMP_N, V_M, PHIF_PREV, DF_PREV, G_V, C_M, W_NEW, LHS, Y4, CMD,
+ APPLIED) = range(36)
+N_STATE = 36
 # constant segments
 (K_X, K_R, AD, BD, A, B_PINV, E_R, PB, GAMMA, GAMMA_INV, CENTERS, INV_TWO_MU2, INV_SCALE,
  SCALARS) = range(14)
@@ -56,7 +57,7 @@ def state_layout(n: int, m: int, q: int, s: int) -> Layout:
                    ("rf_last", q), ("phi_f", s), ("phif_last", s), ("u", m),
                    ("Delta_hat", m), ("Delta_f_hat", m), ("Delta_f_tilde", m),
                    ("Phi_trace", 1), ("M_tilde_norm", 1), ("flags", 1), ("W_hat", (s, m)),
-                   ("Phi", (s, s)), ("M", (s, m)),
+                   ("Phi", (s, s)), ("M", (s, m)), ("phif_rate", s),
                    # scratch
                    ("tmp_n", n), ("v_m", m), ("phif_prev", s), ("df_prev", m), ("g_v", s),
                    ("c_m", m), ("W_new", (s, m)), ("lhs", (s, s)), ("y4", 4), ("cmd", q),
@@ -102,12 +103,20 @@ def _read_filters(xf, xf_last, rf, uf, A_, E_r, B_pinv, n, m, q, omega, has_E_r,
 
 
 @njit(cache=True)
+def _phi_f_rate(vec, off, omega):
+    """phi_f' at the sample (``IRMRAC._read_filters``: the filter's rate as it ran)."""
+    phif, last, rate = seg(vec, off, PHIF), seg(vec, off, PHIF_LAST), seg(vec, off, PHIF_RATE)
+    for i in range(phif.size):
+        rate[i] = omega * (last[i] - phif[i])
+
+
+@njit(cache=True)
 def _update_weights(kind, vec, off, par, poff, n, m, s, sc):
     """The weights' step with the previous sample's data: Eq 2.10 (explicit), Eq 2.16 (the
     gamma_c term implicit, Sherman-Morrison) or Eq 3.4 (``information_step``); then the
     per-column bound. False if the information step has no finite solution."""
-    dt, omega, gamma_c, gamma_1, gamma_2, gamma_m, max_step = (
-        sc[0], sc[1], sc[5], sc[6], sc[7], sc[8], sc[9])
+    dt, gamma_c, gamma_1, gamma_2, gamma_m, max_step = (
+        sc[0], sc[5], sc[6], sc[7], sc[8], sc[9])
     W, phi, phif = seg(vec, off, W_HAT), seg(vec, off, PHI), seg(vec, off, PHIF)
     e, delta_f = seg(vec, off, E), seg(vec, off, DELTA_F)
     Gamma = seg(par, poff, GAMMA)
@@ -138,7 +147,7 @@ def _update_weights(kind, vec, off, par, poff, n, m, s, sc):
     else:
         Gamma_inv, Phi, M = seg(par, poff, GAMMA_INV), seg(vec, off, PHI_INT), \
             seg(vec, off, M_INT)
-        phif_last, lhs = seg(vec, off, PHIF_LAST), seg(vec, off, LHS)
+        phif_rate, lhs = seg(vec, off, PHIF_RATE), seg(vec, off, LHS)
         dft = seg(vec, off, C_M)
         tmatvec(W, s, m, phif, dft)
         for j in range(m):
@@ -150,7 +159,7 @@ def _update_weights(kind, vec, off, par, poff, n, m, s, sc):
                 lhs[i * s + k] = (Gamma_inv[i * s + k] + gamma_m * ff + c1 * ff) \
                     + c2 * Phi[i * s + k]
         for i in range(s):
-            rate = omega * (phif_last[i] - phif[i])
+            rate = phif_rate[i]
             for j in range(m):
                 acc = 0.0
                 for k in range(s):
@@ -214,6 +223,7 @@ def lateral_step(beta, p, r, phi_bank, beta_cmd, phi_cmd, ail, rud, hold, vec, p
         if kind == IR_MRAC:
             seg(vec, off, PHI_INT)[:] = 0.0
             seg(vec, off, M_INT)[:] = 0.0
+            _phi_f_rate(vec, off, omega)
         flags[0] = 1.0
     else:
         phif_prev, df_prev = seg(vec, off, PHIF_PREV), seg(vec, off, DF_PREV)
@@ -236,6 +246,7 @@ def lateral_step(beta, p, r, phi_bank, beta_cmd, phi_cmd, ail, rud, hold, vec, p
             _read_filters(xf, xf_last, rf, uf, A_, E_r, B_pinv, n, m, q, omega, has_E_r,
                           tmp, delta_f)
         if kind == IR_MRAC:
+            _phi_f_rate(vec, off, omega)
             half = 0.5 * dt
             Phi, M = seg(vec, off, PHI_INT), seg(vec, off, M_INT)
             for i in range(s):
