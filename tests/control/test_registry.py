@@ -155,11 +155,11 @@ def test_each_law_flies_the_gains_of_its_own_table(tmp_path):
     path = _edited(tmp_path, "[lateral.gains.cmrac]\nGamma = 10.0\ngamma_c = 1.0",
                    "[lateral.gains.cmrac]\nGamma = 3.0\ngamma_c = 0.5")
     config = load_controller(path)
-    cmrac = FlightController(config.with_law("cmrac")).lateral.law
+    cmrac = FlightController(config.with_law("cmrac"), compiled=False).lateral.law
     assert cmrac.gamma_c == 0.5 and cmrac.Gamma[0, 0] == 3.0
-    ir_mrac = FlightController(config.with_law("ir_mrac")).lateral.law
+    ir_mrac = FlightController(config.with_law("ir_mrac"), compiled=False).lateral.law
     assert ir_mrac.Gamma[0, 0] == 10.0
-    cg = FlightController(config.with_law("cg_mrac")).lateral.law
+    cg = FlightController(config.with_law("cg_mrac"), compiled=False).lateral.law
     assert cg.inner.gains.k_lambda == config.lateral.gains.cg_mrac.k_lambda
 
 

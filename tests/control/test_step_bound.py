@@ -26,10 +26,11 @@ def test_bounded_step_scales_each_column_and_keeps_its_direction():
 
 
 def _weights(law) -> list[np.ndarray]:
-    inner = getattr(law, "inner", None)
-    if inner is not None:
-        return [inner.W_m.copy(), inner.W_u.copy(), inner.Lambda_hat.copy()]
-    return [law.W_hat.copy()]
+    """The law's estimates (copies) from its internals: the compiled kernels' or the
+    reference's alike."""
+    info = law.internals()
+    names = ("W_m_hat", "W_u_hat", "Lambda_hat") if "W_m_hat" in info else ("W_hat",)
+    return [np.array(info[name], dtype=float) for name in names]
 
 
 def _column_change(w0: np.ndarray, w1: np.ndarray) -> float:

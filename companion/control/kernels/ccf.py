@@ -364,6 +364,7 @@ class CompiledCCF:
         self.idx = np.concatenate([STATE.offsets, PARAMS.offsets]).astype(np.int64)
         self.set_law(law)
         self.views = STATE.views(self.state)
+        self.views["Lambda_hat"][:] = 1.0  # Lambda_hat(0) = I, as the reference
         self._internals = {name: self.views[s] for name, s in INTERNALS.items()}
         state = self.state.copy()
         for _ in range(2):  # compile (or load from the cache) and warm, on a scratch copy
