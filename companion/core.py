@@ -168,7 +168,10 @@ class FlightController:
     def internals(self) -> dict[str, float | np.ndarray]:
         """Lateral internals prefixed ``lat.``, longitudinal ``lon.`` (compiled: arrays are
         views on the kernels' state, valid until the next step)."""
-        out = {f"lat.{k}": v for k, v in self.lateral.internals().items()}
-        if self.longitudinal is not None:
-            out.update({f"lon.{k}": v for k, v in self.longitudinal.internals().items()})
+        out = self.lateral.internals("lat.")
+        lon = self.longitudinal
+        if isinstance(lon, CompiledEnergy):
+            out.update(lon.internals("lon."))
+        elif lon is not None:
+            out.update({f"lon.{k}": v for k, v in lon.internals().items()})
         return out

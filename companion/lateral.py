@@ -419,12 +419,14 @@ class LateralLoop:
         du = u - self.design.design().nominal(x, r)
         self._fade = [float(du[0]), float(du[1]), self._fade_frames + 1.0]
 
-    def internals(self) -> dict[str, float | np.ndarray]:
+    def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
+        """The law's internals and the integrators z and the state x, each name after
+        ``prefix`` (compiled: views on the kernel's state, valid until the next step)."""
         if self._law_kernel is not None:
             return (self._nominal_kernel if self._fade is not None
-                    else self._law_kernel).internals()
+                    else self._law_kernel).internals(prefix)
         law = self._nominal if self._fade is not None else self.law
-        out = dict(law.internals())
-        out["z"] = self.z.copy()
-        out["x"] = self._x.copy()
+        out = {prefix + k: v for k, v in law.internals().items()}
+        out[prefix + "z"] = self.z.copy()
+        out[prefix + "x"] = self._x.copy()
         return out

@@ -365,7 +365,7 @@ class CompiledCCF:
         self.set_law(law)
         self.views = STATE.views(self.state)
         self.views["Lambda_hat"][:] = 1.0  # Lambda_hat(0) = I, as the reference
-        self._internals = {name: self.views[s] for name, s in INTERNALS.items()}
+        self._templates: dict[str, dict[str, np.ndarray]] = {}
         state = self.state.copy()
         for _ in range(2):  # compile (or load from the cache) and warm, on a scratch copy
             ccf_step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, state, self.par, self.idx)
@@ -411,6 +411,10 @@ class CompiledCCF:
         return ccf_step(beta, p, r, phi, beta_cmd, phi_cmd, aileron, rudder, hold, self.state,
                         self.par, self.idx)
 
-    def internals(self) -> dict[str, float | np.ndarray]:
-        """``CCFLateralLaw.internals`` and the loop's z and x (views)."""
-        return dict(self._internals)
+    def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
+        """``CCFLateralLaw.internals`` and the loop's z and x (views), after ``prefix``."""
+        template = self._templates.get(prefix)
+        if template is None:
+            template = self._templates[prefix] = {
+                prefix + name: self.views[s] for name, s in INTERNALS.items()}
+        return dict(template)

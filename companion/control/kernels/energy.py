@@ -305,7 +305,7 @@ class CompiledEnergy:
         self.state = STATE.buffer()
         self.idx = np.concatenate([STATE.offsets, PARAMS.offsets]).astype(np.int64)
         self.views = STATE.views(self.state)
-        self._arrays = {name: self.views[seg_name] for name, seg_name in ARRAYS.items()}
+        self._names: dict[str, tuple] = {}
         state = self.state.copy()
         for _ in range(2):  # compile (or load from the cache) and warm, on a scratch copy
             energy_step(m.airspeed_mps, m.altitude_m, 0.0, m.theta_rad, 0.0, m.alpha_rad,
@@ -333,9 +333,14 @@ class CompiledEnergy:
         th, el, *flags = self.views["out"].tolist()
         return LongitudinalOutputs(th, el, *(int(f) for f in flags))
 
-    def internals(self) -> dict[str, float | np.ndarray]:
-        """``AdaptiveEnergyController.internals()`` (arrays are views)."""
-        out: dict[str, float | np.ndarray] = dict(zip(DEBUG, self.views["debug"].tolist(),
+    def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
+        """``AdaptiveEnergyController.internals()`` (arrays are views), after ``prefix``."""
+        names = self._names.get(prefix)
+        if names is None:
+            names = self._names[prefix] = (
+                tuple(prefix + n for n in DEBUG),
+                {prefix + n: self.views[s] for n, s in ARRAYS.items()})
+        out: dict[str, float | np.ndarray] = dict(zip(names[0], self.views["debug"].tolist(),
                                                       strict=True))
-        out.update(self._arrays)
+        out.update(names[1])
         return out

@@ -344,6 +344,7 @@ class CompiledLateral:
         self.set_law(law)
         self.views = self._layout.views(self.state)
         self._names = INTERNALS[kind]
+        self._templates: dict[str, dict[str, np.ndarray]] = {}
         self._warm()
 
     def set_law(self, law: Law) -> None:
@@ -389,13 +390,15 @@ class CompiledLateral:
         return lateral_step(beta, p, r, phi, beta_cmd, phi_cmd, aileron, rudder, hold,
                             self.state, self.par, self.idx)
 
-    def internals(self) -> dict[str, float | np.ndarray]:
-        """The reference law's internals and the loop's z and x (views)."""
-        v = self.views
-        out: dict[str, float | np.ndarray] = {name: v[name] for name in self._names}
+    def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
+        """The reference law's internals and the loop's z and x (views), each name after
+        ``prefix``."""
+        template = self._templates.get(prefix)
+        if template is None:
+            names = (*self._names, "z", "x")
+            template = self._templates[prefix] = {prefix + n: self.views[n] for n in names}
+        out = dict(template)
         if self.kind == IR_MRAC:
-            out["Phi_trace"] = float(v["Phi_trace"][0])
-            out["M_tilde_norm"] = float(v["M_tilde_norm"][0])
-        out["z"] = v["z"]
-        out["x"] = v["x"]
+            out[prefix + "Phi_trace"] = float(self.views["Phi_trace"][0])
+            out[prefix + "M_tilde_norm"] = float(self.views["M_tilde_norm"][0])
         return out
