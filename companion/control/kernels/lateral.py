@@ -154,7 +154,7 @@ def _update_weights(kind, vec, off, par, poff, n, m, s, sc):
             dft[j] = delta_f[j] - dft[j]
         c1, c2 = dt * gamma_1, dt * gamma_2
         for i in range(s):
-            for k in range(s):
+            for k in range(i + 1):  # the lower triangle: all cholesky_solve reads
                 ff = phif[i] * phif[k]
                 lhs[i * s + k] = (Gamma_inv[i * s + k] + gamma_m * ff + c1 * ff) \
                     + c2 * Phi[i * s + k]
