@@ -81,7 +81,6 @@ class FlightController:
                  compiled: bool = True) -> None:
         self.config = config
         self.dt = 1.0 / config.rate_hz
-        self.compiled = compiled
         self.lateral = LateralLoop(config.lateral, compiled=compiled)
         self.longitudinal: AdaptiveEnergyController | CompiledEnergy | None = None
         if longitudinal:
