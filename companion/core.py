@@ -33,9 +33,6 @@ from .actuators import SurfaceLimiter
 from .airdata import true_from_calibrated
 from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
 from .control.gains import RangedGains
-from .control.kernels.energy import CompiledEnergy
-from .control.kernels.energy import supported as energy_supported
-from .control.kernels.limiter import CompiledLimiter
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .input_delay import InputDelayLine
@@ -82,15 +79,23 @@ class FlightController:
         self.config = config
         self.dt = 1.0 / config.rate_hz
         self.lateral = LateralLoop(config.lateral, compiled=compiled)
-        self.longitudinal: AdaptiveEnergyController | CompiledEnergy | None = None
+        self.longitudinal = None
+        self._compiled_energy = False
         if longitudinal:
-            ref = AdaptiveEnergyController(config.longitudinal.model, config.longitudinal.params)
-            self.longitudinal = CompiledEnergy(ref) if compiled and energy_supported(ref) else ref
+            self.longitudinal = AdaptiveEnergyController(config.longitudinal.model,
+                                                         config.longitudinal.params)
+        if compiled:  # numba is imported (and the kernels loaded) by a compiled controller only
+            from .control.kernels.energy import CompiledEnergy, supported
+            from .control.kernels.limiter import CompiledLimiter
+            if self.longitudinal is not None and supported(self.longitudinal):
+                self.longitudinal = CompiledEnergy(self.longitudinal)
+                self._compiled_energy = True
         s = config.surfaces
         surfaces = {"aileron": s.aileron, "rudder": s.rudder, "throttle": s.throttle,
                     "elevator": s.elevator}  # the order of a frame's command
         if not longitudinal:
             surfaces = {"aileron": s.aileron, "rudder": s.rudder}
+        self._compiled_limiter = compiled
         self.limiter = (CompiledLimiter(surfaces, self.dt) if compiled
                         else SurfaceLimiter(surfaces))
         self.applied_delay = InputDelayLine(config.actuators.input_delay_s, config.rate_hz)
@@ -125,7 +130,7 @@ class FlightController:
                 v_true_cmd = true_from_calibrated(c.airspeed_mps, m.altitude)
             except ValueError as exc:  # telemetry no aircraft flies: the loop cannot use it
                 raise NonFiniteError(f"air data out of range: {exc}") from None
-            if isinstance(self.longitudinal, CompiledEnergy) and v_true > 0 and v_true_cmd > 0:
+            if self._compiled_energy and v_true > 0 and v_true_cmd > 0:
                 throttle, elevator = self.longitudinal.step_values(
                     v_true, m.altitude, m.climb, m.pitch, m.q, m.alpha, thr, r_ele,
                     v_true_cmd, c.altitude_m)
@@ -136,7 +141,7 @@ class FlightController:
                     throttle_applied=thr, elevator_applied=r_ele,
                     airspeed_cmd_mps=v_true_cmd, altitude_cmd_m=c.altitude_m))
                 throttle, elevator = out.throttle, out.elevator
-        if isinstance(self.limiter, CompiledLimiter):
+        if self._compiled_limiter:
             status = self.limiter.apply_values(aileron, rudder, throttle, elevator)
             values = self.limiter.state[:self.limiter.count].tolist()
             limited = dict(zip(self.limiter.names, values, strict=True))
@@ -169,7 +174,7 @@ class FlightController:
         views on the kernels' state, valid until the next step)."""
         out = self.lateral.internals("lat.")
         lon = self.longitudinal
-        if isinstance(lon, CompiledEnergy):
+        if self._compiled_energy:
             out.update(lon.internals("lon."))
         elif lon is not None:
             out.update({f"lon.{k}": v for k, v in lon.internals().items()})

@@ -45,8 +45,6 @@ from .control.cmrac import CMRACGains
 from .control.design import Design, lqr
 from .control.gains import RangedGains, gain
 from .control.ir_mrac import IRMRACGains
-from .control.kernels.ccf import CompiledCCF
-from .control.kernels.lateral import CompiledLateral
 from .control.law import Internals, Law
 from .control.mrac import MRACGains
 from .control.nominal import NominalLaw
@@ -344,6 +342,9 @@ class LateralLoop:
     def _kernel(law: Law, compiled: bool):
         if not compiled:
             return None
+        from .control.kernels.ccf import CompiledCCF  # numba: for a compiled loop only
+        from .control.kernels.lateral import CompiledLateral
+
         if isinstance(law, CCFLateralLaw):
             return CompiledCCF(law, law.dt, (0, 3))
         return CompiledLateral(law, law.dt, (0, 3))
