@@ -7,6 +7,7 @@ MAVPROXY_VERSION := 1.8.75
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+KERNELS_STAMP := $(VENV)/.kernels-cached
 MAVPROXY_VENV := .venv-mavproxy
 MAVPROXY_STAMP := $(MAVPROXY_VENV)/.installed
 UV := .venv-uv/bin/uv
@@ -14,7 +15,7 @@ UV_STAMP := .venv-uv/.installed-$(UV_VERSION)
 export UV_PROJECT_ENVIRONMENT := $(VENV)
 
 .PHONY: install lock run reproduce test bench
-install: $(STAMP) $(MAVPROXY_STAMP)
+install: $(KERNELS_STAMP) $(MAVPROXY_STAMP)
 
 # uv itself, pinned, in an environment of its own (installed by Python's bundled pip)
 $(UV_STAMP):
@@ -31,6 +32,12 @@ $(STAMP): pyproject.toml uv.lock | $(UV_STAMP)
 	$(PY) -m venv $(VENV)
 	$(UV) sync --locked --all-extras --inexact --quiet
 	touch $(STAMP)
+
+# the control kernels compiled once into numba's on-disk cache (python -m companion.warm), so
+# that no flight or test waits for the compiler; again whenever a kernel's source changes
+$(KERNELS_STAMP): $(STAMP) $(wildcard companion/control/kernels/*.py)
+	$(BIN)/python -m companion.warm
+	touch $(KERNELS_STAMP)
 
 # MAVProxy (a real router and tlog writer for the tests) with its whole dependency set
 # (vtk, opencv: 1 GB), apart, so that neither environment has a broken requirement
@@ -49,13 +56,13 @@ lock: $(UV_STAMP)
 
 # the main job: the default scenario (fake c172p) flown by every lateral law, companion and
 # fake vehicle as two processes over loopback UDP; runs/default/<law>/ and compare.json
-run: $(STAMP)
+run: $(KERNELS_STAMP)
 	$(BIN)/mission fly --compare nominal,mrac,cmrac,ir_mrac --out runs/default
 
-reproduce: $(STAMP)
+reproduce: $(KERNELS_STAMP)
 	$(BIN)/mission reproduce --out runs/reproduce
 
-test: $(STAMP) $(MAVPROXY_STAMP)
+test: $(KERNELS_STAMP) $(MAVPROXY_STAMP)
 	@# the review's browser test renders a report in Debian's Chromium (CI: root installs it)
 	bash scripts/install-chromium.sh || echo "chromium not installed: the browser test skips"
 	$(BIN)/ruff check .
