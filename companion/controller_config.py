@@ -13,6 +13,7 @@ below, nested dataclasses as sub-tables)::
     [commands]        what the companion accepts from the ground
     [lateral]         companion.lateral.LateralDesign
     [longitudinal]    model (energy.params.AirframeModel) and params (ControllerParams)
+    [[delay_bands]], [margins]   gains per delay band, delay margins (companion.gain_bands)
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .airdata import calibrated_from_true
 from .config import ConfigError, Table, load_toml
 from .control.energy.params import AirframeModel, ControllerParams
 from .dataclass_toml import dumps, from_table, to_table
+from .gain_bands import DelayDesign, delay_tables, read_delay_design
 from .input_delay import MAX_DELAY_S
 from .lateral import LateralDesign
 from .supervisor import SafetyLimits
@@ -119,6 +121,7 @@ class ControllerConfig:
     actuators: Actuators = Actuators()
     safety: SafetyLimits = SafetyLimits()
     commands: CommandLimits = CommandLimits()
+    delay_design: DelayDesign = field(default_factory=DelayDesign)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 400.0):
@@ -140,11 +143,17 @@ class ControllerConfig:
 
 def load_controller(path: str | Path) -> ControllerConfig:
     """Read and check a controller file; ConfigError (one line) on anything wrong."""
-    return from_table(ControllerConfig, Table(load_toml(path), path))
+    data = load_toml(path)
+    delay = {k: data.pop(k) for k in ("delay_bands", "margins") if k in data}
+    config = from_table(ControllerConfig, Table(data, path))
+    return replace(config, delay_design=read_delay_design(delay, path, config.lateral.gains))
 
 
 def save_controller(config: ControllerConfig, path: str | Path, header: str = "") -> None:
-    text = dumps(to_table(config))
+    doc = to_table(config)
+    doc.pop("delay_design")
+    doc.update(delay_tables(config.delay_design, config.lateral.gains))
+    text = dumps(doc)
     comment = "".join(f"# {line}\n" for line in header.splitlines())
     Path(path).write_text(comment + text)
 

@@ -25,13 +25,15 @@ against the command of ``input_delay_s`` ago, inside ``AdaptiveEnergyController`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .actuators import SurfaceLimiter
 from .airdata import true_from_calibrated
 from .control.energy.longitudinal import AdaptiveEnergyController, LongitudinalInputs
+from .control.gains import RangedGains
+from .control.nominal import NominalLaw
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .input_delay import InputDelayLine
@@ -123,3 +125,46 @@ class FlightController:
         if self.longitudinal is not None:
             out.update({f"lon.{k}": v for k, v in self.longitudinal.internals().items()})
         return out
+
+    # --- delay-aware gains and the margin gate (companion.margin_gate): a minimal version of
+    # --- the two methods the compiled-kernel rewrite provides; the lead keeps one at the merge
+
+    def retune(self, gains: RangedGains) -> None:
+        """Fly the same lateral law with ``gains`` from the next step, keeping every state
+        (weights, reference model, filter values, the information integrals)."""
+        lateral = self.config.lateral
+        if lateral.law not in ("mrac", "cmrac", "ir_mrac"):
+            raise ValueError(f"retune: the {lateral.law} law has no retunable gains")
+        design = replace(lateral, gains=replace(lateral.gains, **{lateral.law: gains}))
+        old, new = self.lateral.law, design.build_law()
+        for name, value in vars(old).items():
+            if name == "filters":
+                for mine, theirs in zip(_filters(new), _filters(old), strict=True):
+                    mine.value, mine._last_input = theirs.value, theirs._last_input
+            elif name not in _GAIN_DERIVED:
+                setattr(new, name, value)
+        self.lateral.law = new
+
+    def fall_back_to_nominal(self) -> None:
+        """Fly the nominal law (Eq 2.4) from the next step, on the same reference model state
+        and integrators."""
+        old = self.lateral.law
+        if isinstance(old, NominalLaw):
+            return
+        design = self.config.lateral
+        new = NominalLaw(design.design(), design.dt)
+        if design.law != "cg_mrac":  # its reference model lives in CCF coordinates
+            new.reference.reset(old.reference.x_r)
+            new._r_prev, new._e = old._r_prev, old._e
+            new.initialized, new.t = old.initialized, old.t
+        self.lateral.law = new
+
+
+_GAIN_DERIVED = frozenset({"gains", "Gamma", "Gamma_inv", "gamma_c", "gamma_1", "gamma_2",
+                           "gamma_m", "_rates"})
+"""Attributes of the Gamma-driven laws that the gains make (the rest is state, carried)."""
+
+
+def _filters(law) -> list:
+    bank = law.filters
+    return [f for f in (bank.x, bank.u, bank.r, bank.phi, bank.psi) if f is not None]

@@ -52,6 +52,7 @@ from .core import Commands, FlightController, Measurement
 from .gate import MAX_CONSECUTIVE
 from .ground import Notices, ground_command
 from .intake import Intake
+from .margin_gate import MarginGate, told_estimate
 from .obedience import OverrideMonitor
 from .publish import publish
 from .schedule import CommandSchedule
@@ -102,6 +103,8 @@ class Companion:
         self._stop = False
         self._answered_at = -math.inf
         self._spare = new_controller(self)
+        self.delay = told_estimate(config)  # the loop's delay (companion.delay_estimate)
+        self.margin_gate = MarginGate(config)
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
         """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
@@ -268,6 +271,8 @@ class Companion:
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
+        failure = self.margin_gate.update(self.delay, self.controller, self.supervisor.engaged,
+                                          self._announce) or failure
         self._flown_ms = self.intake.flight_ms
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)

@@ -29,6 +29,7 @@ from .telemetry import VehicleState
 REQUIRED_SOURCES = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "SERVO_OUTPUT_RAW")
 CLOCK_SOURCE = "ATTITUDE"
 MANUAL = 0
+ON_MARGIN = ("refuse", "nominal")  # beyond a law's delay margin (companion.margin_gate)
 # ranges of each [safety] value: (minimum, maximum, what it is)
 RANGES = {
     "stale_s": (0.02, 1.0, "seconds (one frame to 1 s: overrides must not outlive the data)"),
@@ -58,12 +59,16 @@ class SafetyLimits:
     switch_pwm: int = 1700
     auto_reengage: bool = False
     reengage_after_s: float = 2.0
+    on_margin: str = "nominal"
 
     def __post_init__(self) -> None:
         """Every value in its stated range (``RANGES``): FieldError names the key."""
         if self.engage_mode != MANUAL:
             raise FieldError("engage_mode", f"{MANUAL} (ArduPlane MANUAL: the only mode where "
                              "overrides are surface commands)", self.engage_mode)
+        if self.on_margin not in ON_MARGIN:
+            raise FieldError("on_margin", " or ".join(f'"{v}"' for v in ON_MARGIN),
+                             self.on_margin)
         for name, (lo, hi, what) in RANGES.items():
             value = getattr(self, name)
             if not (math.isfinite(value) and lo <= value <= hi):

@@ -1,0 +1,24 @@
+"""The companion's estimate of its loop delay (issue 12 item 2), as the loop hands it on."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class DelayEstimate:
+    """Seconds; None until measured. ``link_s``: override sent -> the servo command that first
+    reports it (link + autopilot); ``actuator_s``: servo command -> surface in force
+    (identified in flight); ``confidence`` 0..1; ``ready``: confident enough to act on."""
+
+    link_s: float | None = None
+    actuator_s: float | None = None
+    confidence: float = 0.0
+    ready: bool = False
+
+    @property
+    def total_s(self) -> float | None:
+        """``link_s + actuator_s``, None while either is unknown."""
+        if self.link_s is None or self.actuator_s is None:
+            return None
+        return self.link_s + self.actuator_s

@@ -1,0 +1,161 @@
+"""The margin gate (``companion.margin_gate``): its decision for constructed delay estimates,
+what it does to a real ``FlightController`` (retune keeping the state, fall back to nominal),
+and that each change is said once."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import companion.controller_config
+from companion.controller_config import load_controller
+from companion.core import Commands, FlightController, Measurement
+from companion.delay_estimate import DelayEstimate
+from companion.gain_bands import DelayDesign, GainBand, LawMargin
+from companion.margin_gate import MarginGate, decide, told_estimate
+
+DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return load_controller(DESIGN)
+
+
+def _config(shipped, on_margin="nominal", law="ir_mrac"):
+    g = shipped.lateral.gains.ir_mrac
+    tables = DelayDesign(
+        bands=(GainBand(0.04, 0.08, {"ir_mrac": replace(g, Gamma=2.0)}),),
+        margins={"ir_mrac": LawMargin(stable_s=0.156, no_harm_s=0.09),
+                 "nominal": LawMargin(stable_s=0.15)})
+    return replace(shipped.with_law(law), delay_design=tables,
+                   safety=replace(shipped.safety, on_margin=on_margin))
+
+
+def _est(total, ready=True):
+    return DelayEstimate(link_s=0.01, actuator_s=total - 0.01, confidence=0.9, ready=ready)
+
+
+def test_decisions_follow_the_delay(shipped):
+    config = _config(shipped)
+    assert decide(config, None).kind == "none" and decide(config, None).text == ""
+    assert decide(config, _est(0.06, ready=False)).kind == "none"
+    assert decide(config, DelayEstimate(link_s=0.02)).kind == "none"  # total unknown
+    assert decide(config, _est(0.03)).kind == "shipped"
+    band = decide(config, _est(0.06))
+    assert band.kind == "band" and band.band.gains["ir_mrac"].Gamma == 2.0
+    assert "60 ms" in band.text and "0.04..0.08 s band" in band.text
+    assert decide(config, _est(0.085)).kind == "shipped"  # between the band and the margin
+    fallback = decide(config, _est(0.1))
+    assert fallback.kind == "nominal" and "no-harm margin 90 ms" in fallback.text
+    assert decide(config, _est(0.16)).kind == "refuse"  # beyond the nominal law's own margin
+    refuse = decide(_config(shipped, "refuse"), _est(0.1))
+    assert refuse.kind == "refuse" and "ir_mrac refused" in refuse.text
+
+
+def test_the_nominal_law_is_gated_only_by_its_stable_margin(shipped):
+    config = _config(shipped, law="nominal")
+    assert decide(config, _est(0.1)).kind == "shipped"
+    assert decide(config, _est(0.16)).kind == "refuse"
+
+
+def test_told_delay_stands_for_the_estimate(shipped):
+    assert told_estimate(shipped) is None  # shipped: 0, nothing told
+    told = told_estimate(replace(shipped, actuators=replace(shipped.actuators,
+                                                            input_delay_s=0.05)))
+    assert told.ready and told.total_s == pytest.approx(0.05)
+
+
+def _fly(controller, frames, start=0):
+    """Steps of a bank-step flight on made-up (but consistent) measurements."""
+    cfg = controller.config
+    m = cfg.longitudinal.model
+    out = []
+    for k in range(start, start + frames):
+        t = 0.02 * k
+        phi = 0.3 * np.sin(0.8 * t)
+        meas = Measurement(roll=phi, pitch=m.theta_rad, p=0.24 * np.cos(0.8 * t), q=0.0,
+                           r=0.05 * phi, airspeed=cfg.longitudinal.trim_airspeed_cas_mps,
+                           altitude=m.altitude_m, climb=0.0, alpha=m.alpha_rad,
+                           beta=0.01 * np.sin(1.3 * t),
+                           applied={"aileron": cfg.trim.aileron + 0.05 * np.sin(0.8 * t),
+                                    "elevator": cfg.trim.elevator, "rudder": cfg.trim.rudder,
+                                    "throttle": cfg.trim.throttle})
+        out.append(controller.step(meas, Commands(bank_rad=0.5, airspeed_mps=meas.airspeed,
+                                                  altitude_m=m.altitude_m)))
+    return out
+
+
+def test_retune_keeps_the_state_and_flies_the_new_gains(shipped):
+    g = shipped.lateral.gains.ir_mrac
+    ctl = FlightController(shipped, longitudinal=False)
+    _fly(ctl, 100)
+    before = ctl.lateral.law
+    W, Phi, x_r = before.W_hat.copy(), before.Phi.copy(), before.reference.x_r.copy()
+    ctl.retune(replace(g, Gamma=2.0))
+    law = ctl.lateral.law
+    assert law is not before and law.gains.Gamma == 2.0
+    assert np.array_equal(law.W_hat, W) and np.array_equal(law.Phi, Phi)
+    assert np.array_equal(law.reference.x_r, x_r)
+    # the same gains again: the flight goes on exactly as without a retune
+    twin = FlightController(shipped, longitudinal=False)
+    _fly(twin, 100)
+    twin.retune(g)
+    assert _fly(twin, 50, 100) == _fly(FlightController_after(shipped, 100), 50, 100)
+
+
+def FlightController_after(config, frames):
+    ctl = FlightController(config, longitudinal=False)
+    _fly(ctl, frames)
+    return ctl
+
+
+def test_fall_back_flies_the_nominal_law_from_the_same_reference(shipped):
+    ctl = FlightController(shipped, longitudinal=False)
+    _fly(ctl, 100)
+    x_r = ctl.lateral.law.reference.x_r.copy()
+    ctl.fall_back_to_nominal()
+    assert ctl.lateral.law.name == "nominal"
+    assert np.array_equal(ctl.lateral.law.reference.x_r, x_r)
+    nominal = FlightController(shipped.with_law("nominal"), longitudinal=False)
+    _fly(nominal, 100)
+    nominal.lateral.z = ctl.lateral.z.copy()
+    a, b = _fly(ctl, 1, 100)[0], _fly(nominal, 1, 100)[0]
+    assert a["aileron"] == pytest.approx(b["aileron"], abs=1e-12)
+
+
+def test_gate_applies_each_change_once_and_says_it_once(shipped):
+    config = _config(shipped)
+    gate, said = MarginGate(config), []
+    ctl = FlightController(config, longitudinal=False)
+    _fly(ctl, 10)
+    assert gate.update(None, ctl, True, said.append) is None and said == []
+    gate.update(_est(0.06), ctl, True, said.append)
+    assert ctl.lateral.law.gains.Gamma == 2.0 and len(said) == 1
+    law = ctl.lateral.law
+    gate.update(_est(0.061), ctl, True, said.append)  # the same decision: nothing again
+    assert ctl.lateral.law is law and len(said) == 1
+    gate.update(_est(0.03), ctl, True, said.append)  # back below the band: the file's gains
+    assert ctl.lateral.law.gains.Gamma == shipped.lateral.gains.ir_mrac.Gamma
+    assert "with the file's gains" in said[-1] and len(said) == 2
+    gate.update(_est(0.1), ctl, True, said.append)
+    assert ctl.lateral.law.name == "nominal" and "flying the nominal law" in said[-1]
+    gate.update(_est(0.06), ctl, True, said.append)  # nominal until the next engagement
+    assert ctl.lateral.law.name == "nominal"
+    fresh = FlightController(config, longitudinal=False)
+    gate.update(_est(0.06), fresh, True, said.append)
+    assert fresh.lateral.law.gains.Gamma == 2.0
+
+
+def test_refusal_is_a_reason_said_once_when_not_engaged(shipped):
+    config = _config(shipped, "refuse")
+    gate, said = MarginGate(config), []
+    reason = gate.update(_est(0.1), None, False, said.append)
+    assert "ir_mrac refused" in reason and said == [reason]
+    assert gate.update(_est(0.1), None, False, said.append) == reason and len(said) == 1
+    engaged = MarginGate(config)
+    assert engaged.update(_est(0.1), None, True, said.append) == reason
+    assert len(said) == 1  # engaged: the disengagement says it
