@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -353,6 +354,15 @@ AIRFRAME_NOTES = {
 
 
 def _design_command(args: argparse.Namespace) -> int:
+    if args.controller or args.delay_band or args.delay_s:
+        from .design_delay import run_delay_design
+
+        return run_delay_design(args)
+    missing = [f"--{n.replace('_', '-')}" for n in ("aircraft", "airspeed_mps", "altitude_m")
+               if getattr(args, n) is None]
+    if missing:
+        print(f"mission design: error: {', '.join(missing)} required", file=sys.stderr)
+        return 2
     config = design_controller(args.aircraft, args.airspeed_mps, args.altitude_m, args.law)
     header = design_header(args.aircraft, args.airspeed_mps, args.altitude_m, args.law,
                            args.out or "FILE", AIRFRAME_NOTES.get(args.aircraft, ""))
@@ -370,10 +380,25 @@ def _design_command(args: argparse.Namespace) -> int:
 def add_design_parser(subparsers) -> argparse.ArgumentParser:
     """``mission design``: add the sub-command to ``mission``'s sub-parsers."""
     p = subparsers.add_parser("design", help="design a controller file from a JSBSim airframe")
-    p.add_argument("--aircraft", required=True, help="JSBSim model name or path (e.g. c172p)")
-    p.add_argument("--airspeed-mps", type=float, required=True, help="calibrated airspeed, m/s")
-    p.add_argument("--altitude-m", type=float, required=True, help="altitude MSL, m")
+    p.add_argument("--aircraft", help="JSBSim model name or path (e.g. c172p)")
+    p.add_argument("--airspeed-mps", type=float, help="calibrated airspeed, m/s")
+    p.add_argument("--altitude-m", type=float, help="altitude MSL, m")
     p.add_argument("--law", default="ir_mrac", choices=LAWS, help="lateral law (default ir_mrac)")
-    p.add_argument("--out", help="controller TOML to write (default: print it)")
+    p.add_argument("--out", help="controller TOML to write (default: print it; with "
+                                 "--controller: that file)")
+    g = p.add_argument_group("delay-aware gains (mission.design_delay), on an existing file")
+    g.add_argument("--controller", help="controller file to add delay bands to")
+    g.add_argument("--delay-band", action="append", metavar="LO,HI",
+                   help="a band of loop delay, s (repeat)")
+    g.add_argument("--delay-s", action="append", type=float, metavar="D",
+                   help="a delay, s: the band 0.8 D .. 1.25 D (repeat)")
+    g.add_argument("--band-law", action="append", help="law to design bands for (repeat; "
+                                                       "default ir_mrac)")
+    g.add_argument("--ref-delay-s", type=float, help="largest delay the file's gains do no "
+                   "harm at (default: the file's [margins.<law>] no_harm_s)")
+    g.add_argument("--scenario", help="check flight (default: the default scenario)")
+    g.add_argument("--check-dir", help="campaign folder (default runs/design_delay/)")
+    g.add_argument("--workers", type=int, default=1, help="parallel check flights")
+    g.add_argument("--no-check", action="store_true", help="the rule only, no check flights")
     p.set_defaults(func=_design_command)
     return p

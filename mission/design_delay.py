@@ -1,0 +1,206 @@
+"""``mission design --controller FILE --delay-band LO,HI [--delay-s D ...]``: delay-aware
+adaptation gains per band of loop delay, checked with a campaign, written as the controller
+file's ``[[delay_bands]]`` (``companion.gain_bands``; the companion picks the band of its
+measured or told delay, ``companion.margin_gate``).
+
+The rule (each of ``BAND_LAWS``). The weight error of an adaptive law and the tracking error
+form a second-order loop: with the regressor frozen at phi, xi = W~^T phi obeys
+xi' = -Gamma ||phi||^2 B^T P e while e' = A_r e + B xi(t - tau), so in the scalar case its
+natural frequency is omega_a = sqrt(Gamma ||phi||^2 B^T P B): omega_a grows as sqrt(Gamma). The
+delay costs omega_a tau of phase at that frequency, so keeping omega_a tau at the value the
+file's gains Gamma_0 have at the largest delay where they do no harm, tau_0 (the law's
+``[margins] no_harm_s``, or ``--ref-delay-s``), gives
+
+    Gamma(tau) = Gamma_0 min(1, (tau_0 / tau)^2),   at the band's upper end tau = HI,
+
+Gamma alone: the gamma terms and the filter corner stay as the file has them. Measured (c172p,
+default flight in process, delay told, bank RMS before the fault, deg): scaling IR-MRAC's
+gamma_1 and gamma_2 with Gamma made it worse (70 ms, Gamma 2: 1.15 with the file's gamma_1,
+gamma_2, 1.68 with both scaled by 0.2; Gamma 1: 0.68 against 6.56), and so did a lower corner
+or a larger gamma_m (50 ms: omega_f 8 -> 4 rad/s, 2.05 -> 3.32; gamma_m 20 -> 50, 2.73): the
+filters see the applied input when the delay is told, so their corner carries no delay
+error. The rule's scale is not monotone in its effect (50 ms: Gamma 10, 5, 3, 2 gave 2.05,
+2.72, 3.06, 0.15), hence the check.
+
+The check (a campaign of pipe flights, ``mission.campaign.CaseRunner``): the check scenario
+(the default flight unless ``--scenario``) at SIM_ACT_DELAY = LO and HI with the delay told
+(``input_delay_s``), nominal and the law with the band in its file: the law must do no harm
+(``no_harm``: bank RMS before the fault <= 1.1x the nominal law's, after <= 1.0x, no
+disengagement). A band that fails has its scale halved and is flown again, at most
+``HALVINGS`` times; one that never passes is left out (the margin gate then decides there).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import fields, replace
+from pathlib import Path
+
+from companion.config import ConfigError
+from companion.controller_config import ControllerConfig, load_controller, save_controller
+from companion.gain_bands import BAND_LAWS, DelayDesign, GainBand
+from companion.input_delay import MAX_DELAY_S
+
+HALVINGS = 3
+SCALED = {"mrac": ("Gamma",), "cmrac": ("Gamma",), "ir_mrac": ("Gamma",)}
+"""The gains the rule scales, per law (module docstring)."""
+BEFORE_RATIO, AFTER_RATIO = 1.1, 1.0
+CHECK_METRICS = ("bank_rms_before_deg", "bank_rms_after_deg", "disengagements")
+
+
+def rule_scale(tau_s: float, ref_s: float) -> float:
+    """min(1, (tau_0 / tau)^2) of the module docstring."""
+    return 1.0 if tau_s <= ref_s else (ref_s / tau_s) ** 2
+
+
+def scaled_gains(config: ControllerConfig, law: str, scale: float):
+    """The file's gains of ``law`` with ``SCALED`` multiplied by ``scale``."""
+    g = config.lateral.gains.of(law)
+    return replace(g, **{k: getattr(g, k) * scale for k in SCALED[law]})
+
+
+def no_harm(law_row: dict[str, str], nominal_row: dict[str, str]) -> bool:
+    """The no-harm criterion on two cases.csv rows of the same delay (module docstring)."""
+    try:
+        ok = law_row["status"] == "ok" and law_row["disengagements"] == "0" \
+            and nominal_row["status"] == "ok"
+        before, after = float(law_row["bank_rms_before_deg"]), float(law_row["bank_rms_after_deg"])
+        nb, na = (float(nominal_row["bank_rms_before_deg"]),
+                  float(nominal_row["bank_rms_after_deg"]))
+    except (KeyError, ValueError):
+        return False
+    return ok and all(map(math.isfinite, (before, after, nb, na))) \
+        and before <= BEFORE_RATIO * nb and after <= AFTER_RATIO * na
+
+
+def check_scenario(scenario: Path, controller: Path, out: Path) -> Path:
+    """The check scenario flying ``controller``."""
+    import tomllib
+
+    from companion.dataclass_toml import dumps
+
+    doc = tomllib.loads(scenario.read_text())
+    doc["controller"]["file"] = str(controller.resolve())
+    path = out / "check.toml"
+    path.write_text(dumps(doc))
+    return path
+
+
+def check_band(config: ControllerConfig, law: str, band: GainBand, scenario: Path, out: Path,
+               workers: int, echo: bool) -> tuple[bool, dict[str, dict[str, str]]]:
+    """Fly the check of the module docstring for ``band``; (passed, {"lo"/"hi" + law: row})."""
+    from .campaign import Case, CaseRunner, base_digest
+
+    out.mkdir(parents=True, exist_ok=True)
+    controller = out / "controller.toml"
+    save_controller(replace(config, delay_design=DelayDesign((band,))), controller,
+                    header=f"delay band {band.text()} under check")
+    base = check_scenario(scenario, controller, out)
+    axes = ("act_delay_s", "input_delay_s")
+    runner = CaseRunner(base, out, axes, CHECK_METRICS, workers, echo=echo)
+    digest = base_digest(base)
+    ends = {"lo": band.min_delay_s, "hi": band.max_delay_s}
+    cases = {f"{end}.{name}": Case(i, name, (("act_delay_s", d), ("input_delay_s", d)), 0,
+                                   digest)
+             for i, (end, d, name) in enumerate((e, d, n) for e, d in ends.items()
+                                                 for n in ("nominal", law))}
+    try:
+        rows = runner.run(list(cases.values()))
+    finally:
+        runner.close()
+    by = {k: rows[c.case_id] for k, c in cases.items()}
+    return all(no_harm(by[f"{e}.{law}"], by[f"{e}.nominal"]) for e in ends), by
+
+
+def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], laws: list[str],
+                 out: Path, *, scenario: Path, ref_delay_s: float | None = None,
+                 workers: int = 1, check: bool = True, echo: bool = True
+                 ) -> tuple[ControllerConfig, list[str]]:
+    """The file with ``[[delay_bands]]`` for ``bands`` (module docstring), and a line per
+    band and law saying what was chosen and how it flew."""
+    bad = [law for law in laws if law not in BAND_LAWS]
+    if bad or not laws:
+        raise ConfigError("--law", "law", "one of " + ", ".join(BAND_LAWS), ",".join(bad))
+    spans = sorted(bands)
+    for (lo, hi), nxt in zip(spans, spans[1:] + [(math.inf, math.inf)], strict=True):
+        if not 0.0 <= lo < hi <= MAX_DELAY_S or hi > nxt[0]:
+            raise ConfigError("--delay-band", "delay band", f"0 <= LO < HI <= {MAX_DELAY_S:g} s, "
+                              "bands not overlapping", [lo, hi])
+    report: list[str] = []
+    chosen: dict[tuple[float, float], dict] = {span: {} for span in spans}
+    for law in laws:
+        margin = config.delay_design.margins.get(law)
+        ref = ref_delay_s if ref_delay_s is not None else (margin.no_harm_s if margin else None)
+        if ref is None or not ref > 0:
+            raise ConfigError("--ref-delay-s", "ref_delay_s", f"a positive delay (no "
+                              f"[margins.{law}] no_harm_s in the file)", ref)
+        for lo, hi in spans:
+            scale = rule_scale(hi, ref)
+            for attempt in range(HALVINGS + 1):
+                gains = scaled_gains(config, law, scale)
+                band = GainBand(lo, hi, {law: gains})
+                if not check:
+                    passed, rows = True, {}
+                    break
+                passed, rows = check_band(config, law, band,
+                                          scenario, out / f"{law}-{lo:g}-{hi:g}-{attempt}",
+                                          workers, echo)
+                if passed:
+                    break
+                scale /= 2.0
+            text = ", ".join(f"{f.name} {getattr(gains, f.name):.4g}" for f in fields(gains)
+                             if f.name in SCALED[law])
+            flown = "; ".join(f"{k} {r['bank_rms_before_deg']}/{r['bank_rms_after_deg']}"
+                              for k, r in rows.items())
+            verdict = "unchecked" if not check else ("no harm" if passed else "harm: left out")
+            report.append(f"{law} {lo:g}..{hi:g} s: {text} ({verdict}"
+                          + (f"; {flown})" if flown else ")"))
+            if echo:
+                print(report[-1], file=sys.stderr)
+            if passed:
+                chosen[(lo, hi)][law] = gains
+    new = [GainBand(lo, hi, chosen[(lo, hi)]) for lo, hi in spans if chosen[(lo, hi)]]
+    others = [b for b in config.delay_design.bands  # replaced where the new bands lie
+              if not any(b.min_delay_s < hi and lo < b.max_delay_s for lo, hi in spans)]
+    design = replace(config.delay_design,
+                     bands=tuple(sorted(others + new, key=lambda b: b.min_delay_s)))
+    return replace(config, delay_design=design), report
+
+
+def parse_band(text: str) -> tuple[float, float]:
+    """``LO,HI`` in seconds."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise ConfigError("--delay-band", "delay band", "LO,HI in seconds", text) from None
+    return lo, hi
+
+
+def delay_band_of(delay_s: float) -> tuple[float, float]:
+    """``--delay-s D``: the band [0.8 D, 1.25 D) around it."""
+    return round(0.8 * delay_s, 6), round(min(1.25 * delay_s, MAX_DELAY_S), 6)
+
+
+def run_delay_design(args) -> int:
+    """``mission design --controller FILE --delay-band ...`` (``mission.design``'s parser)."""
+    from .commands import run_command
+    from .scenario import DEFAULT_SCENARIO
+
+    def go() -> int:
+        config = load_controller(args.controller)
+        bands = [parse_band(b) for b in args.delay_band or []]
+        bands += [delay_band_of(d) for d in args.delay_s or []]
+        out = Path(args.check_dir or Path("runs") / "design_delay")
+        new, _ = design_bands(config, bands, args.band_law or ["ir_mrac"], out,
+                              scenario=Path(args.scenario or DEFAULT_SCENARIO),
+                              ref_delay_s=args.ref_delay_s, workers=args.workers,
+                              check=not args.no_check)
+        target = Path(args.out or args.controller)
+        header = "".join(line[2:] + "\n" for line in Path(args.controller).read_text()
+                         .splitlines() if line.startswith("# "))
+        save_controller(new, target, header.rstrip("\n"))
+        print(f"mission design: wrote {len(new.delay_design.bands)} delay bands to {target}")
+        return 0
+
+    return run_command("design", go, (ConfigError,))

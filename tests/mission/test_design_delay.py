@@ -1,0 +1,64 @@
+"""``mission design --delay-band`` (``mission.design_delay``): the rule, the no-harm criterion,
+the band arguments and the file written (rule only: the check flights are the README's)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import companion.controller_config
+from companion.controller_config import ConfigError, load_controller
+from mission.cli import main
+from mission.design_delay import delay_band_of, no_harm, parse_band, rule_scale
+
+DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
+
+
+def test_rule_keeps_the_files_gains_up_to_the_reference_and_falls_as_one_over_tau_squared():
+    assert rule_scale(0.02, 0.03) == 1.0 and rule_scale(0.03, 0.03) == 1.0
+    assert rule_scale(0.06, 0.03) == pytest.approx(0.25)
+    assert rule_scale(0.09, 0.03) == pytest.approx(1 / 9)
+
+
+def _row(before, after, status="ok", dis="0"):
+    return {"status": status, "disengagements": dis, "bank_rms_before_deg": str(before),
+            "bank_rms_after_deg": str(after)}
+
+
+@pytest.mark.parametrize("law, ok", [
+    (_row(0.21, 0.87), True), (_row(0.23, 0.5), False), (_row(0.1, 0.9), False),
+    (_row(0.1, 0.5, dis="1"), False), (_row(0.1, 0.5, status="error: x"), False),
+    (_row("", 0.5), False)])
+def test_no_harm_is_1_1_before_and_1_0_after_the_nominal_laws(law, ok):
+    assert no_harm(law, _row(0.2, 0.87)) is ok
+
+
+def test_band_arguments():
+    assert parse_band("0.04,0.06") == (0.04, 0.06)
+    assert delay_band_of(0.05) == (0.04, 0.0625)
+    with pytest.raises(ConfigError):
+        parse_band("0.04")
+
+
+def test_unchecked_bands_are_written_and_read_back(tmp_path, capsys):
+    out = tmp_path / "c.toml"
+    assert main(["design", "--controller", str(DESIGN), "--delay-band", "0.04,0.06",
+                 "--delay-band", "0.06,0.09", "--ref-delay-s", "0.03", "--no-check",
+                 "--out", str(out)]) == 0
+    bands = load_controller(out).delay_design.bands
+    assert [b.gains["ir_mrac"].Gamma for b in bands] == pytest.approx([2.5, 10 / 9])
+    assert out.read_text().startswith("# Controller for c172p")  # the header kept
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--delay-band", "0.06,0.04"], "delay band"),
+    (["--delay-band", "0.04,0.07", "--delay-band", "0.06,0.09"], "not overlapping"),
+    (["--delay-band", "0.04,0.06", "--band-law", "cg_mrac"], "--law"),
+    (["--delay-band", "0.04,0.06"], "no [margins.ir_mrac]"),
+])
+def test_bad_arguments_are_one_line(tmp_path, capsys, args, text):
+    code = main(["design", "--controller", str(DESIGN), "--no-check",
+                 "--out", str(tmp_path / "c.toml"), *args])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and text in err[0]
