@@ -1,5 +1,5 @@
 """``mission design --controller FILE --delay-band LO,HI [--delay-s D ...]``: delay-aware
-adaptation gains per band of loop delay, checked with a campaign, written as the controller
+adaptation gains per band of loop delay, checked by flights, written as the controller
 file's ``[[delay_bands]]`` (``companion.gain_bands``; the companion picks the band of its
 measured or told delay, ``companion.margin_gate``).
 
@@ -22,16 +22,21 @@ filters see the applied input when the delay is told, so their corner carries no
 error. The rule's scale is not monotone in its effect (50 ms: Gamma 10, 5, 3, 2 gave 2.05,
 2.72, 3.06, 0.15), hence the check.
 
-The check (a campaign of pipe flights, ``mission.campaign.CaseRunner``): the check scenario
-(the default flight unless ``--scenario``) at SIM_ACT_DELAY = LO and HI with the delay told
-(``input_delay_s``), nominal and the law with the band in its file: the law must do no harm
-(``no_harm``: bank RMS before the fault <= 1.1x the nominal law's, after <= 1.0x, no
-disengagement). A band that fails has its scale halved and is flown again, at most
-``HALVINGS`` times; one that never passes is left out (the margin gate then decides there).
+The check (``check_band``): the check scenario (the default flight unless ``--scenario``) at
+SIM_ACT_DELAY = LO and HI with the delay told (``input_delay_s``), the nominal law and the law
+with the band's gains, flown in process (``mission.inprocess``: the design's flight, no link;
+``--workers`` processes). The law must do no harm (``mission.margin_no_harm.no_harm``: bank RMS
+before the fault <= 1.1x the nominal law's, after <= 1.0x). A band that fails has its scale
+halved and is flown again, at most ``HALVINGS`` times; one that never passes is left out (the
+margin gate then decides there). Why not over MAVLink: on the pipe, today's sample gate
+(``companion.gate``, ATTITUDE q against its prediction) hands back even the nominal law at
+40 and 60 ms of actuator delay (measured: nominal disengaged in both flights of the default
+scenario), so a pipe check would judge the gate, not the gains.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from dataclasses import fields, replace
@@ -39,14 +44,14 @@ from pathlib import Path
 
 from companion.config import ConfigError
 from companion.controller_config import ControllerConfig, load_controller, save_controller
-from companion.gain_bands import BAND_LAWS, DelayDesign, GainBand
+from companion.gain_bands import BAND_LAWS, GainBand
 from companion.input_delay import MAX_DELAY_S
+
+from .margin_no_harm import no_harm
 
 HALVINGS = 3
 SCALED = {"mrac": ("Gamma",), "cmrac": ("Gamma",), "ir_mrac": ("Gamma",)}
 """The gains the rule scales, per law (module docstring)."""
-BEFORE_RATIO, AFTER_RATIO = 1.1, 1.0
-CHECK_METRICS = ("bank_rms_before_deg", "bank_rms_after_deg", "disengagements")
 
 
 def rule_scale(tau_s: float, ref_s: float) -> float:
@@ -60,57 +65,55 @@ def scaled_gains(config: ControllerConfig, law: str, scale: float):
     return replace(g, **{k: getattr(g, k) * scale for k in SCALED[law]})
 
 
-def no_harm(law_row: dict[str, str], nominal_row: dict[str, str]) -> bool:
-    """The no-harm criterion on two cases.csv rows of the same delay (module docstring)."""
-    try:
-        ok = law_row["status"] == "ok" and law_row["disengagements"] == "0" \
-            and nominal_row["status"] == "ok"
-        before, after = float(law_row["bank_rms_before_deg"]), float(law_row["bank_rms_after_deg"])
-        nb, na = (float(nominal_row["bank_rms_before_deg"]),
-                  float(nominal_row["bank_rms_after_deg"]))
-    except (KeyError, ValueError):
-        return False
-    return ok and all(map(math.isfinite, (before, after, nb, na))) \
-        and before <= BEFORE_RATIO * nb and after <= AFTER_RATIO * na
-
-
-def check_scenario(scenario: Path, controller: Path, out: Path) -> Path:
-    """The check scenario flying ``controller``."""
+def delayed_scenario(scenario: Path, delay_s: float, out: Path) -> Path:
+    """``scenario`` with SIM_ACT_DELAY = ``delay_s`` from t = 0."""
     import tomllib
 
     from companion.dataclass_toml import dumps
+    from mission.scenario import load_scenario
 
     doc = tomllib.loads(scenario.read_text())
-    doc["controller"]["file"] = str(controller.resolve())
-    path = out / "check.toml"
+    doc["controller"]["file"] = str(load_scenario(scenario).controller_file.resolve())
+    doc["fault"] = [{"t_s": 0.0, "name": "SIM_ACT_DELAY", "value": delay_s},
+                    *doc.get("fault", [])]
+    path = out / f"check_{delay_s:g}.toml"
     path.write_text(dumps(doc))
     return path
 
 
+def check_flight(scenario: Path, config: ControllerConfig) -> dict[str, str]:
+    """One in-process flight (``mission.inprocess``), as a cases.csv-like row."""
+    from companion.control.validation import NonFiniteError
+
+    from .inprocess import fly
+
+    try:
+        m = fly(scenario, law=config.lateral.law, config=config).metrics
+    except (NonFiniteError, ValueError, RuntimeError) as exc:
+        return {"status": f"error: {exc}"}
+    return {"status": "ok", "disengagements": "0", "engaged_fraction": "1.0",
+            **{k: f"{m[k]:.6g}" for k in ("bank_rms_before_deg", "bank_rms_after_deg")}}
+
+
 def check_band(config: ControllerConfig, law: str, band: GainBand, scenario: Path, out: Path,
-               workers: int, echo: bool) -> tuple[bool, dict[str, dict[str, str]]]:
+               workers: int) -> tuple[bool, dict[str, dict[str, str]]]:
     """Fly the check of the module docstring for ``band``; (passed, {"lo"/"hi" + law: row})."""
-    from .campaign import Case, CaseRunner, base_digest
+    from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)
-    controller = out / "controller.toml"
-    save_controller(replace(config, delay_design=DelayDesign((band,))), controller,
-                    header=f"delay band {band.text()} under check")
-    base = check_scenario(scenario, controller, out)
-    axes = ("act_delay_s", "input_delay_s")
-    runner = CaseRunner(base, out, axes, CHECK_METRICS, workers, echo=echo)
-    digest = base_digest(base)
-    ends = {"lo": band.min_delay_s, "hi": band.max_delay_s}
-    cases = {f"{end}.{name}": Case(i, name, (("act_delay_s", d), ("input_delay_s", d)), 0,
-                                   digest)
-             for i, (end, d, name) in enumerate((e, d, n) for e, d in ends.items()
-                                                 for n in ("nominal", law))}
-    try:
-        rows = runner.run(list(cases.values()))
-    finally:
-        runner.close()
-    by = {k: rows[c.case_id] for k, c in cases.items()}
-    return all(no_harm(by[f"{e}.{law}"], by[f"{e}.nominal"]) for e in ends), by
+    flights = {}
+    for end, d in (("lo", band.min_delay_s), ("hi", band.max_delay_s)):
+        told = replace(config, actuators=replace(config.actuators, input_delay_s=d))
+        path = delayed_scenario(scenario, d, out)
+        lateral = replace(told.lateral, gains=replace(told.lateral.gains, **band.gains))
+        flights[f"{end}.nominal"] = (path, told.with_law("nominal"))
+        flights[f"{end}.{law}"] = (path, replace(told, lateral=lateral).with_law(law))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {k: pool.submit(check_flight, *v) for k, v in flights.items()}
+        rows = {k: f.result() for k, f in futures.items()}
+    (out / "check.json").write_text(json.dumps(rows, indent=2) + "\n")
+    return all(no_harm(rows[f"{end}.{law}"], rows[f"{end}.nominal"])
+               for end in ("lo", "hi")), rows
 
 
 def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], laws: list[str],
@@ -143,9 +146,8 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                 if not check:
                     passed, rows = True, {}
                     break
-                passed, rows = check_band(config, law, band,
-                                          scenario, out / f"{law}-{lo:g}-{hi:g}-{attempt}",
-                                          workers, echo)
+                passed, rows = check_band(config, law, band, scenario,
+                                          out / f"{law}-{lo:g}-{hi:g}-{attempt}", workers)
                 if passed:
                     break
                 scale /= 2.0

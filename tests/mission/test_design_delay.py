@@ -10,7 +10,8 @@ import pytest
 import companion.controller_config
 from companion.controller_config import ConfigError, load_controller
 from mission.cli import main
-from mission.design_delay import delay_band_of, no_harm, parse_band, rule_scale
+from mission.design_delay import delay_band_of, parse_band, rule_scale
+from mission.margin_no_harm import no_harm
 
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 
@@ -23,7 +24,7 @@ def test_rule_keeps_the_files_gains_up_to_the_reference_and_falls_as_one_over_ta
 
 def _row(before, after, status="ok", dis="0"):
     return {"status": status, "disengagements": dis, "bank_rms_before_deg": str(before),
-            "bank_rms_after_deg": str(after)}
+            "bank_rms_after_deg": str(after), "engaged_fraction": "1.0"}
 
 
 @pytest.mark.parametrize("law, ok", [
@@ -62,3 +63,32 @@ def test_bad_arguments_are_one_line(tmp_path, capsys, args, text):
                  "--out", str(tmp_path / "c.toml"), *args])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and text in err[0]
+
+
+def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
+    """``check_band`` on the short scenario: the nominal law's rows are the nominal law's
+    in-process flight at that delay (not the scenario's law), the law's fly the band's gains."""
+    from dataclasses import replace
+
+    from companion.gain_bands import GainBand
+    from mission.design_delay import check_band, delayed_scenario
+    from mission.inprocess import fly
+    from mission.scenario import DEFAULT_SCENARIO
+
+    short = DEFAULT_SCENARIO.parent / "short.toml"
+    config = load_controller(DESIGN)
+    gains = replace(config.lateral.gains.ir_mrac, Gamma=2.0)
+    _, rows = check_band(config, "ir_mrac", GainBand(0.02, 0.04, {"ir_mrac": gains}), short,
+                         tmp_path, workers=2)
+    assert set(rows) == {"lo.nominal", "lo.ir_mrac", "hi.nominal", "hi.ir_mrac"}
+    told = replace(config, actuators=replace(config.actuators, input_delay_s=0.04))
+    (tmp_path / "again").mkdir()
+    path = delayed_scenario(short, 0.04, tmp_path / "again")
+    nominal = fly(path, law="nominal", config=told).metrics
+    assert float(rows["hi.nominal"]["bank_rms_before_deg"]) == pytest.approx(
+        nominal["bank_rms_before_deg"], rel=1e-5)
+    banded = replace(told, lateral=replace(told.lateral, gains=replace(
+        told.lateral.gains, ir_mrac=gains)))
+    adaptive = fly(path, law="ir_mrac", config=banded).metrics
+    assert float(rows["hi.ir_mrac"]["bank_rms_after_deg"]) == pytest.approx(
+        adaptive["bank_rms_after_deg"], rel=1e-5)

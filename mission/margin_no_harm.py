@@ -1,0 +1,66 @@
+"""The "no harm" delay margin of ``mission margin``: the largest actuator delay at which an
+adaptive law is never worse than the nominal law flown at the same delay.
+
+The flight: the margin flight (``mission.margin.margin_scenario``) with the default flight's
+fault, the aileron effectiveness down to 40 % (SIM_AIL_LOSS 0.6) at half time, where the
+before / after metrics split. A delay *holds* when, at that delay, the law's flight is
+engaged throughout and its bank RMS against its reference model is at most ``BEFORE_RATIO``
+times the nominal law's before the fault and at most ``AFTER_RATIO`` times after it (the
+nominal law's flight at the same delay, same plant seed). Bisection as the stable margin's
+(``mission.margin.bisect``), each step flying the law and the nominal law at each midpoint.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from .campaign import CaseRunner, base_digest
+from .campaign.spec import axis_order
+from .margin import METRICS, Bracket, bisect, margin_case, margin_scenario
+
+BEFORE_RATIO, AFTER_RATIO = 1.1, 1.0
+FAULT = ("SIM_AIL_LOSS", 0.6)
+NO_HARM_CRITERION = (f"engaged throughout, bank RMS against the reference model <= "
+                     f"{BEFORE_RATIO:g}x the nominal law's before the fault and <= "
+                     f"{AFTER_RATIO:g}x after it ({FAULT[0]} {FAULT[1]:g} at half time), "
+                     "at the same delay")
+NO_HARM_METRICS = (*METRICS, "bank_rms_before_deg")
+
+
+def no_harm(law_row: dict[str, str], nominal_row: dict[str, str]) -> bool:
+    """The criterion on two cases.csv rows of the same delay (module docstring)."""
+    try:
+        ok = law_row["status"] == "ok" and law_row["disengagements"] == "0" \
+            and float(law_row["engaged_fraction"]) >= 0.999 and nominal_row["status"] == "ok"
+        before, after = float(law_row["bank_rms_before_deg"]), float(law_row["bank_rms_after_deg"])
+        nb, na = (float(nominal_row["bank_rms_before_deg"]),
+                  float(nominal_row["bank_rms_after_deg"]))
+    except (KeyError, ValueError):
+        return False
+    return ok and all(map(math.isfinite, (before, after, nb, na))) \
+        and before <= BEFORE_RATIO * nb and after <= AFTER_RATIO * na
+
+
+def no_harm_margins(aircraft: str, laws: list[str], out_dir: Path, lo: float, hi: float,
+                    tol_s: float, duration_s: float, workers: int, scheduler: str | None,
+                    echo: bool, delays: tuple[str, ...], fixed: dict[str, float]
+                    ) -> dict[str, Bracket]:
+    """Each adaptive law's no-harm bracket (module docstring), flights in ``out_dir``."""
+    axes = tuple(axis_order([*delays, *fixed]))
+    base = margin_scenario(aircraft, out_dir, duration_s, (0.5 * duration_s, *FAULT))
+    runner = CaseRunner(base, out_dir, axes, NO_HARM_METRICS, workers, scheduler, echo=echo)
+    digest = base_digest(base)
+
+    def cases(law: str, d: float) -> list:
+        return [margin_case(law, d, axes, delays, fixed, digest),
+                margin_case("nominal", d, axes, delays, fixed, digest)]
+
+    def verdict(law: str, d: float, rows: dict[str, dict[str, str]]) -> bool:
+        flown, nominal = cases(law, d)
+        return no_harm(rows[flown.case_id], rows[nominal.case_id])
+
+    try:
+        return bisect(runner, laws, lo, hi, tol_s, cases, verdict, echo)
+    finally:
+        runner.close()
