@@ -121,7 +121,8 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                  workers: int = 1, check: bool = True, echo: bool = True
                  ) -> tuple[ControllerConfig, list[str]]:
     """The file with ``[[delay_bands]]`` for ``bands`` (module docstring), and a line per
-    band and law saying what was chosen and how it flew."""
+    band and law saying what was chosen and how it flew. A band of the file with the same
+    span keeps its other laws' gains; one overlapping a new band otherwise is replaced."""
     bad = [law for law in laws if law not in BAND_LAWS]
     if bad or not laws:
         raise ConfigError("--law", "law", "one of " + ", ".join(BAND_LAWS), ",".join(bad))
@@ -162,7 +163,9 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                 print(report[-1], file=sys.stderr)
             if passed:
                 chosen[(lo, hi)][law] = gains
-    new = [GainBand(lo, hi, chosen[(lo, hi)]) for lo, hi in spans if chosen[(lo, hi)]]
+    same = {(b.min_delay_s, b.max_delay_s): b.gains for b in config.delay_design.bands}
+    merged = {span: {**same.get(span, {}), **chosen[span]} for span in spans}
+    new = [GainBand(lo, hi, merged[(lo, hi)]) for lo, hi in spans if merged[(lo, hi)]]
     others = [b for b in config.delay_design.bands  # replaced where the new bands lie
               if not any(b.min_delay_s < hi and lo < b.max_delay_s for lo, hi in spans)]
     design = replace(config.delay_design,

@@ -159,3 +159,60 @@ def test_refusal_is_a_reason_said_once_when_not_engaged(shipped):
     engaged = MarginGate(config)
     assert engaged.update(_est(0.1), None, True, said.append) == reason
     assert len(said) == 1  # engaged: the disengagement says it
+
+
+def _gated_flight(tmp_path, on_margin, law="ir_mrac"):
+    """The short scenario over the pipe, 100 ms of actuator delay in the plant and told, the
+    file saying IR-MRAC does no harm only up to 50 ms."""
+    import tomllib
+
+    from companion.controller_config import save_controller
+    from companion.dataclass_toml import dumps
+    from mission.fly.run import fly
+    from mission.scenario import DEFAULT_SCENARIO
+
+    shipped = load_controller(DESIGN)
+    config = replace(shipped, actuators=replace(shipped.actuators, input_delay_s=0.1),
+                     safety=replace(shipped.safety, on_margin=on_margin),
+                     delay_design=DelayDesign(margins={"ir_mrac": LawMargin(0.15, 0.05)}))
+    save_controller(config, tmp_path / "controller.toml")
+    doc = tomllib.loads((DEFAULT_SCENARIO.parent / "short.toml").read_text())
+    doc["controller"]["file"] = str(tmp_path / "controller.toml")
+    doc["fault"] = [{"t_s": 0.0, "name": "SIM_ACT_DELAY", "value": 0.1}, *doc["fault"]]
+    path = tmp_path / "scenario.toml"
+    path.write_text(dumps(doc))
+    return fly(path, law, tmp_path / law, echo=False, transport="pipe")
+
+
+def _said(tmp_path, phrase, law="ir_mrac"):
+    """(vehicle time, text) of each STATUSTEXT of the flight holding ``phrase`` (a text longer
+    than 50 bytes is one chunked series: its chunks are joined)."""
+    from mission.fly.tlog import read_tlog
+
+    texts: list[tuple[float, str]] = []
+    for t, text in read_tlog(tmp_path / law / "companion.tlog").events:
+        if text.startswith("companion: ") or not texts:
+            texts.append((t, text))
+        else:
+            texts[-1] = (texts[-1][0], texts[-1][1] + text)
+    return [(t, text) for t, text in texts if phrase in text]
+
+
+def test_closed_loop_beyond_the_margin_falls_back_to_nominal_and_says_so(tmp_path):
+    gated = _gated_flight(tmp_path, "nominal")
+    said = _said(tmp_path, "no-harm margin")
+    assert len(said) == 1 and said[0][0] < 0.5
+    assert said[0][1].endswith("loop delay 100 ms beyond ir_mrac's no-harm margin 50 ms: "
+                               "flying the nominal law")
+    assert gated["disengagements"] == [] and gated["engaged_fraction"] > 0.99
+    nominal = _gated_flight(tmp_path, "nominal", law="nominal")  # the same flight, nominal
+    assert gated["bank_rms_before_deg"] == pytest.approx(nominal["bank_rms_before_deg"],
+                                                         abs=1e-6)
+    assert gated["bank_rms_after_deg"] == pytest.approx(nominal["bank_rms_after_deg"], abs=1e-6)
+
+
+def test_closed_loop_beyond_the_margin_refuses_and_says_so_once(tmp_path):
+    refused = _gated_flight(tmp_path, "refuse")
+    said = _said(tmp_path, "no-harm margin")
+    assert len(said) == 1 and said[0][0] < 0.5 and said[0][1].endswith("ir_mrac refused")
+    assert refused["engaged_fraction"] == 0.0

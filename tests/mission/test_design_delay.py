@@ -92,3 +92,16 @@ def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
     adaptive = fly(path, law="ir_mrac", config=banded).metrics
     assert float(rows["hi.ir_mrac"]["bank_rms_after_deg"]) == pytest.approx(
         adaptive["bank_rms_after_deg"], rel=1e-5)
+
+
+def test_a_second_law_joins_the_bands_of_the_first(tmp_path):
+    first, second = tmp_path / "a.toml", tmp_path / "b.toml"
+    assert main(["design", "--controller", str(DESIGN), "--delay-band", "0.04,0.06",
+                 "--ref-delay-s", "0.03", "--no-check", "--out", str(first)]) == 0
+    assert main(["design", "--controller", str(first), "--delay-band", "0.04,0.06",
+                 "--delay-band", "0.08,0.1", "--band-law", "cmrac", "--ref-delay-s", "0.05",
+                 "--no-check", "--out", str(second)]) == 0
+    low, high = load_controller(second).delay_design.bands
+    assert low.gains["ir_mrac"].Gamma == pytest.approx(2.5)
+    assert low.gains["cmrac"].Gamma == pytest.approx(10 * (0.05 / 0.06) ** 2)
+    assert set(high.gains) == {"cmrac"}
