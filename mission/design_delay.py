@@ -3,24 +3,27 @@ adaptation gains per band of loop delay, checked by flights, written as the cont
 file's ``[[delay_bands]]`` (``companion.gain_bands``; the companion picks the band of its
 measured or told delay, ``companion.margin_gate``).
 
-The rule (each of ``BAND_LAWS``). The weight error of an adaptive law and the tracking error
-form a second-order loop: with the regressor frozen at phi, xi = W~^T phi obeys
-xi' = -Gamma ||phi||^2 B^T P e while e' = A_r e + B xi(t - tau), so in the scalar case its
-natural frequency is omega_a = sqrt(Gamma ||phi||^2 B^T P B): omega_a grows as sqrt(Gamma). The
-delay costs omega_a tau of phase at that frequency, so keeping omega_a tau at the value the
-file's gains Gamma_0 have at the largest delay where they do no harm, tau_0 (the law's
-``[margins] no_harm_s``, or ``--ref-delay-s``), gives
+The rule (each of ``BAND_LAWS``): hold the phase the delay costs at the adaptive loop's own
+frequencies, omega tau, at the value the file's gains tolerate at tau_0, the largest delay
+where they do no harm (the law's ``[margins] no_harm_s``, or ``--ref-delay-s``). Two
+frequencies set the adaptive loop:
 
-    Gamma(tau) = Gamma_0 min(1, (tau_0 / tau)^2),   at the band's upper end tau = HI,
+- the gradient loop's. With the regressor frozen at phi, xi = W~^T phi obeys
+  xi' = -Gamma ||phi||^2 B^T P e while e' = A_r e + B xi(t - tau): a second-order loop whose
+  natural frequency (scalar case) is omega_a = sqrt(Gamma ||phi||^2 B^T P B), so
+  omega_a tau = const gives Gamma(tau) = Gamma_0 (tau_0 / tau)^2;
+- the filters' (Eq 2.12, CMRAC and IR-MRAC): Delta_f, phi_f and with them the information
+  terms of Eq 3.4 respond up to the corner omega_f, so omega_f tau = const gives
+  omega_f(tau) = omega_f0 tau_0 / tau.
 
-Gamma alone: the gamma terms and the filter corner stay as the file has them. Measured (c172p,
-default flight in process, delay told, bank RMS before the fault, deg): scaling IR-MRAC's
-gamma_1 and gamma_2 with Gamma made it worse (70 ms, Gamma 2: 1.15 with the file's gamma_1,
-gamma_2, 1.68 with both scaled by 0.2; Gamma 1: 0.68 against 6.56), and so did a lower corner
-or a larger gamma_m (50 ms: omega_f 8 -> 4 rad/s, 2.05 -> 3.32; gamma_m 20 -> 50, 2.73): the
-filters see the applied input when the delay is told, so their corner carries no delay
-error. The rule's scale is not monotone in its effect (50 ms: Gamma 10, 5, 3, 2 gave 2.05,
-2.72, 3.06, 0.15), hence the check.
+Below tau_0 the file's gains stay; a band takes its upper end, tau = HI. The other gamma
+terms stay as the file has them (they act through Gamma: Eq 3.4's L(t) <= Gamma).
+Measured (c172p, default flight in process, delay told, bank RMS before the fault, deg; the
+nominal law 0.19 at 50 ms, 0.27 at 90 ms): Gamma alone is not monotone in its effect (50 ms,
+Gamma 10 / 5 / 3 / 2: 2.05 / 2.72 / 3.06 / 0.15) and does not suffice at 90 ms (Gamma 0.28:
+0.75), where the corner does (Gamma 0.3 with omega_f 3 rad/s: 0.21); scaling gamma_1 and
+gamma_2 with Gamma made things worse (70 ms, Gamma 2: 1.15 -> 1.68), and so did a larger
+gamma_m or gamma_1. Hence the check.
 
 The check (``check_band``): the check scenario (the default flight unless ``--scenario``) at
 SIM_ACT_DELAY = LO and HI with the delay told (``input_delay_s``), the nominal law and the law
@@ -50,19 +53,21 @@ from companion.input_delay import MAX_DELAY_S
 from .margin_no_harm import no_harm
 
 HALVINGS = 3
-SCALED = {"mrac": ("Gamma",), "cmrac": ("Gamma",), "ir_mrac": ("Gamma",)}
-"""The gains the rule scales, per law (module docstring)."""
+CORNER = {"mrac": False, "cmrac": True, "ir_mrac": True}
+"""Whether the law has the filters of Eq 2.12 (its omega_f follows the rule)."""
 
 
 def rule_scale(tau_s: float, ref_s: float) -> float:
-    """min(1, (tau_0 / tau)^2) of the module docstring."""
-    return 1.0 if tau_s <= ref_s else (ref_s / tau_s) ** 2
+    """min(1, tau_0 / tau) of the module docstring: omega_f's factor (Gamma's squared)."""
+    return 1.0 if tau_s <= ref_s else ref_s / tau_s
 
 
-def scaled_gains(config: ControllerConfig, law: str, scale: float):
-    """The file's gains of ``law`` with ``SCALED`` multiplied by ``scale``."""
+def scaled_gains(config: ControllerConfig, law: str, corner: float, gamma: float):
+    """The file's gains of ``law`` with omega_f times ``corner`` (if it has filters) and Gamma
+    times ``gamma``."""
     g = config.lateral.gains.of(law)
-    return replace(g, **{k: getattr(g, k) * scale for k in SCALED[law]})
+    extra = {"omega_f": g.omega_f * corner} if CORNER[law] else {}
+    return replace(g, Gamma=g.Gamma * gamma, **extra)
 
 
 def delayed_scenario(scenario: Path, delay_s: float, out: Path) -> Path:
@@ -140,9 +145,10 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
             raise ConfigError("--ref-delay-s", "ref_delay_s", f"a positive delay (no "
                               f"[margins.{law}] no_harm_s in the file)", ref)
         for lo, hi in spans:
-            scale = rule_scale(hi, ref)
+            corner = rule_scale(hi, ref)
+            scale = corner ** 2
             for attempt in range(HALVINGS + 1):
-                gains = scaled_gains(config, law, scale)
+                gains = scaled_gains(config, law, corner, scale)
                 band = GainBand(lo, hi, {law: gains})
                 if not check:
                     passed, rows = True, {}
@@ -153,7 +159,7 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                     break
                 scale /= 2.0
             text = ", ".join(f"{f.name} {getattr(gains, f.name):.4g}" for f in fields(gains)
-                             if f.name in SCALED[law])
+                             if f.name in ("Gamma", "omega_f"))
             flown = "; ".join(f"{k} {r['bank_rms_before_deg']}/{r['bank_rms_after_deg']}"
                               for k, r in rows.items())
             verdict = "unchecked" if not check else ("no harm" if passed else "harm: left out")

@@ -16,10 +16,10 @@ from mission.margin_no_harm import no_harm
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 
 
-def test_rule_keeps_the_files_gains_up_to_the_reference_and_falls_as_one_over_tau_squared():
+def test_rule_keeps_the_files_gains_up_to_the_reference_and_falls_as_one_over_tau():
     assert rule_scale(0.02, 0.03) == 1.0 and rule_scale(0.03, 0.03) == 1.0
-    assert rule_scale(0.06, 0.03) == pytest.approx(0.25)
-    assert rule_scale(0.09, 0.03) == pytest.approx(1 / 9)
+    assert rule_scale(0.06, 0.03) == pytest.approx(0.5)
+    assert rule_scale(0.09, 0.03) == pytest.approx(1 / 3)
 
 
 def _row(before, after, status="ok", dis="0"):
@@ -49,6 +49,7 @@ def test_unchecked_bands_are_written_and_read_back(tmp_path, capsys):
                  "--out", str(out)]) == 0
     bands = load_controller(out).delay_design.bands
     assert [b.gains["ir_mrac"].Gamma for b in bands] == pytest.approx([2.5, 10 / 9])
+    assert [b.gains["ir_mrac"].omega_f for b in bands] == pytest.approx([4.0, 8 / 3])
     assert out.read_text().startswith("# Controller for c172p")  # the header kept
 
 
@@ -104,4 +105,5 @@ def test_a_second_law_joins_the_bands_of_the_first(tmp_path):
     low, high = load_controller(second).delay_design.bands
     assert low.gains["ir_mrac"].Gamma == pytest.approx(2.5)
     assert low.gains["cmrac"].Gamma == pytest.approx(10 * (0.05 / 0.06) ** 2)
+    assert low.gains["cmrac"].omega_f == pytest.approx(8 * 0.05 / 0.06)
     assert set(high.gains) == {"cmrac"}
