@@ -397,7 +397,7 @@ def add_design_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument("--ref-delay-s", type=float, help="largest delay the file's gains do no "
                    "harm at (default: the file's [margins.<law>] no_harm_s)")
     g.add_argument("--scenario", help="check flight (default: the default scenario)")
-    g.add_argument("--check-dir", help="campaign folder (default runs/design_delay/)")
+    g.add_argument("--check-dir", help="check flights' folder (default runs/design_delay/)")
     g.add_argument("--workers", type=int, default=1, help="parallel check flights")
     g.add_argument("--no-check", action="store_true", help="the rule only, no check flights")
     p.set_defaults(func=_design_command)

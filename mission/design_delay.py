@@ -199,6 +199,9 @@ def run_delay_design(args) -> int:
     from .scenario import DEFAULT_SCENARIO
 
     def go() -> int:
+        if not args.controller or not (args.delay_band or args.delay_s):
+            raise ConfigError("mission design", "--controller", "a controller file and "
+                              "--delay-band or --delay-s together")
         config = load_controller(args.controller)
         bands = [parse_band(b) for b in args.delay_band or []]
         bands += [delay_band_of(d) for d in args.delay_s or []]

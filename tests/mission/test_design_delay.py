@@ -58,6 +58,7 @@ def test_unchecked_bands_are_written_and_read_back(tmp_path, capsys):
     (["--delay-band", "0.04,0.07", "--delay-band", "0.06,0.09"], "not overlapping"),
     (["--delay-band", "0.04,0.06", "--band-law", "cg_mrac"], "--law"),
     (["--delay-band", "0.04,0.06"], "no [margins.ir_mrac]"),
+    ([], "--delay-band or --delay-s"),
 ])
 def test_bad_arguments_are_one_line(tmp_path, capsys, args, text):
     code = main(["design", "--controller", str(DESIGN), "--no-check",
@@ -107,3 +108,9 @@ def test_a_second_law_joins_the_bands_of_the_first(tmp_path):
     assert low.gains["cmrac"].Gamma == pytest.approx(10 * (0.05 / 0.06) ** 2)
     assert low.gains["cmrac"].omega_f == pytest.approx(8 * 0.05 / 0.06)
     assert set(high.gains) == {"cmrac"}
+
+
+def test_a_band_needs_a_file(capsys):
+    assert main(["design", "--delay-band", "0.04,0.06", "--no-check"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--controller" in err[0]
