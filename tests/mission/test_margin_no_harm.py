@@ -31,10 +31,16 @@ def _row(before, after, status="ok", dis="0", engaged="1.0"):
 @pytest.mark.parametrize("law, ok", [
     (_row(0.22, 0.9), True),  # 1.1x before and 1.0x after, exactly
     (_row(0.23, 0.5), False), (_row(0.1, 0.91), False), (_row(0.1, 0.5, dis="1"), False),
-    (_row(0.1, 0.5, engaged="0.9"), False), (_row(0.1, 0.5, status="error: x"), False),
+    (_row(0.1, 0.5, engaged="0.994"), False), (_row(0.1, 0.5, engaged="0.9951"), True),
+    (_row(0.1, 0.5, status="error: x"), False),
     (_row("", 0.5), False), (_row("nan", 0.5), False)])
 def test_the_criterion(law, ok):
-    assert no_harm(law, _row(0.2, 0.9)) is ok
+    assert no_harm(law, _row(0.2, 0.9, engaged="1.0")) is ok
+
+
+def test_engaged_is_judged_against_the_nominal_laws():
+    assert no_harm(_row(0.1, 0.5, engaged="0.988"), _row(0.2, 0.9, engaged="0.9875"))
+    assert not no_harm(_row(0.1, 0.5, engaged="0.98"), _row(0.2, 0.9, engaged="0.9875"))
 
 
 def test_a_failed_nominal_flight_is_harm():
