@@ -10,6 +10,7 @@ import pytest
 
 import companion.controller_config
 from companion.controller_config import ConfigError, load_controller, save_controller
+from companion.gain_bands import DelayDesign
 
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 
@@ -37,9 +38,16 @@ stable_s = 0.15
 """
 
 
+def _bare(tmp_path: Path) -> Path:
+    """The shipped file without its delay tables."""
+    path = tmp_path / "bare.toml"
+    save_controller(replace(load_controller(DESIGN), delay_design=DelayDesign()), path)
+    return path
+
+
 def _file(tmp_path: Path, extra: str) -> Path:
     path = tmp_path / "c.toml"
-    path.write_text(DESIGN.read_text() + extra)
+    path.write_text(_bare(tmp_path).read_text() + extra)
     return path
 
 
@@ -67,9 +75,15 @@ def test_save_writes_them_back(tmp_path):
         "[[delay_bands]]")[1]  # a band writes only what it changes
 
 
-def test_a_file_without_them_has_none():
-    design = load_controller(DESIGN).delay_design
+def test_a_file_without_them_has_none(tmp_path):
+    design = load_controller(_bare(tmp_path)).delay_design
     assert design.bands == () and design.margins == {}
+    assert "delay_bands" not in _bare(tmp_path).read_text()
+
+
+def test_the_shipped_file_has_bands_and_margins():
+    design = load_controller(DESIGN).delay_design
+    assert design.band_for(0.05) is not None and "ir_mrac" in design.margins
 
 
 @pytest.mark.parametrize("extra, key", [

@@ -13,7 +13,21 @@ from mission.cli import main
 from mission.design_delay import delay_band_of, parse_band, rule_scale
 from mission.margin_no_harm import no_harm
 
-DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
+SHIPPED = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
+
+
+@pytest.fixture
+def bare(tmp_path):
+    """The shipped file without its delay tables."""
+    from dataclasses import replace
+
+    from companion.controller_config import save_controller
+    from companion.gain_bands import DelayDesign
+
+    path = tmp_path / "bare.toml"
+    save_controller(replace(load_controller(SHIPPED), delay_design=DelayDesign()), path,
+                    "Controller for c172p (bare)")
+    return path
 
 
 def test_rule_keeps_the_files_gains_up_to_the_reference_and_falls_as_one_over_tau():
@@ -42,15 +56,15 @@ def test_band_arguments():
         parse_band("0.04")
 
 
-def test_unchecked_bands_are_written_and_read_back(tmp_path, capsys):
+def test_unchecked_bands_are_written_and_read_back(tmp_path, bare):
     out = tmp_path / "c.toml"
-    assert main(["design", "--controller", str(DESIGN), "--delay-band", "0.04,0.06",
+    assert main(["design", "--controller", str(bare), "--delay-band", "0.04,0.06",
                  "--delay-band", "0.06,0.09", "--ref-delay-s", "0.03", "--no-check",
                  "--out", str(out)]) == 0
     bands = load_controller(out).delay_design.bands
     assert [b.gains["ir_mrac"].Gamma for b in bands] == pytest.approx([2.5, 10 / 9])
     assert [b.gains["ir_mrac"].omega_f for b in bands] == pytest.approx([4.0, 8 / 3])
-    assert out.read_text().startswith("# Controller for c172p")  # the header kept
+    assert out.read_text().startswith("# Controller for c172p (bare)")  # the header kept
 
 
 @pytest.mark.parametrize("args, text", [
@@ -60,8 +74,8 @@ def test_unchecked_bands_are_written_and_read_back(tmp_path, capsys):
     (["--delay-band", "0.04,0.06"], "no [margins.ir_mrac]"),
     ([], "--delay-band or --delay-s"),
 ])
-def test_bad_arguments_are_one_line(tmp_path, capsys, args, text):
-    code = main(["design", "--controller", str(DESIGN), "--no-check",
+def test_bad_arguments_are_one_line(tmp_path, capsys, bare, args, text):
+    code = main(["design", "--controller", str(bare), "--no-check",
                  "--out", str(tmp_path / "c.toml"), *args])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and text in err[0]
@@ -78,7 +92,7 @@ def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
     from mission.scenario import DEFAULT_SCENARIO
 
     short = DEFAULT_SCENARIO.parent / "short.toml"
-    config = load_controller(DESIGN)
+    config = load_controller(SHIPPED)
     gains = replace(config.lateral.gains.ir_mrac, Gamma=2.0)
     _, rows = check_band(config, "ir_mrac", GainBand(0.02, 0.04, {"ir_mrac": gains}), short,
                          tmp_path, workers=2)
@@ -96,9 +110,9 @@ def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
         adaptive["bank_rms_after_deg"], rel=1e-5)
 
 
-def test_a_second_law_joins_the_bands_of_the_first(tmp_path):
+def test_a_second_law_joins_the_bands_of_the_first(tmp_path, bare):
     first, second = tmp_path / "a.toml", tmp_path / "b.toml"
-    assert main(["design", "--controller", str(DESIGN), "--delay-band", "0.04,0.06",
+    assert main(["design", "--controller", str(bare), "--delay-band", "0.04,0.06",
                  "--ref-delay-s", "0.03", "--no-check", "--out", str(first)]) == 0
     assert main(["design", "--controller", str(first), "--delay-band", "0.04,0.06",
                  "--delay-band", "0.08,0.1", "--band-law", "cmrac", "--ref-delay-s", "0.05",
