@@ -179,6 +179,12 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
     return replace(config, delay_design=design), report
 
 
+def file_header(controller: Path) -> str:
+    """The comment lines on top of a controller file (to write them back)."""
+    return "\n".join(line[2:] for line in controller.read_text().splitlines()
+                     if line.startswith("# "))
+
+
 def parse_band(text: str) -> tuple[float, float]:
     """``LO,HI`` in seconds."""
     try:
@@ -200,8 +206,8 @@ def run_delay_design(args) -> int:
 
     def go() -> int:
         if not args.controller or not (args.delay_band or args.delay_s):
-            raise ConfigError("mission design", "--controller", "a controller file and "
-                              "--delay-band or --delay-s together")
+            raise ConfigError("--controller", "controller", "a controller file with "
+                              "--delay-band or --delay-s")
         config = load_controller(args.controller)
         bands = [parse_band(b) for b in args.delay_band or []]
         bands += [delay_band_of(d) for d in args.delay_s or []]
@@ -211,9 +217,7 @@ def run_delay_design(args) -> int:
                               ref_delay_s=args.ref_delay_s, workers=args.workers,
                               check=not args.no_check)
         target = Path(args.out or args.controller)
-        header = "".join(line[2:] + "\n" for line in Path(args.controller).read_text()
-                         .splitlines() if line.startswith("# "))
-        save_controller(new, target, header.rstrip("\n"))
+        save_controller(new, target, file_header(Path(args.controller)))
         print(f"mission design: wrote {len(new.delay_design.bands)} delay bands to {target}")
         return 0
 

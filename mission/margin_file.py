@@ -17,6 +17,8 @@ from companion.config import ConfigError
 from companion.controller_config import load_controller, save_controller
 from companion.gain_bands import LawMargin
 
+from .design_delay import file_header
+
 
 def _value(report: dict, key: str, law: str) -> float | None:
     margins = report.get(key) or {}
@@ -39,8 +41,6 @@ def write_margins(report: dict, controller: Path) -> dict[str, LawMargin]:
                             _value(report, "no_harm_margin_s", law))
         margins[law] = LawMargin(stable_s=stable if stable is not None else old.stable_s,
                                  no_harm_s=harmless if harmless is not None else old.no_harm_s)
-    header = "\n".join(line[2:] for line in controller.read_text().splitlines()
-                       if line.startswith("# "))
     save_controller(replace(config, delay_design=replace(config.delay_design, margins=margins)),
-                    controller, header)
+                    controller, file_header(controller))
     return margins
