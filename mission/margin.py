@@ -54,6 +54,8 @@ from .campaign import CampaignError, Case, CaseRunner, base_digest
 from .campaign.spec import axis_order
 from .commands import HelpFormatter, run_command
 from .fly import FlyError
+from .margin_file import write_margins
+from .margin_no_harm import FAULT, NO_HARM_CRITERION, no_harm
 
 BANK_STEPS = ((0.0, 0.0), (5.0, 30.0), (15.0, -30.0), (25.0, 0.0), (30.0, 30.0), (37.0, 0.0))
 """(t_s, bank_deg) of the margin flight's bank commands (scaled to the duration)."""
@@ -250,8 +252,6 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     harmless: dict[str, Bracket] = {}
     adaptive = [law for law in laws if law != "nominal"]
     if no_harm and adaptive:
-        from .margin_no_harm import no_harm_margins  # it builds on this module
-
         harmless = no_harm_margins(aircraft, adaptive, out_dir / "no_harm", lo, hi, tol_s,
                                    duration_s, workers, scheduler, echo, delays, fixed)
     report: dict[str, object] = {
@@ -268,8 +268,6 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
         "notes": {law: b.note for law, b in brackets.items() if b.note},
     }
     if harmless:
-        from .margin_no_harm import NO_HARM_CRITERION
-
         report["no_harm_criterion"] = NO_HARM_CRITERION
         report["no_harm_margin_s"] = {law: None if math.isnan(b.margin_s)
                                       else round(b.margin_s, 6) for law, b in harmless.items()}
@@ -285,6 +283,33 @@ def find_margins(aircraft: str, laws: list[str], out_dir: Path, *, lo: float = 0
     if echo:
         print(margin_table(report))
     return report
+
+
+def no_harm_margins(aircraft: str, laws: list[str], out_dir: Path, lo: float, hi: float,
+                    tol_s: float, duration_s: float, workers: int, scheduler: str | None,
+                    echo: bool, delays: tuple[str, ...], fixed: dict[str, float]
+                    ) -> dict[str, Bracket]:
+    """Each adaptive law's no-harm bracket (``mission.margin_no_harm``), flights in
+    ``out_dir``: the margin flight with the fault at half time, each law beside the nominal
+    law at the same delay."""
+    axes = tuple(axis_order([*delays, *fixed]))
+    base = margin_scenario(aircraft, out_dir, duration_s, (0.5 * duration_s, *FAULT))
+    runner = CaseRunner(base, out_dir, axes, (*METRICS, "bank_rms_before_deg"), workers,
+                        scheduler, echo=echo)
+    digest = base_digest(base)
+
+    def cases(law: str, d: float) -> list[Case]:
+        return [margin_case(law, d, axes, delays, fixed, digest),
+                margin_case("nominal", d, axes, delays, fixed, digest)]
+
+    def verdict(law: str, d: float, rows: dict[str, dict[str, str]]) -> bool:
+        flown, nominal = cases(law, d)
+        return no_harm(rows[flown.case_id], rows[nominal.case_id])
+
+    try:
+        return bisect(runner, laws, lo, hi, tol_s, cases, verdict, echo)
+    finally:
+        runner.close()
 
 
 def margin_table(report: dict[str, object]) -> str:
@@ -315,7 +340,6 @@ def margin_table(report: dict[str, object]) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .margin_file import write_margins
     from .scenario import DESIGNS
 
     out = Path(args.out) if args.out else Path("runs") / "margin" / args.aircraft

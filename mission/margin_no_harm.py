@@ -7,21 +7,16 @@ before / after metrics split. A delay *holds* when, at that delay, the law's fli
 disengages, is engaged for no fewer frames than the nominal law's (less ``ENGAGED_SLACK``) and
 its bank RMS against its reference model is at most ``BEFORE_RATIO`` times the nominal law's
 before the fault and at most ``AFTER_RATIO`` times after it (the nominal law's flight at the
-same delay, same plant seed). Why engaged against the nominal law's and not "throughout": over
-MAVLink the sample gate rejects frames at large delays whatever the law (measured: every law,
-the nominal one too, 0.985-0.99 of the frames at 94 ms), and the question here is harm done
-by the law. Bisection as the stable margin's
-(``mission.margin.bisect``), each step flying the law and the nominal law at each midpoint.
+same delay, same plant seed). Why engaged against the nominal law's and not "throughout":
+over MAVLink the sample gate rejects frames at large delays whatever the law (measured: every
+law, the nominal one too, 0.985-0.99 of the frames at 94 ms), and the question here is harm
+done by the law. The search (``mission.margin.no_harm_margins``) bisects as the stable
+margin's, each step flying the law and the nominal law at each midpoint.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
-
-from .campaign import CaseRunner, base_digest
-from .campaign.spec import axis_order
-from .margin import METRICS, Bracket, bisect, margin_case, margin_scenario
 
 BEFORE_RATIO, AFTER_RATIO = 1.1, 1.0
 ENGAGED_SLACK = 0.005
@@ -32,7 +27,6 @@ NO_HARM_CRITERION = (f"no disengagement, engaged as long as the nominal law (-{E
                      f"{BEFORE_RATIO:g}x the nominal law's before the fault and <= "
                      f"{AFTER_RATIO:g}x after it ({FAULT[0]} {FAULT[1]:g} at half time), "
                      "at the same delay")
-NO_HARM_METRICS = (*METRICS, "bank_rms_before_deg")
 
 
 def no_harm(law_row: dict[str, str], nominal_row: dict[str, str]) -> bool:
@@ -48,27 +42,3 @@ def no_harm(law_row: dict[str, str], nominal_row: dict[str, str]) -> bool:
         return False
     return ok and all(map(math.isfinite, (before, after, nb, na))) \
         and before <= BEFORE_RATIO * nb and after <= AFTER_RATIO * na
-
-
-def no_harm_margins(aircraft: str, laws: list[str], out_dir: Path, lo: float, hi: float,
-                    tol_s: float, duration_s: float, workers: int, scheduler: str | None,
-                    echo: bool, delays: tuple[str, ...], fixed: dict[str, float]
-                    ) -> dict[str, Bracket]:
-    """Each adaptive law's no-harm bracket (module docstring), flights in ``out_dir``."""
-    axes = tuple(axis_order([*delays, *fixed]))
-    base = margin_scenario(aircraft, out_dir, duration_s, (0.5 * duration_s, *FAULT))
-    runner = CaseRunner(base, out_dir, axes, NO_HARM_METRICS, workers, scheduler, echo=echo)
-    digest = base_digest(base)
-
-    def cases(law: str, d: float) -> list:
-        return [margin_case(law, d, axes, delays, fixed, digest),
-                margin_case("nominal", d, axes, delays, fixed, digest)]
-
-    def verdict(law: str, d: float, rows: dict[str, dict[str, str]]) -> bool:
-        flown, nominal = cases(law, d)
-        return no_harm(rows[flown.case_id], rows[nominal.case_id])
-
-    try:
-        return bisect(runner, laws, lo, hi, tol_s, cases, verdict, echo)
-    finally:
-        runner.close()
