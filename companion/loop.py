@@ -60,6 +60,7 @@ from .ground import Notices, ground_command
 from .input_delay import InputDelayLine
 from .intake import Intake
 from .loop_delay import LoopDelay
+from .margin_gate import MarginGate, told_estimate
 from .obedience import OverrideMonitor
 from .publish import publish
 from .schedule import CommandSchedule
@@ -118,11 +119,16 @@ class Companion:
         self._answered_at = -math.inf
         self._spare = new_controller(self)
         self.delay_meter = LoopDelay(config)
+        self.margin_gate = MarginGate(config)
 
     @property
     def delay(self) -> DelayEstimate:
-        """The loop's delay as measured so far (``companion.loop_delay``)."""
-        return self.delay_meter.estimate
+        """The loop's delay as measured so far (``companion.loop_delay``); a number the file
+        tells (``input_delay_s``) stands for the actuator part, the link part measured (0
+        until it is)."""
+        measured = self.delay_meter.estimate
+        told = told_estimate(self.config)
+        return measured if told is None else replace(told, link_s=measured.link_s or 0.0)
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
         """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
@@ -310,6 +316,8 @@ class Companion:
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
+        failure = self.margin_gate.update(self.delay, self.controller, self.supervisor.engaged,
+                                          self._announce) or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
