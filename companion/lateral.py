@@ -420,6 +420,11 @@ class LateralLoop:
         du = u - self.design.design().nominal(x, r)
         self._fade = [float(du[0]), float(du[1]), self._fade_frames + 1.0]
 
+    @property
+    def fallen_back(self) -> bool:
+        """Flying the nominal law since ``fall_back_to_nominal``."""
+        return self._fade is not None
+
     def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
         """The law's internals and the integrators z and the state x, each name after
         ``prefix`` (compiled: views on the kernel's state, valid until the next step)."""

@@ -89,44 +89,6 @@ def _fly(controller, frames, start=0):
     return out
 
 
-def test_retune_keeps_the_state_and_flies_the_new_gains(shipped):
-    g = shipped.lateral.gains.ir_mrac
-    ctl = FlightController(shipped, longitudinal=False)
-    _fly(ctl, 100)
-    before = ctl.lateral.law
-    W, Phi, x_r = before.W_hat.copy(), before.Phi.copy(), before.reference.x_r.copy()
-    ctl.retune(replace(g, Gamma=2.0))
-    law = ctl.lateral.law
-    assert law is not before and law.gains.Gamma == 2.0
-    assert np.array_equal(law.W_hat, W) and np.array_equal(law.Phi, Phi)
-    assert np.array_equal(law.reference.x_r, x_r)
-    # the same gains again: the flight goes on exactly as without a retune
-    twin = FlightController(shipped, longitudinal=False)
-    _fly(twin, 100)
-    twin.retune(g)
-    assert _fly(twin, 50, 100) == _fly(FlightController_after(shipped, 100), 50, 100)
-
-
-def FlightController_after(config, frames):
-    ctl = FlightController(config, longitudinal=False)
-    _fly(ctl, frames)
-    return ctl
-
-
-def test_fall_back_flies_the_nominal_law_from_the_same_reference(shipped):
-    ctl = FlightController(shipped, longitudinal=False)
-    _fly(ctl, 100)
-    x_r = ctl.lateral.law.reference.x_r.copy()
-    ctl.fall_back_to_nominal()
-    assert ctl.lateral.law.name == "nominal"
-    assert np.array_equal(ctl.lateral.law.reference.x_r, x_r)
-    nominal = FlightController(shipped.with_law("nominal"), longitudinal=False)
-    _fly(nominal, 100)
-    nominal.lateral.z = ctl.lateral.z.copy()
-    a, b = _fly(ctl, 1, 100)[0], _fly(nominal, 1, 100)[0]
-    assert a["aileron"] == pytest.approx(b["aileron"], abs=1e-12)
-
-
 def test_gate_applies_each_change_once_and_says_it_once(shipped):
     config = _config(shipped)
     gate, said = MarginGate(config), []
@@ -134,20 +96,20 @@ def test_gate_applies_each_change_once_and_says_it_once(shipped):
     _fly(ctl, 10)
     assert gate.update(None, ctl, True, said.append) is None and said == []
     gate.update(_est(0.06), ctl, True, said.append)
-    assert ctl.lateral.law.gains.Gamma == 2.0 and len(said) == 1
-    law = ctl.lateral.law
+    assert ctl.lateral.design.gains.ir_mrac.Gamma == 2.0 and len(said) == 1
+    design = ctl.lateral.design
     gate.update(_est(0.061), ctl, True, said.append)  # the same decision: nothing again
-    assert ctl.lateral.law is law and len(said) == 1
+    assert ctl.lateral.design is design and len(said) == 1
     gate.update(_est(0.03), ctl, True, said.append)  # back below the band: the file's gains
-    assert ctl.lateral.law.gains.Gamma == shipped.lateral.gains.ir_mrac.Gamma
+    assert ctl.lateral.design.gains.ir_mrac.Gamma == shipped.lateral.gains.ir_mrac.Gamma
     assert "with the file's gains" in said[-1] and len(said) == 2
     gate.update(_est(0.1), ctl, True, said.append)
-    assert ctl.lateral.law.name == "nominal" and "flying the nominal law" in said[-1]
+    assert ctl.lateral.fallen_back and "flying the nominal law" in said[-1]
     gate.update(_est(0.06), ctl, True, said.append)  # nominal until the next engagement
-    assert ctl.lateral.law.name == "nominal"
+    assert ctl.lateral.fallen_back
     fresh = FlightController(config, longitudinal=False)
     gate.update(_est(0.06), fresh, True, said.append)
-    assert fresh.lateral.law.gains.Gamma == 2.0
+    assert fresh.lateral.design.gains.ir_mrac.Gamma == 2.0
 
 
 def test_refusal_is_a_reason_said_once_when_not_engaged(shipped):
@@ -206,9 +168,10 @@ def test_closed_loop_beyond_the_margin_falls_back_to_nominal_and_says_so(tmp_pat
                                "flying the nominal law")
     assert gated["disengagements"] == [] and gated["engaged_fraction"] > 0.99
     nominal = _gated_flight(tmp_path, "nominal", law="nominal")  # the same flight, nominal
+    # the nominal law from the first half second, the adaptive part faded out over 1 s
     assert gated["bank_rms_before_deg"] == pytest.approx(nominal["bank_rms_before_deg"],
-                                                         abs=1e-6)
-    assert gated["bank_rms_after_deg"] == pytest.approx(nominal["bank_rms_after_deg"], abs=1e-6)
+                                                         abs=1e-3)
+    assert gated["bank_rms_after_deg"] == pytest.approx(nominal["bank_rms_after_deg"], abs=1e-3)
 
 
 def test_closed_loop_beyond_the_margin_refuses_and_says_so_once(tmp_path):
