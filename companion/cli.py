@@ -23,11 +23,12 @@ from importlib import metadata, resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .commanding import SCHEDULE_CLOCKS
 from .config import ConfigError
 from .controller_config import load_controller
 from .lateral import LAWS
 from .link import Link, LinkError, load_signing_key, parse_connection
-from .loop import SCHEDULE_CLOCKS, Companion
+from .loop import Companion
 from .realtime import set_realtime
 from .schedule import CommandSchedule
 from .streams import check_budget, link_budget

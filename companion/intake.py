@@ -4,6 +4,9 @@ clock (the flight time, continued across restarts), counted for the stream rates
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 from .actuators import ChannelMap
 from .controller_config import ControllerConfig
 from .core import Measurement
@@ -91,6 +94,15 @@ class Intake:
         if source is not None:
             self.rates.arrived(source, self.state.vehicle_time_ms / 1000.0, self._lost_before)
         return source, ""
+
+    def enforce_rates(self, link, flight_s: float, engaged: bool,
+                      notice: Callable[[str, str, float], None]) -> str | None:
+        """Ask again for the streams below their rate (each said through ``notice``); the
+        reason not to fly, if any (``streams.StreamRates.enforce``)."""
+        asked, failure = self.rates.enforce(link, flight_s, engaged)
+        for text in asked:
+            notice(text.split()[0], text, time.monotonic())
+        return failure
 
     def measurement(self, channels: ChannelMap) -> Measurement:
         """What the laws fly on: the state, and the input the servos report applied."""

@@ -46,21 +46,20 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
 
 from . import frame_gc
 from . import link as mavlink_link
 from .actuators import ChannelMap
+from .announce import Announcer
+from .commanding import Commanding
 from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .core import Commands, FlightController, Measurement
 from .delay_estimate import DelayEstimate
 from .gate import MAX_CONSECUTIVE
-from .ground import Notices, ground_command
-from .input_delay import InputDelayLine
 from .intake import Intake
 from .loop_delay import LoopDelay
-from .margin_gate import MarginGate, told_estimate
+from .margin_gate import MarginGate
 from .obedience import OverrideMonitor
 from .publish import publish
 from .schedule import CommandSchedule
@@ -75,8 +74,6 @@ BUNCH_FRAMES = 2
 """Frames older than a read's newest that are still stepped (jitter and routers bunch one or
 two); a longer backlog (the companion fell behind) is folded only, as stepping it would put
 it further behind."""
-SCHEDULE_CLOCKS = ("engaged", "vehicle")
-MAX_EVENTS = 1000
 
 
 class Companion:
@@ -88,12 +85,9 @@ class Companion:
                  schedule_clock: str = "engaged", lockstep: bool = False) -> None:
         """``lockstep``: the vehicle is a simulator whose clock waits for our answers
         (``companion.supervisor``)."""
-        if schedule_clock not in SCHEDULE_CLOCKS:
-            raise ValueError(f"schedule clock must be one of {SCHEDULE_CLOCKS}")
+        self.commanding = Commanding(config, schedule, schedule_clock)
         self.link = link
         self.config = config
-        self.schedule = schedule
-        self.schedule_clock = schedule_clock
         self.longitudinal = longitudinal
         self.say = say
         self.intake = Intake(config)
@@ -101,17 +95,14 @@ class Companion:
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)
-        self.notices = Notices()
+        self.announcer = Announcer(link, say, self.vehicle_time)
+        self._announce, self._notice = self.announcer.announce, self.announcer.notice
         self._flew = False
         self.dropped_frames = 0
-        self._engaged_at_ms: int | None = None  # flight time of the first engagement
         self._last_override: list[int] | None = None
         self._sent_ms = 0  # flight time of the frame of the last override sent
         self._skipped = False  # the last frame flown was not sent: a newer one waited
         self._said_waiting = False
-        self.ground = Commands(airspeed_mps=config.longitudinal.trim_airspeed_cas_mps,
-                               altitude_m=config.longitudinal.model.altitude_m)
-        self.events: list[tuple[float, str]] = []
         self.frames = 0
         self.latency_us: list[float] = []
         self._release_left = 0
@@ -123,12 +114,8 @@ class Companion:
 
     @property
     def delay(self) -> DelayEstimate:
-        """The loop's delay as measured so far (``companion.loop_delay``); a number the file
-        tells (``input_delay_s``) stands for the actuator part, the link part measured (0
-        until it is)."""
-        measured = self.delay_meter.estimate
-        told = told_estimate(self.config)
-        return measured if told is None else replace(told, link_s=measured.link_s or 0.0)
+        """The loop's delay in force (``companion.loop_delay.LoopDelay.in_force``)."""
+        return self.delay_meter.in_force
 
     def connect(self, timeout_s: float = 30.0) -> dict[str, float]:
         """Wait for the vehicle (a stop request ends the wait), read its parameters and ask
@@ -175,10 +162,7 @@ class Companion:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
-                frames = [i for i, m in enumerate(messages) if m.get_type() == "ATTITUDE"
-                          and self.link.from_vehicle(m)]
-                last = frames[-1] if frames else -1
-                first = frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1
+                first, last = _flown_span(messages, link.from_vehicle)
                 framed = False
                 for i, msg in enumerate(messages):
                     # a frame at each ATTITUDE, with what was folded in before it: the same
@@ -278,26 +262,12 @@ class Companion:
                 self._answered_at = time.monotonic()
             self._publish(None, self._commands())  # our override in force: engaged
 
-    def _notice(self, kind: str, text: str, now: float) -> None:
-        n = self.notices.due(kind, now)
-        if n:
-            self._announce(text if n == 1 else f"{text} ({n} since the last notice)",
-                           mavlink.MAV_SEVERITY_WARNING)
-
     def _check_only(self, now: float) -> None:
         """Between frames: notice stale telemetry, and release at once (no frame may come)."""
         event = self.supervisor.update(self.state, now, answered_at=self._answered_at)
         if event:
             self._on_event(event)
             self._release()
-
-    def _stream_rates(self) -> str | None:
-        """Ask again for streams below their rate; the reason not to fly, if any."""
-        asked, failure = self.intake.rates.enforce(self.link, self.flight_s,
-                                            self.supervisor.engaged)
-        for text in asked:
-            self._notice(text.split()[0], text, time.monotonic())
-        return failure
 
     def _override_age(self) -> float:
         """Vehicle seconds since the frame of the last override we sent."""
@@ -310,7 +280,8 @@ class Companion:
         sent is still engaged (published so): our last override is in force and younger than
         stale_s, else this frame hands back as a stall."""
         self.frames += 1
-        failure = self._stream_rates()
+        failure = self.intake.enforce_rates(self.link, self.flight_s, self.supervisor.engaged,
+                                            self._notice)
         if self.supervisor.engaged:
             gap = self._override_age()
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
@@ -325,7 +296,8 @@ class Companion:
         if not self.supervisor.engaged:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
-            self._delay_frame(None)
+            self.delay_meter.frame(self.link, self.state.vehicle_time_ms, None,
+                                   self._announce)
             if self.supervisor.waiting_for_pilot and not self._said_waiting \
                     and not self.supervisor.blockers(self.state, t_rx, self._answered_at):
                 self._said_waiting = True
@@ -357,12 +329,8 @@ class Companion:
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
         self._publish(latency, commands)
-        self._delay_frame(self.controller.applied_delay)
-
-    def _delay_frame(self, applied_delay: InputDelayLine | None) -> None:
-        text = self.delay_meter.frame(self.link, self.state.vehicle_time_ms, applied_delay)
-        if text:
-            self._announce(text)
+        self.delay_meter.frame(self.link, self.state.vehicle_time_ms,
+                               self.controller.applied_delay, self._announce)
 
     def _on_event(self, event: str) -> None:
         if not event:
@@ -373,11 +341,7 @@ class Companion:
             self.monitor.start(self.flight_s)
             self._said_waiting = False
             self._sent_ms = self.intake.flight_ms
-            if self._engaged_at_ms is None:
-                self._engaged_at_ms = self.intake.flight_ms
-            self.ground = replace(self.ground, bank_rad=0.0, sideslip_rad=0.0,
-                                  airspeed_mps=self.state.airspeed,
-                                  altitude_m=self.state.alt_msl)
+            self.commanding.engaged(self.intake.flight_ms, self.state)
         else:
             self._release_left = RELEASE_FRAMES
             self._last_override = None
@@ -391,31 +355,14 @@ class Companion:
             self.link.rc_override(self.channels.override_channels(None))
         self._release_left = 0
 
-    def _announce(self, text: str, severity: int = mavlink.MAV_SEVERITY_NOTICE) -> None:
-        if len(self.events) >= MAX_EVENTS:
-            del self.events[:len(self.events) // 2]
-        self.events.append((self.vehicle_time(), text))
-        self.link.statustext(f"companion: {text}", severity)
-        self.say(f"[{self.vehicle_time():8.2f} s] companion: {text}")
-
-    def schedule_time(self) -> float:
-        """Seconds on the command schedule's clock."""
-        if self.schedule_clock == "vehicle":
-            return self.vehicle_time()
-        return (self.intake.flight_ms - (self._engaged_at_ms or 0)) / 1000.0
-
     def _commands(self) -> Commands:
-        if self.schedule is not None:
-            return self.schedule.at(self.schedule_time(), replace(
-                self.ground, airspeed_mps=self.config.longitudinal.trim_airspeed_cas_mps,
-                altitude_m=self.config.longitudinal.model.altitude_m))
-        return self.ground
+        return self.commanding.at(self.intake.flight_ms, self.vehicle_time())
 
     def _ground_command(self, msg) -> None:
         if msg.target_system != self.link.sysid or msg.target_component not in (
                 self.link.compid, 0):
             return
-        self.ground, result, refusal = ground_command(msg, self.ground, self.config.commands)
+        result, refusal = self.commanding.command(msg)
         if refusal:
             self._notice("refused", refusal, time.monotonic())
         if result is not None:
@@ -425,6 +372,15 @@ class Companion:
     def _publish(self, latency_us: float | None, c: Commands) -> None:
         publish(self.link, self.state.vehicle_time_ms, self.controller.internals(), c,
                 latency_us)
+
+
+def _flown_span(messages: list, from_vehicle: Callable[[object], bool]) -> tuple[int, int]:
+    """Indices of the first ATTITUDE of a read that is stepped (-1: all) and of its newest
+    (-1: none): the newest and the BUNCH_FRAMES before it."""
+    frames = [i for i, m in enumerate(messages)
+              if m.get_type() == "ATTITUDE" and from_vehicle(m)]
+    last = frames[-1] if frames else -1
+    return (frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1), last
 
 
 def new_controller(companion: Companion) -> FlightController:
@@ -439,6 +395,6 @@ def new_controller(companion: Companion) -> FlightController:
                           altitude=model.altitude_m, climb=0.0, alpha=model.alpha_rad,
                           beta=0.0, applied={"aileron": t.aileron, "elevator": t.elevator,
                                              "rudder": t.rudder, "throttle": t.throttle}),
-              companion.ground)
+              companion.commanding.ground)
     warm.internals()
     return FlightController(config, longitudinal=longitudinal)

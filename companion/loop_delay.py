@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .actuator_delay import ActuatorDelayEstimator
@@ -158,6 +159,7 @@ class LoopDelay:
 
     def __init__(self, config: ControllerConfig) -> None:
         self.auto = config.actuators.auto
+        self.told_s = 0.0 if self.auto else float(config.actuators.input_delay_s)
         self.actuator = ActuatorDelayEstimator(config.lateral.A_p, config.lateral.B_p,
                                                config.rate_hz)
         self.link = LinkDelayMeter(config.rate_hz)
@@ -166,10 +168,21 @@ class LoopDelay:
 
     @property
     def estimate(self) -> DelayEstimate:
+        """The delay as measured so far."""
         link, actuator = self.link.estimate_s, self.actuator.estimate_s
         return DelayEstimate(link_s=link, actuator_s=actuator,
                              confidence=self.actuator.confidence,
                              ready=link is not None and actuator is not None)
+
+    @property
+    def in_force(self) -> DelayEstimate:
+        """The delay to act on: the measured one; a number the file tells (``input_delay_s``
+        > 0) stands for the actuator part (confidence 1), the link part measured (0 until it
+        is)."""
+        if self.auto or not self.told_s:
+            return self.estimate
+        return DelayEstimate(link_s=self.link.estimate_s or 0.0, actuator_s=self.told_s,
+                             confidence=1.0, ready=True)
 
     def message(self, msg, t_rx: float, channels: ChannelMap) -> None:
         """One accepted message from the vehicle (ATTITUDE, AOA_SSA, SERVO_OUTPUT_RAW used)."""
@@ -193,10 +206,10 @@ class LoopDelay:
         self.link.sent(t, channels_pwm, channels)
 
     def frame(self, link, time_boot_ms: int,
-              applied_delay: InputDelayLine | None) -> str | None:
+              applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:
         """Once a frame, after the override went out: evaluate when due, hand the actuator
         part to ``applied_delay`` (the flying controller's ``InputDelayLine``, or None) when
-        "auto", publish; the text to announce, if any."""
+        "auto", publish, and ``announce`` the news, if any."""
         self.actuator.update()
         est = self.estimate
         if self.auto and applied_delay is not None and est.actuator_s is not None \
@@ -207,7 +220,9 @@ class LoopDelay:
                             ("dly_tot", est.total_s), ("dly_conf", est.confidence),
                             ("dly_ready", float(est.ready)), ("dly_used", used)):
             link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
-        return self._news(est)
+        news = self._news(est)
+        if news:
+            announce(news)
 
     def _news(self, est: DelayEstimate) -> str | None:
         if not est.ready:

@@ -15,8 +15,7 @@ Fallen back, a controller flies the nominal law until the next engagement (no re
 adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a refusal while
 engaged is said by the disengagement itself). With no estimate, or one not ready, nothing
 changes: the file's gains fly. A delay told in the file (``[actuators] input_delay_s`` > 0)
-stands for the estimate's actuator part (``told_estimate``; the loop adds the link part it
-measures).
+stands for the estimate's actuator part (``companion.loop_delay.LoopDelay.in_force``).
 """
 
 from __future__ import annotations
@@ -42,15 +41,6 @@ class Decision:
 
 
 NO_ESTIMATE = Decision("none")
-
-
-def told_estimate(config: ControllerConfig) -> DelayEstimate | None:
-    """The actuator delay the file tells (``[actuators] input_delay_s`` a number > 0), its
-    link part 0 (the loop puts in what it measures); None if "auto" or 0."""
-    told = config.actuators.input_delay_s
-    if config.actuators.auto or not told:
-        return None
-    return DelayEstimate(link_s=0.0, actuator_s=float(told), confidence=1.0, ready=True)
 
 
 def decide(config: ControllerConfig, estimate: DelayEstimate | None) -> Decision:

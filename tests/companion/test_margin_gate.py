@@ -15,7 +15,8 @@ from companion.controller_config import load_controller
 from companion.core import Commands, FlightController, Measurement
 from companion.delay_estimate import DelayEstimate
 from companion.gain_bands import DelayDesign, GainBand, LawMargin
-from companion.margin_gate import MarginGate, decide, told_estimate
+from companion.loop_delay import LoopDelay
+from companion.margin_gate import MarginGate, decide
 
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 
@@ -62,11 +63,10 @@ def test_the_nominal_law_is_gated_only_by_its_stable_margin(shipped):
     assert decide(config, _est(0.16)).kind == "refuse"
 
 
-def test_told_delay_stands_for_the_estimate(shipped):
-    assert told_estimate(shipped) is None  # shipped: 0, nothing told
-    told = told_estimate(replace(shipped, actuators=replace(shipped.actuators,
-                                                            input_delay_s=0.05)))
-    assert told.ready and told.total_s == pytest.approx(0.05)
+def test_told_delay_stands_for_the_actuator_part(shipped):
+    assert LoopDelay(shipped).in_force.ready is False  # shipped: "auto", nothing measured yet
+    told = LoopDelay(replace(shipped, actuators=replace(shipped.actuators, input_delay_s=0.05)))
+    assert told.in_force.ready and told.in_force.total_s == pytest.approx(0.05)
 
 
 def _fly(controller, frames, start=0):
