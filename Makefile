@@ -26,11 +26,13 @@ $(UV_STAMP):
 
 # Each environment is made anew when its lock changes, so that it holds exactly the lock (and
 # the pip of `python -m venv`, kept for `pip check`: hence --inexact). --locked stops with
-# uv's message if pyproject.toml changed without `make lock`.
+# uv's message if pyproject.toml changed without `make lock`. Bytecode is compiled at install:
+# with PYTHONDONTWRITEBYTECODE set (as on this machine) every process would otherwise compile
+# pymavlink's dialect and numba from source at each start (1-2 s of a companion's start-up).
 $(STAMP): pyproject.toml uv.lock | $(UV_STAMP)
 	rm -rf $(VENV)
 	$(PY) -m venv $(VENV)
-	$(UV) sync --locked --all-extras --inexact --quiet
+	$(UV) sync --locked --all-extras --inexact --compile-bytecode --quiet
 	touch $(STAMP)
 
 # the control kernels compiled once into numba's on-disk cache (python -m companion.warm), so
@@ -44,7 +46,7 @@ $(KERNELS_STAMP): $(STAMP) $(wildcard companion/control/kernels/*.py)
 $(MAVPROXY_STAMP): mavproxy.lock | $(UV_STAMP)
 	rm -rf $(MAVPROXY_VENV)
 	$(PY) -m venv $(MAVPROXY_VENV)
-	$(UV) pip install --quiet --python $(MAVPROXY_VENV)/bin/python --require-hashes \
+	$(UV) pip install --quiet --compile-bytecode --python $(MAVPROXY_VENV)/bin/python --require-hashes \
 	  -r mavproxy.lock
 	touch $(MAVPROXY_STAMP)
 

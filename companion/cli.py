@@ -156,9 +156,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for line in set_realtime(args.rt_priority, args.cpu):
             print(f"companion: {line}")
-        companion = make_companion(args)
+        stop = []  # a signal before the companion exists (its controller is being built)
         for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: companion.request_stop())
+            signal.signal(sig, lambda *_: companion.request_stop() if companion is not None
+                          else stop.append(True))
+        companion = make_companion(args)
+        if stop:
+            companion.request_stop()
         companion.connect(args.connect_timeout_s)
         companion.run(args.duration_s)
         if not companion.flew:
