@@ -60,7 +60,7 @@ from .obedience import OverrideMonitor
 from .publish import publish
 from .schedule import CommandSchedule
 from .streams import read_vehicle
-from .supervisor import Supervisor
+from .supervisor import Supervisor, limit_ranges
 from .telemetry import VehicleState
 
 mavlink = mavlink_link.mavlink
@@ -92,7 +92,8 @@ class Companion:
         self.longitudinal = longitudinal
         self.say = say
         self.intake = Intake(config)
-        self.supervisor = Supervisor(config.safety, engage_now=engage_now, lockstep=lockstep)
+        self.supervisor = Supervisor(config.safety, engage_now=engage_now, lockstep=lockstep,
+                                     surface_ranges=limit_ranges(config, longitudinal))
         self.controller: FlightController | None = None
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)
@@ -314,6 +315,7 @@ class Companion:
             self.say(f"companion: {exc}")
             self._release()
             return
+        self.supervisor.saturation.observe(self.flight_s, surfaces)
         if not send or (not self._skipped
                         and self.link.newer_frame_waiting(self.state.vehicle_time_ms)):
             self.dropped_frames += 1  # a newer frame is there: fly it instead

@@ -15,17 +15,21 @@ the clock stream's limit on the companion's clock is ``LOCKSTEP_SILENCE_S`` inst
 that went away is still noticed, a slow one is not taken for a dead link.
 
 Disengage (the loop then releases every channel) on stale telemetry, an envelope exceedance, a
-non-finite number anywhere in the loop, the pilot's switch, a mode change, disarming, or a stop
-request (SIGINT/SIGTERM); the loop adds its own reasons (implausible samples, a vehicle not
-obeying, a restart, a stall). After a disengagement the companion re-engages by itself only if
-``auto_reengage`` is set, once every condition has held for ``reengage_after_s``; otherwise the
-pilot re-engages by a new act. Never after a stop.
+non-finite number anywhere in the loop, a control surface held at a limit of its range for
+more than ``max_saturated_fraction`` of the last ``saturation_window_s`` of engaged flight
+(``SaturationWatch``: a limit cycle no envelope check sees), the pilot's switch, a mode
+change, disarming, or a stop request (SIGINT/SIGTERM); the loop adds its own reasons
+(implausible samples, a vehicle not obeying, a restart, a stall). After a disengagement the
+companion re-engages by itself only if ``auto_reengage`` is set, once every condition has held
+for ``reengage_after_s``; otherwise the pilot re-engages by a new act. Never after a stop.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
+from typing import Any
 
 from .config import FieldError
 from .telemetry import VehicleState
@@ -44,7 +48,11 @@ RANGES = {
     "switch_channel": (0, 18, "an RC channel, 0 for none"),
     "switch_pwm": (800, 2200, "PWM"),
     "reengage_after_s": (0.0, 60.0, "seconds"),
+    "saturation_window_s": (0.5, 10.0, "seconds of engaged flight"),
+    "max_saturated_fraction": (0.2, 1.0, "of the window (1: never hand back)"),
 }
+WATCHED_SURFACES = ("aileron", "elevator", "rudder")
+LIMIT_TOLERANCE = 1e-6  # normalized command units: commands are clipped exactly to a limit
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,10 @@ class SafetyLimits:
     switch_pwm: int = 1700
     auto_reengage: bool = False
     reengage_after_s: float = 2.0
+    # measured (lockstep, 240 s): the default flight's largest 2 s window at a limit is ~18 %
+    # (CG-MRAC's aileron); the delay-driven elevator limit cycles 70-97 %
+    saturation_window_s: float = 2.0
+    max_saturated_fraction: float = 0.5
 
     def __post_init__(self) -> None:
         """Every value in its stated range (``RANGES``): FieldError names the key."""
@@ -78,12 +90,75 @@ class SafetyLimits:
                              self.max_airspeed_mps)
 
 
+def limit_ranges(config: Any, longitudinal: bool) -> dict[str, tuple[float, float]]:
+    """The range each watched surface's command is clipped to: its ``[surfaces]`` limits and,
+    for the elevator flown by the energy controller, the model's delta_e limits about trim."""
+    ranges = {}
+    for name in WATCHED_SURFACES:
+        lim = getattr(config.surfaces, name)
+        ranges[name] = (lim.minimum, lim.maximum)
+    if longitudinal:
+        model = config.longitudinal.model
+        lo, hi = ranges["elevator"]
+        ranges["elevator"] = (max(lo, model.elevator_trim + model.limits.delta_e_min),
+                              min(hi, model.elevator_trim + model.limits.delta_e_max))
+    return ranges
+
+
+class SaturationWatch:
+    """Per surface, the fraction of the engaged frames of the last ``window_s`` (vehicle time)
+    whose command sat at a limit of its range; judged once a whole window has been flown."""
+
+    def __init__(self, ranges: dict[str, tuple[float, float]], window_s: float,
+                 max_fraction: float) -> None:
+        self.ranges = ranges
+        self.window_s = window_s
+        self.max_fraction = max_fraction
+        self.reset()
+
+    def reset(self) -> None:
+        """A new engagement: nothing flown yet."""
+        self._frames: deque[tuple[float, tuple[bool, ...]]] = deque()
+        self._counts = [0] * len(self.ranges)
+        self._start: float | None = None
+
+    def observe(self, t_s: float, surfaces: dict[str, float]) -> None:
+        """One engaged frame's commands at vehicle time ``t_s``."""
+        tol = LIMIT_TOLERANCE
+        flags = tuple(surfaces[name] <= lo + tol or surfaces[name] >= hi - tol
+                      for name, (lo, hi) in self.ranges.items())
+        if self._start is None:
+            self._start = t_s
+        self._frames.append((t_s, flags))
+        for i, flag in enumerate(flags):
+            self._counts[i] += flag
+        while self._frames[0][0] <= t_s - self.window_s:
+            for i, flag in enumerate(self._frames.popleft()[1]):
+                self._counts[i] -= flag
+
+    def failure(self) -> str | None:
+        """'elevator at its limit 80 % of the last 2 s' beyond the fraction, else None."""
+        if self._start is None or self._frames[-1][0] - self._start < self.window_s:
+            return None
+        n = len(self._frames)
+        for name, count in zip(self.ranges, self._counts, strict=True):
+            if count > self.max_fraction * n:
+                return (f"{name} at its limit {100.0 * count / n:.0f} % of the last "
+                        f"{self.window_s:g} s")
+        return None
+
+
 class Supervisor:
     """Tracks the engaged flag and says why it changed."""
 
     def __init__(self, limits: SafetyLimits, required: tuple[str, ...] = REQUIRED_SOURCES,
-                 engage_now: bool = False, lockstep: bool = False) -> None:
+                 engage_now: bool = False, lockstep: bool = False,
+                 surface_ranges: dict[str, tuple[float, float]] | None = None) -> None:
+        """``surface_ranges``: the watched surfaces' ranges (``limit_ranges``); None: no
+        saturation watch."""
         self.limits = limits
+        self.saturation = None if surface_ranges is None else SaturationWatch(
+            surface_ranges, limits.saturation_window_s, limits.max_saturated_fraction)
         self.lockstep = lockstep
         self.required = required
         self.engaged = False
@@ -161,6 +236,9 @@ class Supervisor:
             reasons.insert(0, extra)
         if not finite:
             reasons.insert(0, "non-finite or out-of-range number in the loop")
+        saturated = self.saturation.failure() if self.engaged and self.saturation else None
+        if saturated:
+            reasons.insert(0, saturated)
         if self.engaged:
             if reasons:
                 self.engaged = False
@@ -178,6 +256,8 @@ class Supervisor:
             return None
         self.engaged = True
         self._act = self._auto = False
+        if self.saturation is not None:
+            self.saturation.reset()
         return "ENGAGED"
 
     def stop(self) -> str | None:
