@@ -137,14 +137,14 @@ class SaturationWatch:
                 self._counts[i] -= flag
 
     def failure(self) -> str | None:
-        """'elevator at its limit 80 % of the last 2 s' beyond the fraction, else None."""
+        """'elevator at limit 80 % of last 2 s' beyond the fraction, else None (with
+        'DISENGAGED: ' one STATUSTEXT: at most 50 bytes)."""
         if self._start is None or self._frames[-1][0] - self._start < self.window_s:
             return None
         n = len(self._frames)
         for name, count in zip(self.ranges, self._counts, strict=True):
             if count > self.max_fraction * n:
-                return (f"{name} at its limit {100.0 * count / n:.0f} % of the last "
-                        f"{self.window_s:g} s")
+                return f"{name} at limit {100.0 * count / n:.0f} % of last {self.window_s:g} s"
         return None
 
 
