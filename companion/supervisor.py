@@ -137,14 +137,14 @@ class SaturationWatch:
                 self._counts[i] -= flag
 
     def failure(self) -> str | None:
-        """'elevator at limit 80 % of last 2 s' beyond the fraction, else None (with
-        'DISENGAGED: ' one STATUSTEXT: at most 50 bytes)."""
+        """'elevator at its limit 80%' (of the window) beyond the fraction, else None: short
+        enough that 'companion: DISENGAGED: ' and it make one STATUSTEXT (50 bytes)."""
         if self._start is None or self._frames[-1][0] - self._start < self.window_s:
             return None
         n = len(self._frames)
         for name, count in zip(self.ranges, self._counts, strict=True):
             if count > self.max_fraction * n:
-                return f"{name} at limit {100.0 * count / n:.0f} % of last {self.window_s:g} s"
+                return f"{name} at its limit {100.0 * count / n:.0f}%"
         return None
 
 

@@ -36,13 +36,13 @@ def fed(watch: SaturationWatch, seconds: float, at_limit_every: int, t0: float =
 def test_watch_names_the_surface_beyond_the_fraction():
     watch = SaturationWatch(RANGES, 2.0, 0.5)
     fed(watch, 4.0, 1)
-    assert watch.failure() == "elevator at limit 100 % of last 2 s"
+    assert watch.failure() == "elevator at its limit 100%"
 
 
 def test_the_longest_reason_fits_one_statustext():
-    watch = SaturationWatch(RANGES, 2.5, 0.5)
+    watch = SaturationWatch(RANGES, 2.0, 0.5)
     fed(watch, 4.0, 1)
-    assert len(("DISENGAGED: " + watch.failure()).encode()) <= 50
+    assert len(("companion: DISENGAGED: " + watch.failure()).encode()) <= 50  # loop._announce
 
 
 def test_watch_judges_only_a_whole_window():
@@ -59,7 +59,7 @@ def test_watch_below_the_fraction_and_after_it_passes():
     t = fed(watch, 4.0, 3)  # a third of the frames at the limit
     assert watch.failure() is None
     t = fed(watch, 1.0, 1, t)  # the newest second all at the limit: ~2/3 of the window
-    assert watch.failure().startswith("elevator at limit 6")
+    assert watch.failure().startswith("elevator at its limit 6")
     fed(watch, 2.0, 0, t)  # the window slides past it
     assert watch.failure() is None
 
@@ -81,7 +81,7 @@ def test_supervisor_hands_back_once_and_rearms_at_engagement():
     state.armed, state.custom_mode, state.airspeed = True, 0, 50.0
     assert sup.update(state, 0.0) == "ENGAGED"
     fed(sup.saturation, 3.0, 1)
-    assert sup.update(state, 3.0) == "DISENGAGED: elevator at limit 100 % of last 2 s"
+    assert sup.update(state, 3.0) == "DISENGAGED: elevator at its limit 100%"
     assert sup.update(state, 3.02) is None
     sup._act = True  # a new pilot's act
     assert sup.update(state, 4.0) == "ENGAGED"
@@ -145,7 +145,7 @@ def test_elevator_limit_cycle_is_handed_back(tmp_path):
               if h[1] != "stop requested"]  # the flight's end, if still engaged
     assert len(handed) == 1, (frac.max(), log[-3000:])
     released_at, reason = float(handed[0][0]), handed[0][1]
-    percent = re.fullmatch(r"elevator at limit (\d+) % of last 2 s", reason)
+    percent = re.fullmatch(r"elevator at its limit (\d+)%", reason)
     assert percent and 50 < int(percent[1]) <= 100, reason
     # the plant's servo elevator while our override is in force: at its limit up to half of a
     # 2 s window (the companion counts its commands; the plant gets them a frame later), never
