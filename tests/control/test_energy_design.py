@@ -157,3 +157,17 @@ def test_outer_gain_rule_round_trips_and_matches_the_bias_weight_lag():
         outer_gains_for(d, 1.0, 0.0)
     with pytest.raises(ValueError, match="rate_rps"):
         outer_gains_for(d, -1.0, 1.0)
+
+
+def test_shipped_c172p_ocm_pitch_rate_gain_is_at_most_half_the_inversions():
+    """The delay rule of PitchSASParams: the OCM element's limiting pitch-rate gain."""
+    from pathlib import Path
+
+    from companion.control.energy.pitch_sas import design_pitch_sas, ocm_limit_gains
+    from companion.controller_config import load_controller
+
+    cfg = load_controller(Path(__file__).resolve().parents[2] / "companion" / "designs"
+                          / "c172p.toml")
+    sas = cfg.longitudinal.params.sas
+    design = design_pitch_sas(cfg.longitudinal.model, sas)
+    assert ocm_limit_gains(design, sas.nu)[2] <= 0.5 * design.K_sp[2]

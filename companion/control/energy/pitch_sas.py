@@ -134,6 +134,17 @@ def design_pitch_sas(model: AirframeModel, params: PitchSASParams) -> PitchSASDe
                           A_m, B_m, P, P_2, null_complement(B4[:, 1:]), omega_air, w, z)
 
 
+def ocm_limit_gains(design: PitchSASDesign, nu: float) -> np.ndarray:
+    """The OCM element of Eq 6.8 as Gamma grows without bound (Nguyen's linear asymptotic
+    property): the weights settle where e^T P B_2 = nu (phi^T W_hat) M, M = B_2^T P A_m^-1 B_2
+    < 0, so u_ad -> B_2^T P e / (nu |M|), a proportional feedback on the tracking error
+    e = x_m - x_sp; its gains on [alpha, theta, q]. Added to the inversion's K_sp (Eq 6.4) it
+    sets the pitch loop's delay margin (``PitchSASParams``)."""
+    B = design.B_2
+    M = float((B.T @ design.P @ np.linalg.solve(design.A_m, B))[0, 0])
+    return (design.P @ B).ravel() / (nu * abs(M))
+
+
 def inner_basis(du_over_V: float, x_sp: np.ndarray) -> np.ndarray:
     """phi = [1, du/V0, dalpha, dtheta, q, dalpha^2]."""
     a, th, q = x_sp
