@@ -110,7 +110,7 @@ class Companion:
         self._stop = False
         self._answered_at = -math.inf
         self._spare = new_controller(self)
-        self.delay_meter = LoopDelay(config)
+        self.delay_meter = LoopDelay(config, lockstep=lockstep)
         self.margin_gate = MarginGate(config)
 
     @property

@@ -157,7 +157,11 @@ def _unwrap(t_s: float, near_s: float) -> float:
 class LoopDelay:
     """The loop's delay: fed the vehicle's messages and our overrides, ``estimate`` out."""
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, lockstep: bool = False) -> None:
+        """``lockstep``: the vehicle is a simulator whose clock waits for our answers; our
+        clock is then its clock (an override is sent at the time of the frame it answers), so
+        that the estimate, and every decision taken on it, repeats exactly."""
+        self.lockstep = lockstep
         self.auto = config.actuators.auto
         self.told_s = 0.0 if self.auto else float(config.actuators.input_delay_s)
         self.actuator = ActuatorDelayEstimator(config.lateral.A_p, config.lateral.B_p,
@@ -190,7 +194,7 @@ class LoopDelay:
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
-            self.link.received(self._vehicle_s, t_rx)
+            self.link.received(self._vehicle_s, self._vehicle_s if self.lockstep else t_rx)
         elif kind == "AOA_SSA":
             self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
                                        math.radians(msg.SSA))
@@ -203,7 +207,7 @@ class LoopDelay:
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
         """An override went out at ``t`` (our monotonic clock)."""
-        self.link.sent(t, channels_pwm, channels)
+        self.link.sent(self._vehicle_s if self.lockstep else t, channels_pwm, channels)
 
     def frame(self, link, time_boot_ms: int,
               applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:

@@ -1,7 +1,8 @@
 """Lockstep flights on a loaded machine (issue 12): the fake vehicle starved of the CPU for
 longer than ``stale_s`` must not make the companion hand back, and the flight stays the same
 flight. Emulated without loading the machine: the plant-bridge process is stopped (SIGSTOP)
-for 0.6 s, five times, during a 20 s `mission fly` lockstep flight over UDP."""
+for 0.6 s, five times, during a 120 s `mission fly` lockstep flight over UDP (long enough in
+wall time for the pauses)."""
 
 import os
 import signal
@@ -15,7 +16,7 @@ from mission.fly.tlog import read_tlog
 from mission.fly.udp import Flight
 from mission.scenario import load_scenario
 
-SCENARIO = WINGS_LEVEL.format(duration=20.0) + """
+SCENARIO = WINGS_LEVEL.format(duration=120.0) + """
 [metrics]
 fault_t_s = 15.0
 airspeed_step = [0.0, 1.0]

@@ -99,5 +99,5 @@ def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None
     assert 0 < figures["median_us"] and 0 < figures["publish_us"] < figures["median_us"] * 50
     # per frame: 4 vehicle messages, the override and some 26 internals, all logged
     assert 1000 < figures["tlog_bytes_per_frame"] < 2000
-    assert figures["tracked_objects_kept"] == 0
+    assert figures["tracked_objects_kept"] <= 0  # the frames keep nothing (the warm-up may free)
     assert main([str(tmp_path / "missing.tlog")]) == 2

@@ -279,7 +279,9 @@ def test_killed_companion_the_stabilizer_takes_over_and_keeps_flying(tmp_path):
 @needs_companion
 def test_frozen_telemetry_releases_every_channel_within_half_a_second(tmp_path):
     scn = write_scenario(tmp_path, duration_s=25.0, fault=False)
-    flight = Flight(load_scenario(scn), "ir_mrac", tmp_path / "out")
+    # real time: a lockstep simulator stopped flies nothing (the companion waits 10 s for it,
+    # tests/companion/test_lockstep_load.py); a real vehicle gone silent is the case here
+    flight = Flight(load_scenario(scn), "ir_mrac", tmp_path / "out", realtime=True)
     with flight:
         wait_for_sim_time(flight, 5.0)
         os.killpg(flight.bridge.pid, signal.SIGSTOP)  # the vehicle goes silent for 1 s
