@@ -8,8 +8,9 @@ controller file's delay tables (``companion.gain_bands``), each frame:
    ``"nominal"`` flies the nominal law (Eq 2.4) in its place;
 2. the nominal law (flown, or fallen back to) beyond its own stable margin
    (``[margins.nominal] stable_s``): refused whatever ``on_margin`` says;
-3. otherwise the gains of the band holding the delay (``[[delay_bands]]``), else the file's
-   ``[lateral.gains]``.
+3. otherwise the gains of the band holding the delay (``[[delay_bands]]``; beyond the last band
+   holding the law, that band's: the most cautious), else the file's ``[lateral.gains]``; the
+   band flying is kept while the estimate stays within ``HYSTERESIS_S`` of it.
 
 Fallen back, a controller flies the nominal law until the next engagement (no return to the
 adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a refusal while
@@ -66,9 +67,17 @@ def decide(config: ControllerConfig, estimate: DelayEstimate | None) -> Decision
     if flying != law:
         return fallback
     band = tables.band_for(tau)
+    last = next((b for b in reversed(tables.bands) if law in b.gains), None)
+    if band is None and last is not None and tau >= last.max_delay_s:
+        band = last  # beyond every band but within the margin: the most cautious gains
     if band is not None and law in band.gains:
         return Decision("band", band, f"{at}: {law} with the gains of the {band.text()} band")
     return Decision("shipped", text=f"{at}: {law} with the file's gains")
+
+
+HYSTERESIS_S = 0.005
+"""How far the estimate must leave the band flying before another band's (or the file's) gains
+are taken."""
 
 
 class MarginGate:
@@ -85,6 +94,11 @@ class MarginGate:
         """Decide, retune or fall back ``controller`` if the decision or the controller is
         new; the reason to refuse the law, if any."""
         decision = decide(self.config, estimate)
+        held = self.decision
+        if held.kind == "band" and decision.kind in ("band", "shipped") \
+                and held.band.min_delay_s - HYSTERESIS_S <= estimate.total_s \
+                < held.band.max_delay_s + HYSTERESIS_S:
+            decision = held  # an estimate wandering about a band's edge changes nothing
         if decision != self.decision:
             self.decision = decision
             if decision.text and not (decision.kind == "refuse" and engaged):

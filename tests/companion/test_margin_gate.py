@@ -49,7 +49,8 @@ def test_decisions_follow_the_delay(shipped):
     band = decide(config, _est(0.06))
     assert band.kind == "band" and band.band.gains["ir_mrac"].Gamma == 2.0
     assert "60 ms" in band.text and "0.04..0.08 s band" in band.text
-    assert decide(config, _est(0.085)).kind == "shipped"  # between the band and the margin
+    beyond = decide(config, _est(0.085))  # between the last band and the margin: its gains
+    assert beyond.kind == "band" and beyond.band.gains["ir_mrac"].Gamma == 2.0
     fallback = decide(config, _est(0.1))
     assert fallback.kind == "nominal" and "no-harm margin 90 ms" in fallback.text
     assert decide(config, _est(0.16)).kind == "refuse"  # beyond the nominal law's own margin
@@ -179,3 +180,19 @@ def test_closed_loop_beyond_the_margin_refuses_and_says_so_once(tmp_path):
     said = _said(tmp_path, "no-harm margin")
     assert len(said) == 1 and said[0][0] < 0.5 and said[0][1].endswith("ir_mrac refused")
     assert refused["engaged_fraction"] == 0.0
+
+
+def test_beyond_the_last_band_the_most_cautious_gains_and_no_chatter_at_an_edge(shipped):
+    design = shipped.delay_design
+    last = design.bands[-1]
+    beyond = decide(shipped, _est(last.max_delay_s + 0.01))
+    assert beyond.kind == "band" and beyond.band == last
+    gate, said = MarginGate(shipped), []
+    ctl = FlightController(shipped, longitudinal=False)
+    _fly(ctl, 10)
+    edge = last.min_delay_s
+    for tau in (edge + 0.002, edge - 0.002, edge + 0.001, edge - 0.004):
+        gate.update(_est(tau), ctl, True, said.append)
+    assert len(said) == 1 and gate.decision.band == last  # within 5 ms of it: kept
+    gate.update(_est(edge - 0.006), ctl, True, said.append)
+    assert len(said) == 2 and gate.decision.band != last
