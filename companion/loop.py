@@ -163,12 +163,14 @@ class Companion:
                 link.heartbeat_if_due()
                 messages = link.poll(0.02)
                 now = time.monotonic()
-                first, last = _flown_span(messages, link.from_vehicle)
+                first, last, repeated = _flown_span(messages, link.from_vehicle)
                 framed = False
                 for i, msg in enumerate(messages):
                     # a frame at each ATTITUDE, with what was folded in before it: the same
                     # data whatever the batching of the reads (lockstep runs repeat exactly);
                     # a read's older ATTITUDEs beyond BUNCH_FRAMES are a backlog, folded only
+                    if i in repeated:  # the same frame again later in this read
+                        continue
                     verdict = self._receive(msg, now)
                     if verdict is None:
                         continue
@@ -376,13 +378,19 @@ class Companion:
                 latency_us)
 
 
-def _flown_span(messages: list, from_vehicle: Callable[[object], bool]) -> tuple[int, int]:
-    """Indices of the first ATTITUDE of a read that is stepped (-1: all) and of its newest
-    (-1: none): the newest and the BUNCH_FRAMES before it."""
+def _flown_span(messages: list, from_vehicle: Callable[[object], bool]
+                ) -> tuple[int, int, set[int]]:
+    """Indices of the first ATTITUDE of a read that is stepped (-1: all), of its newest (-1:
+    none), and of the ATTITUDEs the vehicle re-sent later in the same read (a lockstep
+    vehicle holding at a frame re-sends it: one step per frame, however many copies a read
+    brings)."""
     frames = [i for i, m in enumerate(messages)
               if m.get_type() == "ATTITUDE" and from_vehicle(m)]
+    repeated = {i for i, j in zip(frames, frames[1:], strict=False)
+                if messages[i].time_boot_ms == messages[j].time_boot_ms}
+    frames = [i for i in frames if i not in repeated]
     last = frames[-1] if frames else -1
-    return (frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1), last
+    return (frames[-1 - BUNCH_FRAMES] if len(frames) > BUNCH_FRAMES else -1), last, repeated
 
 
 def new_controller(companion: Companion) -> FlightController:
