@@ -8,6 +8,14 @@
   name is not answered (as ArduPilot); PARAM_SET replies go to all links with param_index = -1
   (65535), as ``GCS::send_parameter_value``, with the unchanged value if the set was refused.
 - REQUEST_DATA_STREAM sets the SR parameters of the link it came on.
+- TIMESYNC with tc1 = 0 (a request) is answered at once on the link and address it came
+  from, as ``GCS_MAVLINK::handle_timesync``: tc1 = the vehicle's clock when it handled the
+  request (ArduPilot: the request's receipt time, ``AP_HAL::micros64()``, the clock of
+  ATTITUDE.time_boot_ms), in ns; ts1 = the request's ts1. Here that clock is the sim time of
+  the frame, the clock of every stamp the vehicle sends: it advances in whole frames (within a
+  frame it stands still, and in lockstep it waits for the companion). A request comes through
+  the uplink impairment and its answer through the downlink's, as every other message. An
+  answer (tc1 != 0) is ignored (the vehicle sends no requests).
 - The mission protocol, for every mission type (mission, fence, rally): the vehicle stores no
   items. MISSION_REQUEST_LIST -> MISSION_COUNT 0; an upload (MISSION_COUNT) of 0 items or a
   MISSION_CLEAR_ALL -> MISSION_ACK ACCEPTED; an upload of items -> MISSION_ACK NO_SPACE (refused:
@@ -72,6 +80,7 @@ class MessageHandlers:
             "PARAM_REQUEST_READ": self.handle_param_request_read,
             "PARAM_SET": self.handle_param_set,
             "REQUEST_DATA_STREAM": self.handle_request_data_stream,
+            "TIMESYNC": self.handle_timesync,
             "MISSION_REQUEST_LIST": self.handle_mission_request_list,
             "MISSION_COUNT": self.handle_mission_count,
             "MISSION_CLEAR_ALL": self.handle_mission_clear_all,
@@ -186,6 +195,10 @@ class MessageHandlers:
         if self._for_us(m.target_system, m.target_component):
             self.v.streams.request_data_stream(link, m.req_stream_id, m.req_message_rate,
                                                m.start_stop)
+
+    def handle_timesync(self, link: Link, m: object, addr: tuple | None) -> None:
+        if m.tc1 == 0:
+            link.send(link.mav.timesync_encode(int(round(self.v.t_s * 1e6)) * 1000, m.ts1), addr)
 
     # ------------------------------------------------------------------ missions
     def _mission_ack(self, link: Link, addr: tuple | None, m: object, result: int) -> None:

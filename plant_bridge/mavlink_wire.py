@@ -47,7 +47,8 @@ HANDLED_IDS = frozenset({
     mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ, mavlink.MAVLINK_MSG_ID_PARAM_SET,
     mavlink.MAVLINK_MSG_ID_REQUEST_DATA_STREAM, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_LIST,
     mavlink.MAVLINK_MSG_ID_MISSION_COUNT, mavlink.MAVLINK_MSG_ID_MISSION_CLEAR_ALL,
-    mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST})
+    mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST,
+    mavlink.MAVLINK_MSG_ID_TIMESYNC})
 """The messages the vehicle decodes: those it acts on, and HEARTBEAT (a peer is there)."""
 
 VALID_PREFIXES = ("udpout:", "udpin:", "udp:", "tcp:", "tcpin:")
