@@ -19,8 +19,11 @@ aileron effectiveness fault does not bias tau) and a bias c per row. The cost J(
 over both rows the residual sum of squares over the derivative's variance (the unexplained
 fraction). tau is the least J among candidates whose roll-row aileron gain is plausible,
 ``GAIN_RANGE`` times the design's B_p (a negative or tiny gain is a fit of the response to an
-input that left the window, not of the surface). Window: the last ``WINDOW_S`` (10 s) of
-frames with every sample present, evaluated every ``EVERY_S``.
+input that left the window, not of the surface), refined between the grid's points by the
+vertex of the parabola through it and its neighbours (a delay off the grid, such as the fake
+vehicle's whole 1/120 s steps, would otherwise read up to ``GRID_S`` / 2 off: 45 ms for the
+41.7 ms of 30 ms of SIM_ACT_DELAY and JSBSim's step). Window: the last ``WINDOW_S`` (10 s)
+of frames with every sample present, evaluated every ``EVERY_S``.
 
 A window counts (``Window.accepted``) when the aileron command varied (variance >=
 ``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
@@ -221,5 +224,18 @@ class ActuatorDelayEstimator:
         aileron_var = float(np.var(u[rows + 1, 0]))
         accepted = bool(aileron_var >= MIN_AILERON_VAR and unexplained <= MAX_UNEXPLAINED
                         and confidence >= MIN_CONFIDENCE)
-        return Window(t_s, float(self.taus[best]), float(confidence), float(unexplained),
+        return Window(t_s, self._vertex(costs, best), float(confidence), float(unexplained),
                       aileron_var, accepted)
+
+    def _vertex(self, costs: np.ndarray, best: int) -> float:
+        """The least cost between the grid's points: the vertex of the parabola through the
+        best candidate and its two neighbours (within half a step of the best; the grid point
+        itself at the grid's ends or where the three are not convex)."""
+        tau = float(self.taus[best])
+        if not 0 < best < len(costs) - 1:
+            return tau
+        left, mid, right = costs[best - 1], costs[best], costs[best + 1]
+        curvature = left - 2.0 * mid + right
+        if not (math.isfinite(curvature) and curvature > 0.0):
+            return tau
+        return tau + GRID_S * min(0.5, max(-0.5, 0.5 * (left - right) / curvature))

@@ -391,6 +391,10 @@ class Link:
             self.target_system, self.target_component,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, message_id, 1e6 / rate_hz, 0, 0, 0, 0, 0))
 
+    def timesync(self, ts1_ns: int) -> None:
+        """A TIMESYNC request (tc1 = 0; ``companion.timesync``)."""
+        self.send(self.conn.mav.timesync_encode(0, ts1_ns))
+
     def rc_override(self, channels: list[int]) -> None:
         """RC_CHANNELS_OVERRIDE for channels 1-8 (0 releases a channel, 65535 leaves it)."""
         ch = (list(channels) + [0] * 8)[:8]

@@ -220,7 +220,7 @@ class Companion:
                 self.delay_meter.message(msg, t_rx, self.channels)
             return verdict
         source, rejected = self.intake.other(msg, t_rx)
-        if source is not None:
+        if source is not None or kind == "TIMESYNC":
             self.delay_meter.message(msg, t_rx, self.channels)
         if rejected:
             self._notice("rejected", f"rejected {rejected}", now)
@@ -283,6 +283,7 @@ class Companion:
         sent is still engaged (published so): our last override is in force and younger than
         stale_s, else this frame hands back as a stall."""
         self.frames += 1
+        self.delay_meter.request_clock(self.link)
         failure = self.intake.enforce_rates(self.link, self.flight_s, self.supervisor.engaged,
                                             self._notice)
         if self.supervisor.engaged:

@@ -3,15 +3,15 @@ overrides to the SERVO_OUTPUT_RAW that reports them, the actuator part after the
 identified from the aircraft's response (``companion.actuator_delay``).
 
 Link part (``LinkDelayMeter``). Clocks: the vehicle's time stamps (ATTITUDE.time_boot_ms,
-SERVO_OUTPUT_RAW.time_usec) against the companion's monotonic clock, aligned by the offset
-``t_rx - t_vehicle`` of each ATTITUDE, min-filtered over the last ``OFFSET_WINDOW_S`` of
-receipts: the clock offset plus the *least* downlink latency of that window. (The fake vehicle
-answers no TIMESYNC, so that is not used.) A sending time t on our clock is then vehicle time
-``t - offset``; the least downlink latency stays unknown and makes sent times look that much
-earlier, i.e. the link part that much longer (over-estimating the delay costs the laws less
-than under-estimating it). In lockstep the vehicle's clock runs ahead of the wall clock, so the
-minimum is the newest receipt: a sending time maps to the newest frame's stamp plus our own
-wall time since (the compute time, a few ms the link part then misses).
+SERVO_OUTPUT_RAW.time_usec) against the companion's clock (monotonic; in lockstep the newest
+frame's stamp), aligned by TIMESYNC round trips once the vehicle answers them
+(``companion.timesync``: a symmetric link gives the offset unbiased). Until then, or with a
+vehicle that answers none, by the fallback: the offset ``t_rx - t_vehicle`` of each ATTITUDE,
+min-filtered over the last ``OFFSET_WINDOW_S`` of receipts, the clock offset plus the *least*
+downlink latency of that window, which makes sent times look that much earlier, i.e. the
+link part that much longer (in lockstep: by the mean downlink latency less its least, as
+the vehicle is that far ahead of the newest stamp when we send). ``clock`` says which is in
+use. A sending time t on our clock is vehicle time ``t - offset``.
 
 An override is a probe when the servo PWM it implies (through the vehicle's RC and SERVO
 ranges, ``ChannelMap``) differs by more than ``DISTINCT_PWM`` on some channel from every
@@ -27,8 +27,10 @@ lowest tenth (a jittered link's delay is a spread, its mean what the loop sees o
 never below 0), ready from ``MIN_SAMPLES``.
 
 Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
-unknown), ``dly_conf``, ``dly_ready`` and ``dly_used`` (the delay the laws' applied input has,
-NaN while not flying) to the tlog and monitor (``Link.named_value_float``); a
+unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied input has,
+NaN while not flying) and ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) to the tlog
+and monitor (``Link.named_value_float``); a TIMESYNC request every
+``timesync.REQUEST_EVERY_S`` of vehicle time (``request_clock``); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
 ``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
 laws' applied input follows the actuator part once it is ready (``InputDelayLine.set_delay``).
@@ -37,6 +39,7 @@ laws' applied input follows the actuator part once it is ready (``InputDelayLine
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -46,6 +49,7 @@ from .actuators import SURFACES, ChannelMap
 from .controller_config import ControllerConfig
 from .delay_estimate import DelayEstimate
 from .input_delay import InputDelayLine
+from .timesync import ClockSync
 
 OFFSET_WINDOW_S = 2.0
 MATCH_WINDOW_S = 0.5
@@ -66,8 +70,9 @@ class _Probe:
 class LinkDelayMeter:
     """Overrides sent against the servo reports that first show them (module docstring)."""
 
-    def __init__(self, rate_hz: float) -> None:
+    def __init__(self, rate_hz: float, lockstep: bool = False) -> None:
         self.frame_s = 1.0 / rate_hz
+        self.sync = ClockSync(lockstep)
         self._offsets: deque[tuple[float, float]] = deque()  # (t_rx, offset), offset rising
         self._last_vehicle = -math.inf
         self._recent: deque[_Probe] = deque()  # every override of the match window
@@ -89,6 +94,7 @@ class LinkDelayMeter:
         """A frame stamped ``t_vehicle`` (s) arrived at ``t_rx`` on our clock."""
         if t_vehicle < self._last_vehicle - 1.0:  # the vehicle restarted: a new clock
             self._offsets.clear()
+            self.sync.reset()
             self._pending.clear()
             self._recent.clear()
             self._last_report = None
@@ -101,8 +107,15 @@ class LinkDelayMeter:
         while q[0][0] < t_rx - OFFSET_WINDOW_S:
             q.popleft()
 
+    @property
+    def clock(self) -> str:
+        """How the clocks are aligned: "timesync" or "receipt" (the fallback)."""
+        return "receipt" if self.sync.offset_s is None else "timesync"
+
     def vehicle_time(self, t: float) -> float | None:
         """Our clock's ``t`` on the vehicle's clock (None before any frame)."""
+        if self.sync.offset_s is not None:
+            return t - self.sync.offset_s
         return t - self._offsets[0][1] if self._offsets else None
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
@@ -166,7 +179,7 @@ class LoopDelay:
         self.told_s = 0.0 if self.auto else float(config.actuators.input_delay_s)
         self.actuator = ActuatorDelayEstimator(config.lateral.A_p, config.lateral.B_p,
                                                config.rate_hz)
-        self.link = LinkDelayMeter(config.rate_hz)
+        self.link = LinkDelayMeter(config.rate_hz, lockstep)
         self._vehicle_s = 0.0
         self._said: float | None = None  # the total last announced
 
@@ -189,7 +202,8 @@ class LoopDelay:
                              confidence=1.0, ready=True)
 
     def message(self, msg, t_rx: float, channels: ChannelMap) -> None:
-        """One accepted message from the vehicle (ATTITUDE, AOA_SSA, SERVO_OUTPUT_RAW used)."""
+        """One accepted message from the vehicle (ATTITUDE, AOA_SSA, SERVO_OUTPUT_RAW and
+        TIMESYNC used)."""
         kind = msg.get_type()
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
@@ -204,10 +218,20 @@ class LoopDelay:
             applied = channels.applied(pwm)
             self.actuator.add_input(t, applied["aileron"], applied["rudder"])
             self.link.servo(t, pwm)
+        elif kind == "TIMESYNC":
+            self.link.sync.answered(msg.tc1, msg.ts1, self._vehicle_s if self.lockstep else t_rx)
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
         """An override went out at ``t`` (our monotonic clock)."""
         self.link.sent(self._vehicle_s if self.lockstep else t, channels_pwm, channels)
+
+    def request_clock(self, link) -> None:
+        """At a frame, before its override: a TIMESYNC request when one is due. First, so that
+        a lockstep vehicle, which waits for the override, has the request before it goes on:
+        handled in the frame it came in, whatever the wall time (lockstep repeats)."""
+        sync = self.link.sync
+        if sync.request_due(self._vehicle_s):
+            link.timesync(sync.sent(self._vehicle_s if self.lockstep else time.monotonic()))
 
     def frame(self, link, time_boot_ms: int,
               applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:
@@ -222,7 +246,8 @@ class LoopDelay:
         used = applied_delay.delay_s if applied_delay is not None else None
         for name, value in (("dly_link", est.link_s), ("dly_act", est.actuator_s),
                             ("dly_tot", est.total_s), ("dly_conf", est.confidence),
-                            ("dly_ready", float(est.ready)), ("dly_used", used)):
+                            ("dly_ready", float(est.ready)), ("dly_used", used),
+                            ("dly_sync", float(self.link.clock == "timesync"))):
             link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
         news = self._news(est)
         if news:
@@ -240,4 +265,4 @@ class LoopDelay:
         use = " (the laws' applied input follows the actuator part)" if self.auto else ""
         return (f"loop delay {'measured' if first else 'now'} {total * 1000:.0f} ms: link "
                 f"{est.link_s * 1000:.0f} + actuator {est.actuator_s * 1000:.0f} ms, "
-                f"confidence {est.confidence:.2f}{was}{use}")
+                f"confidence {est.confidence:.2f}, clocks by {self.link.clock}{was}{use}")

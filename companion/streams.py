@@ -27,6 +27,7 @@ from collections import deque
 
 from .actuators import needed_params
 from .link import Link, LinkError, mavlink
+from .timesync import REQUEST_EVERY_S
 
 STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
 RC_CHANNELS_HZ = 10.0
@@ -70,10 +71,14 @@ def frame_bytes(name: str, signed: bool) -> int:
 def link_budget(rate_hz: float, signed: bool) -> tuple[float, float]:
     """Bytes/s (vehicle -> companion requested, companion -> vehicle sent): the streams at
     ``rate_hz`` with RC_CHANNELS and the heartbeat; one override a frame and our heartbeat
-    (the laws' internals never go to the vehicle: ``Link.internal``)."""
+    (the laws' internals never go to the vehicle: ``Link.internal``); TIMESYNC requests and
+    their answers (``companion.timesync``)."""
+    sync = frame_bytes("TIMESYNC", signed) / REQUEST_EVERY_S
     down = sum(frame_bytes(n, signed) * rate_hz for n in STREAMS) \
-        + frame_bytes("RC_CHANNELS", signed) * RC_CHANNELS_HZ + frame_bytes("HEARTBEAT", signed)
-    up = frame_bytes("RC_CHANNELS_OVERRIDE", signed) * rate_hz + frame_bytes("HEARTBEAT", signed)
+        + frame_bytes("RC_CHANNELS", signed) * RC_CHANNELS_HZ + frame_bytes("HEARTBEAT", signed) \
+        + sync
+    up = frame_bytes("RC_CHANNELS_OVERRIDE", signed) * rate_hz + frame_bytes("HEARTBEAT", signed) \
+        + sync
     return down, up
 
 

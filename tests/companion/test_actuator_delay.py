@@ -72,6 +72,14 @@ def test_known_delays_are_recovered(model, delay_s, effectiveness):
     assert 0.0 < est.confidence <= 1.0
 
 
+@pytest.mark.parametrize("delay_s", [0.0117, 0.0433, 0.0683, 0.1017])
+def test_delays_between_the_grid_points_are_resolved_within_a_millisecond(model, delay_s):
+    # off the 5 ms grid (the fake vehicle's 120 Hz steps: 4/120 s + one step is 41.7 ms):
+    # the least cost between grid points, not the nearest point (up to 2.5 ms off)
+    est = estimate(*model, fly(*model, delay_s, 30.0, 20.0))
+    assert est.ready and abs(est.estimate_s - delay_s) <= 0.001, (est.estimate_s, est.last)
+
+
 def test_low_excitation_stays_not_ready(model):
     # +-0.5 deg of bank steps: the aileron moves a few PWM steps, below the excitation
     # requirement; without gyro noise the fit is otherwise clean (so the requirement is what
