@@ -2,7 +2,7 @@
 item 2: the link part of the loop delay needs our sending times on the vehicle's clock).
 
 A request is TIMESYNC(tc1 = 0, ts1 = our clock in ns), sent every ``REQUEST_EVERY_S`` of vehicle
-time (2 Hz: 2 x 22 bytes/s up, counted in the link budget, ``companion.streams``). ArduPilot
+time (2 Hz: 2 x 28 bytes/s each way, counted in the link budget, ``companion.streams``). ArduPilot
 (``GCS_MAVLINK::handle_timesync``) and PX4 (``MavlinkTimesync``) both answer at once on the
 link it came on with tc1 = their clock at the request's receipt (ArduPilot: ``micros64()``,
 the clock of ATTITUDE.time_boot_ms; PX4: ``hrt_absolute_time()``), in ns, and ts1 echoed. An
@@ -35,7 +35,7 @@ from __future__ import annotations
 from collections import deque
 
 REQUEST_EVERY_S = 0.5
-KEEP = 20
+KEEP = 60
 MIN_ROUND_TRIPS = 3
 FASTEST_FRACTION = 0.25
 OUTSTANDING = 8

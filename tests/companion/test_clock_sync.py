@@ -27,16 +27,16 @@ def _round_trips(sync: ClockSync, n: int, up_s, down_s, seed: int = 1) -> None:
         sync.answered(tc1, ts1, arrive + down_s(rng))
 
 
-def test_a_symmetric_jittered_and_queuing_link_gives_the_offset_within_3_ms():
+def test_a_symmetric_jittered_and_queuing_link_gives_the_offset_within_2_ms():
     # 10 +- 5 ms each way, and one round trip in five queued 0..40 ms more on either side; the
-    # offset is the mean of the 5 fastest of 20 round trips, each off by (d - u) / 2 (2 ms
-    # standard deviation for two uniform +-5 ms draws): 3 ms is three of the mean's
+    # offset is the mean of the 15 fastest of 60 round trips, each off by (d - u) / 2 (2 ms
+    # standard deviation for two uniform +-5 ms draws): 2 ms is four of the mean's
     def way(rng):
         return 0.010 + rng.uniform(-0.005, 0.005) + (rng.uniform(0, 0.04) if rng.random() < 0.2
                                                      else 0.0)
     sync = ClockSync()
     _round_trips(sync, 3 * KEEP, way, way)
-    assert sync.offset_s == pytest.approx(OFFSET_S, abs=0.003)
+    assert sync.offset_s == pytest.approx(OFFSET_S, abs=0.002)
 
 
 def test_an_asymmetric_link_leaves_half_the_difference_of_its_one_way_latencies():
