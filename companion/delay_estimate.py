@@ -9,12 +9,17 @@ from dataclasses import dataclass
 class DelayEstimate:
     """Seconds; None until measured. ``link_s``: override sent -> the servo command that first
     reports it (link + autopilot); ``actuator_s``: servo command -> surface in force
-    (identified in flight); ``confidence`` 0..1; ``ready``: confident enough to act on."""
+    (identified in flight); ``confidence`` 0..1; ``ready``: confident enough to act on.
+    ``downlink_s``: the vehicle's frame -> its receipt by us (measured only with the clocks
+    aligned by TIMESYNC), the part of the loop's delay before the law runs, in no total here:
+    ``total_s`` is issue 12's (override sent -> surface), ``loop_s`` the loop's own
+    (measurement -> surface)."""
 
     link_s: float | None = None
     actuator_s: float | None = None
     confidence: float = 0.0
     ready: bool = False
+    downlink_s: float | None = None
 
     @property
     def total_s(self) -> float | None:
@@ -22,3 +27,9 @@ class DelayEstimate:
         if self.link_s is None or self.actuator_s is None:
             return None
         return self.link_s + self.actuator_s
+
+    @property
+    def loop_s(self) -> float | None:
+        """``downlink_s + total_s``, None while either is unknown."""
+        total = self.total_s
+        return None if total is None or self.downlink_s is None else self.downlink_s + total

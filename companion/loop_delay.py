@@ -24,11 +24,14 @@ command went into force at the earliest, the same convention as the applied inpu
 (``companion.input_delay``: report R_k held over [t_{k-1}, t_k)); on the fake vehicle it is
 exact. The link part is the mean of the last ``KEEP`` samples without their highest and
 lowest tenth (a jittered link's delay is a spread, its mean what the loop sees on average;
-never below 0), ready from ``MIN_SAMPLES``.
+never below 0), ready from ``MIN_SAMPLES``. With the clocks aligned by TIMESYNC the downlink
+part is measured too: each ATTITUDE's receipt on the vehicle's clock less its stamp, the mean
+of the last ``KEEP`` (the receipts' offset cannot see it).
 
 Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
 unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied input has,
-NaN while not flying) and ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) to the tlog
+NaN while not flying), ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) and ``dly_down``
+(the downlink part, NaN unless by TIMESYNC) to the tlog
 and monitor (``Link.named_value_float``); a TIMESYNC request every
 ``timesync.REQUEST_EVERY_S`` of vehicle time (``request_clock``); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
@@ -80,6 +83,7 @@ class LinkDelayMeter:
         self._last_report: float | None = None
         self._intervals: deque[float] = deque(maxlen=9)
         self.samples: deque[float] = deque(maxlen=KEEP)
+        self._downlink: deque[float] = deque(maxlen=KEEP)
 
     @property
     def estimate_s(self) -> float | None:
@@ -95,6 +99,7 @@ class LinkDelayMeter:
         if t_vehicle < self._last_vehicle - 1.0:  # the vehicle restarted: a new clock
             self._offsets.clear()
             self.sync.reset()
+            self._downlink.clear()
             self._pending.clear()
             self._recent.clear()
             self._last_report = None
@@ -106,6 +111,15 @@ class LinkDelayMeter:
         q.append((t_rx, offset))
         while q[0][0] < t_rx - OFFSET_WINDOW_S:
             q.popleft()
+        if self.sync.offset_s is not None:
+            self._downlink.append(t_rx - self.sync.offset_s - t_vehicle)
+
+    @property
+    def downlink_s(self) -> float | None:
+        """Mean downlink latency of the last ATTITUDEs (None unless clocks by TIMESYNC)."""
+        if self.sync.offset_s is None or not self._downlink:
+            return None
+        return max(0.0, sum(self._downlink) / len(self._downlink))
 
     @property
     def clock(self) -> str:
@@ -189,7 +203,8 @@ class LoopDelay:
         link, actuator = self.link.estimate_s, self.actuator.estimate_s
         return DelayEstimate(link_s=link, actuator_s=actuator,
                              confidence=self.actuator.confidence,
-                             ready=link is not None and actuator is not None)
+                             ready=link is not None and actuator is not None,
+                             downlink_s=self.link.downlink_s)
 
     @property
     def in_force(self) -> DelayEstimate:
@@ -199,7 +214,7 @@ class LoopDelay:
         if self.auto or not self.told_s:
             return self.estimate
         return DelayEstimate(link_s=self.link.estimate_s or 0.0, actuator_s=self.told_s,
-                             confidence=1.0, ready=True)
+                             confidence=1.0, ready=True, downlink_s=self.link.downlink_s)
 
     def message(self, msg, t_rx: float, channels: ChannelMap) -> None:
         """One accepted message from the vehicle (ATTITUDE, AOA_SSA, SERVO_OUTPUT_RAW and
@@ -247,7 +262,8 @@ class LoopDelay:
         for name, value in (("dly_link", est.link_s), ("dly_act", est.actuator_s),
                             ("dly_tot", est.total_s), ("dly_conf", est.confidence),
                             ("dly_ready", float(est.ready)), ("dly_used", used),
-                            ("dly_sync", float(self.link.clock == "timesync"))):
+                            ("dly_sync", float(self.link.clock == "timesync")),
+                            ("dly_down", est.downlink_s)):
             link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
         news = self._news(est)
         if news:

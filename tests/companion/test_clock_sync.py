@@ -84,11 +84,13 @@ def test_answers_not_ours_and_requests_are_ignored_and_too_few_give_none():
 def test_the_link_meter_maps_sends_by_timesync_once_answered_else_by_receipts():
     meter = LinkDelayMeter(50.0)
     meter.received(5.0, 5.0 + OFFSET_S + 0.015)  # an ATTITUDE 15 ms on its way
-    assert meter.clock == "receipt"
+    assert meter.clock == "receipt" and meter.downlink_s is None
     assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(5.985)  # 15 ms early
     _round_trips(meter.sync, MIN_ROUND_TRIPS, lambda rng: 0.015, lambda rng: 0.015)
-    assert meter.clock == "timesync"
+    assert meter.clock == "timesync" and meter.downlink_s is None
     assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(6.0)
+    meter.received(6.0, 6.0 + OFFSET_S + 0.015)  # the downlink part: seen now
+    assert meter.downlink_s == pytest.approx(0.015)
     meter.received(0.02, 0.02 + OFFSET_S)  # the vehicle restarted: a new clock
     assert meter.clock == "receipt"
 

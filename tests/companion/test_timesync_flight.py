@@ -8,6 +8,8 @@ log and the companion's tlog."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from flight_harness import WINGS_LEVEL, fly
@@ -80,11 +82,13 @@ def test_timesync_aligns_the_clocks_and_the_link_part_is_the_truths(tmp_path):
     # 3 ms (the receipts' alignment reads 20 ms more: the next test)
     assert last["dly_link"] == pytest.approx(true_link, abs=0.003), (last, true_link)
     assert last["dly_act"] == pytest.approx(EFFECTIVE_ACTUATOR_S, abs=0.003), last
+    assert last["dly_down"] == pytest.approx(1 / RATE_HZ, abs=0.003), last  # its frame
 
 
 @pytest.mark.slow
 def test_without_timesync_answers_the_receipt_offset_is_used(tmp_path):
     last, true_link = _flown(tmp_path, drop_timesync=True)
     assert last["dly_ready"] == 1.0 and last["dly_sync"] == 0.0, last
+    assert math.isnan(last["dly_down"]), last  # the receipts cannot see it
     # the downlink's frame, invisible to the receipts, reads as link delay
     assert last["dly_link"] - true_link == pytest.approx(0.020, abs=0.004), (last, true_link)
