@@ -84,6 +84,7 @@ class LinkDelayMeter:
         self._intervals: deque[float] = deque(maxlen=9)
         self.samples: deque[float] = deque(maxlen=KEEP)
         self._downlink: deque[float] = deque(maxlen=KEEP)
+        self._clock = self.clock  # the alignment the samples were taken with
 
     @property
     def estimate_s(self) -> float | None:
@@ -133,7 +134,12 @@ class LinkDelayMeter:
         return t - self._offsets[0][1] if self._offsets else None
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
-        """An override went out at ``t`` (our clock) with these RC channel PWMs."""
+        """An override went out at ``t`` (our clock) with these RC channel PWMs (the samples
+        of the receipts' alignment are dropped when TIMESYNC takes over)."""
+        if self.clock != self._clock:
+            self._clock = self.clock
+            self.samples.clear()
+            self._pending.clear()
         t_sent = self.vehicle_time(t)
         if t_sent is None:
             return

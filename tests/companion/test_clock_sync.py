@@ -9,6 +9,7 @@ import random
 
 import pytest
 
+from companion.actuators import ChannelMap
 from companion.loop_delay import LinkDelayMeter
 from companion.timesync import KEEP, MIN_ROUND_TRIPS, ClockSync
 
@@ -88,6 +89,10 @@ def test_the_link_meter_maps_sends_by_timesync_once_answered_else_by_receipts():
     assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(5.985)  # 15 ms early
     _round_trips(meter.sync, MIN_ROUND_TRIPS, lambda rng: 0.015, lambda rng: 0.015)
     assert meter.clock == "timesync" and meter.downlink_s is None
+    meter.samples.append(0.015)  # one taken with the receipts' alignment
+    meter.sent(6.0 + OFFSET_S, [1600, 1500, 65535, 1500, 65535, 65535, 65535, 65535],
+               ChannelMap.from_params({}))
+    assert not meter.samples  # dropped: a mix of alignments is neither
     assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(6.0)
     meter.received(6.0, 6.0 + OFFSET_S + 0.015)  # the downlink part: seen now
     assert meter.downlink_s == pytest.approx(0.015)
