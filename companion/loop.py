@@ -110,7 +110,7 @@ class Companion:
         self._stop = False
         self._answered_at = -math.inf
         self._spare = new_controller(self)
-        self.delay_meter = LoopDelay(config, lockstep=lockstep)
+        self.delay_meter = LoopDelay(config, lockstep=lockstep, link=link)
         self.margin_gate = MarginGate(config)
 
     @property
@@ -283,7 +283,6 @@ class Companion:
         sent is still engaged (published so): our last override is in force and younger than
         stale_s, else this frame hands back as a stall."""
         self.frames += 1
-        self.delay_meter.request_clock(self.link)
         failure = self.intake.enforce_rates(self.link, self.flight_s, self.supervisor.engaged,
                                             self._notice)
         if self.supervisor.engaged:

@@ -33,7 +33,7 @@ unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied
 NaN while not flying), ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) and ``dly_down``
 (the downlink part, NaN unless by TIMESYNC) to the tlog
 and monitor (``Link.named_value_float``); a TIMESYNC request every
-``timesync.REQUEST_EVERY_S`` of vehicle time (``request_clock``); a
+``timesync.REQUEST_EVERY_S`` of vehicle time, at an ATTITUDE (before its override); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
 ``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
 laws' applied input follows the actuator part once it is ready (``InputDelayLine.set_delay``).
@@ -190,10 +190,12 @@ def _unwrap(t_s: float, near_s: float) -> float:
 class LoopDelay:
     """The loop's delay: fed the vehicle's messages and our overrides, ``estimate`` out."""
 
-    def __init__(self, config: ControllerConfig, lockstep: bool = False) -> None:
+    def __init__(self, config: ControllerConfig, lockstep: bool = False, link=None) -> None:
         """``lockstep``: the vehicle is a simulator whose clock waits for our answers; our
-        clock is then its clock (an override is sent at the time of the frame it answers), so
-        that the estimate, and every decision taken on it, repeats exactly."""
+        clock is then the newest frame's stamp, so that the estimate, and every decision taken
+        on it, repeats exactly. ``link``: where TIMESYNC requests go (``Link.timesync``;
+        None: none sent)."""
+        self._out = link
         self.lockstep = lockstep
         self.auto = config.actuators.auto
         self.told_s = 0.0 if self.auto else float(config.actuators.input_delay_s)
@@ -228,6 +230,7 @@ class LoopDelay:
         kind = msg.get_type()
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
+            self._request_clock()
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
             self.link.received(self._vehicle_s, self._vehicle_s if self.lockstep else t_rx)
         elif kind == "AOA_SSA":
@@ -246,13 +249,13 @@ class LoopDelay:
         """An override went out at ``t`` (our monotonic clock)."""
         self.link.sent(self._vehicle_s if self.lockstep else t, channels_pwm, channels)
 
-    def request_clock(self, link) -> None:
+    def _request_clock(self) -> None:
         """At a frame, before its override: a TIMESYNC request when one is due. First, so that
         a lockstep vehicle, which waits for the override, has the request before it goes on:
         handled in the frame it came in, whatever the wall time (lockstep repeats)."""
         sync = self.link.sync
-        if sync.request_due(self._vehicle_s):
-            link.timesync(sync.sent(self._vehicle_s if self.lockstep else time.monotonic()))
+        if self._out is not None and sync.request_due(self._vehicle_s):
+            self._out.timesync(sync.sent(self._vehicle_s if self.lockstep else time.monotonic()))
 
     def frame(self, link, time_boot_ms: int,
               applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:
