@@ -110,7 +110,7 @@ class Companion:
         self._stop = False
         self._answered_at = -math.inf
         self._spare = new_controller(self)
-        self.delay_meter = LoopDelay(config, lockstep=lockstep)
+        self.delay_meter = LoopDelay(config, lockstep=lockstep, link=link)
         self.margin_gate = MarginGate(config)
 
     @property
@@ -220,7 +220,7 @@ class Companion:
                 self.delay_meter.message(msg, t_rx, self.channels)
             return verdict
         source, rejected = self.intake.other(msg, t_rx)
-        if source is not None:
+        if source is not None or kind == "TIMESYNC":
             self.delay_meter.message(msg, t_rx, self.channels)
         if rejected:
             self._notice("rejected", f"rejected {rejected}", now)
