@@ -25,6 +25,7 @@ against the command of ``input_delay_s`` ago, inside ``AdaptiveEnergyController`
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,19 @@ from .control.validation import NonFiniteError
 from .controller_config import ControllerConfig
 from .input_delay import InputDelayLine
 from .lateral import LateralLoop
+
+CONTROL_ENV = "COMPANION_CONTROL"
+"""A test aid: ``COMPANION_CONTROL=reference`` makes every controller built with the default
+``compiled`` fly the numpy reference classes (a whole flight, ``mission fly`` included, flown
+on the reference to compare with the compiled one); unset or ``compiled``: the kernels."""
+
+
+def compiled_by_default() -> bool:
+    """False when ``COMPANION_CONTROL`` asks for the reference (``CONTROL_ENV``)."""
+    value = os.environ.get(CONTROL_ENV, "compiled")
+    if value not in ("compiled", "reference"):
+        raise ValueError(f"{CONTROL_ENV} must be 'compiled' or 'reference', got {value!r}")
+    return value == "compiled"
 
 
 @dataclass(frozen=True)
@@ -70,12 +84,15 @@ class FlightController:
     ``compiled`` (the default): the laws, the energy controller and the limiter step on the
     compiled kernels of ``companion.control.kernels`` (one call per loop per frame), compiled
     or loaded from numba's on-disk cache and warmed here, with the constants of the reference
-    classes built from the same file. False: the reference classes themselves (numpy). The
+    classes built from the same file. False: the reference classes themselves (numpy); None:
+    ``compiled_by_default()`` (the environment's ``COMPANION_CONTROL``). The
     energy controller's IR-MRAC pitch element and an outer element on both channels have no
     kernel and fly the reference class in either case."""
 
     def __init__(self, config: ControllerConfig, longitudinal: bool = True,
-                 compiled: bool = True) -> None:
+                 compiled: bool | None = None) -> None:
+        if compiled is None:
+            compiled = compiled_by_default()
         self.config = config
         self.dt = 1.0 / config.rate_hz
         self.lateral = LateralLoop(config.lateral, compiled=compiled)
