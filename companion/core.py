@@ -81,13 +81,14 @@ class Commands:
 class FlightController:
     """Lateral + longitudinal control step; build anew at each engagement.
 
-    ``compiled`` (the default): the laws, the energy controller and the limiter step on the
-    compiled kernels of ``companion.control.kernels`` (one call per loop per frame), compiled
-    or loaded from numba's on-disk cache and warmed here, with the constants of the reference
-    classes built from the same file. False: the reference classes themselves (numpy); None:
-    ``compiled_by_default()`` (the environment's ``COMPANION_CONTROL``). The
+    ``compiled`` True: the laws, the energy controller and the limiter step on the compiled
+    kernels of ``companion.control.kernels`` (one call per loop per frame), compiled or loaded
+    from numba's on-disk cache and warmed here, with the constants of the reference classes
+    built from the same file. False: the reference classes themselves (numpy). None (the
+    default): True unless ``COMPANION_CONTROL=reference`` (``compiled_by_default``). The
     energy controller's IR-MRAC pitch element and an outer element on both channels have no
-    kernel and fly the reference class in either case."""
+    kernel and fly the reference class in either case. Air data the energy controller cannot
+    use (no true airspeed, measured or commanded) is a ``NonFiniteError`` on both paths."""
 
     def __init__(self, config: ControllerConfig, longitudinal: bool = True,
                  compiled: bool | None = None) -> None:
@@ -147,7 +148,10 @@ class FlightController:
                 v_true_cmd = true_from_calibrated(c.airspeed_mps, m.altitude)
             except ValueError as exc:  # telemetry no aircraft flies: the loop cannot use it
                 raise NonFiniteError(f"air data out of range: {exc}") from None
-            if self._compiled_energy and v_true > 0 and v_true_cmd > 0:
+            if not (v_true > 0.0 and v_true_cmd > 0.0):  # gamma = asin(climb / V)
+                raise NonFiniteError(f"air data out of range: true airspeed {v_true} m/s, "
+                                     f"commanded {v_true_cmd} m/s: both must be positive")
+            if self._compiled_energy:
                 throttle, elevator = self.longitudinal.step_values(
                     v_true, m.altitude, m.climb, m.pitch, m.q, m.alpha, thr, r_ele,
                     v_true_cmd, c.altitude_m)
