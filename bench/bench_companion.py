@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from companion.cli import controller_path
-from mission.bench.control import control_step
+from mission.bench.control import control_step, step_tail_us
 
 LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
 
@@ -23,6 +23,16 @@ LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
 def test_control_step(benchmark, law):
     """Lateral + longitudinal control step and the internals for publishing, per frame."""
     benchmark(control_step(law, internals=True))
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_control_step_tail(benchmark, law):
+    """Prints where the step's slow calls come from (``mission.bench.control.step_tail_us``)."""
+    t = benchmark.pedantic(step_tail_us, args=(law,), rounds=1, iterations=1)
+    print(f"\n{law}: step median {t['step_median']:.1f} us, p99 {t['step_p99']:.1f} us, "
+          f"{t['step_slow_pct']:.2f}% over 40 us; a spin as long as the median beside it: p99 "
+          f"{t['spin_p99']:.1f} us, {t['spin_slow_pct']:.2f}% over 40 us; cold caches: "
+          f"{t['cold_median']:.0f} us")
 
 
 def test_loop_latency_realtime(benchmark):

@@ -1,14 +1,21 @@
 """The companion's control step on the shipped c172p design: ``FlightController.step``
 (lateral + longitudinal) timed call by call on one measurement near trim, after a warm-up;
 and the internals it publishes every frame (``FlightController.internals``). ``compiled``:
-the compiled kernels (the default) or the numpy reference classes."""
+the compiled kernels (the default) or the numpy reference classes. ``step_tail_us``: where
+the step's slow calls come from."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
 
+import numpy as np
+
 WARMUP_STEPS = 200
+SLOW_US = 40.0
+"""``step_tail_us``: a call slower than this counts as slow (the p99 target is 50 us)."""
+COLD_BYTES = 32 << 20
+"""``step_tail_us``: the buffer swept before each cold step (past this machine's caches)."""
 
 
 def _controller(law: str, compiled: bool):
@@ -69,3 +76,41 @@ def _timed(call: Callable[[], object], steps: int,
     times.sort()
     return {"median": times[len(times) // 2] / 1e3,
             "p99": times[min(len(times) - 1, int(0.99 * len(times)))] / 1e3, "steps": steps}
+
+
+def step_tail_us(law: str = "ir_mrac", steps: int = 5000, cold_steps: int = 300,
+                 compiled: bool = True) -> dict[str, float]:
+    """The step's tail against the machine's: ``steps`` control steps, each followed by a
+    do-nothing spin as long as the step's median (timed the same way, in the same moments),
+    the share of each slower than ``SLOW_US`` (percent) and their p99; then the median of
+    ``cold_steps`` steps each after a sweep of ``COLD_BYTES`` (every cache cold, as after
+    another process's time slice)."""
+    fc, m, c = _controller(law, compiled)
+    median_ns = int(_timed(lambda: fc.step(m, c), 1000)["median"] * 1e3)
+    clock = time.perf_counter_ns
+
+    def spin() -> None:
+        t0 = clock()
+        while clock() - t0 < median_ns:
+            pass
+
+    step_ns, spin_ns = np.empty(steps), np.empty(steps)
+    for i in range(steps):
+        t0 = clock()
+        fc.step(m, c)
+        t1 = clock()
+        spin()
+        step_ns[i], spin_ns[i] = t1 - t0, clock() - t1
+    sweep = np.ones(COLD_BYTES // 8)
+    cold_ns = np.empty(cold_steps)
+    for i in range(cold_steps):
+        sweep += 1.0
+        t0 = clock()
+        fc.step(m, c)
+        cold_ns[i] = clock() - t0
+    step_us, spin_us = step_ns / 1e3, spin_ns / 1e3
+    return {"step_median": float(np.median(step_us)), "step_p99": float(np.quantile(step_us, 0.99)),
+            "step_slow_pct": float(100.0 * np.mean(step_us > SLOW_US)),
+            "spin_p99": float(np.quantile(spin_us, 0.99)),
+            "spin_slow_pct": float(100.0 * np.mean(spin_us > SLOW_US)),
+            "cold_median": float(np.median(cold_ns) / 1e3), "steps": steps}
