@@ -11,8 +11,9 @@ Why this holds on any machine, whatever BLAS's last digits: the kernels and the 
 to ~1e-14 per step (``test_kernels_replay``), and the plant sees the controller only through
 integer PWM overrides, the controller the plant only through float32 telemetry. A last-bit
 difference changes the flight only by moving a command across a PWM step's rounding boundary
-(odds ~1e-11 per command, ~1e-8 for these 2000 frames x 4 channels); otherwise the plant flies
-the same PWMs, the truth log is the same bytes and the rounded metrics the same numbers.
+(1e-14 of a 400 us half-throw: odds ~1e-11 per command, ~5e-8 for these 5 x 250 frames x 4
+channels); otherwise the plant flies the same PWMs, the truth log is the same bytes and the
+metrics (rounded to 1e-6 in results.json) the same numbers.
 
 What this guards: a lockstep vehicle re-sends frame 0 while the companion builds its
 controller, and a loop that stepped every copy flew a law-dependent number of frame-0 steps
