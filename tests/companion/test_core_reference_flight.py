@@ -5,7 +5,9 @@ flies a 5 s cut of ``mission/scenarios/short.toml`` (the 20 deg bank step at 2 s
 loss at 4 s) with every lateral law, once with the companion on the compiled kernels (the
 default) and once on the reference classes (``COMPANION_CONTROL=reference``, inherited by the
 companion's process): every number of results.json agrees to 1e-9 and the plant's truth logs
-are equal byte for byte.
+are equal byte for byte. Both need every frame answered within the vehicle's lockstep timeout
+(0.25 s; a companion stalled longer by a loaded machine has a frame flown on the last
+command, a different flight: the test says so rather than compare).
 
 Why this holds on any machine, whatever BLAS's last digits: the kernels and the reference agree
 to ~1e-14 per step (``test_kernels_replay``), and the plant sees the controller only through
@@ -64,6 +66,10 @@ def test_every_law_flies_the_same_flight_compiled_and_on_the_reference(tmp_path,
     monkeypatch.setenv(CONTROL_ENV, "reference")
     reference = compare(scn, list(LAWS), tmp_path / "reference", echo=False)
     for law in LAWS:
+        for run in ("compiled", "reference"):  # a stall past it flies a frame unanswered
+            log = (tmp_path / run / law / "bridge.log").read_text()
+            assert " 0 lockstep timeouts" in log, f"{run} {law}: the vehicle did not wait " \
+                "for every answer (a loaded machine): the flights are not comparable"
         a, b = dict(_numbers(compiled[law])), dict(_numbers(reference[law]))
         assert a.keys() == b.keys() and a["engaged_fraction"] > 0.9
         worst = max(a, key=lambda k: 0.0 if a[k] == b[k] else abs(a[k] - b[k]))
