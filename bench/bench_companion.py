@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from companion.cli import controller_path
-from mission.bench.control import control_step, step_tail_us
+from mission.bench.control import SLOW_US, control_step, step_tail_us
 
 LAWS = ("nominal", "mrac", "cmrac", "ir_mrac", "cg_mrac")
 
@@ -30,8 +30,9 @@ def test_control_step_tail(benchmark, law):
     """Prints where the step's slow calls come from (``mission.bench.control.step_tail_us``)."""
     t = benchmark.pedantic(step_tail_us, args=(law,), rounds=1, iterations=1)
     print(f"\n{law}: step median {t['step_median']:.1f} us, p99 {t['step_p99']:.1f} us, "
-          f"{t['step_slow_pct']:.2f}% over 40 us; a spin as long as the median beside it: p99 "
-          f"{t['spin_p99']:.1f} us, {t['spin_slow_pct']:.2f}% over 40 us; cold caches: "
+          f"{t['step_slow_pct']:.2f}% over {SLOW_US:.0f} us; a spin as long as the median "
+          f"beside it: p99 {t['spin_p99']:.1f} us, {t['spin_slow_pct']:.2f}% over "
+          f"{SLOW_US:.0f} us; cold caches: "
           f"{t['cold_median']:.0f} us")
 
 

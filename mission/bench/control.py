@@ -108,9 +108,10 @@ def step_tail_us(law: str = "ir_mrac", steps: int = 5000, cold_steps: int = 300,
         t0 = clock()
         fc.step(m, c)
         cold_ns[i] = clock() - t0
-    step_us, spin_us = step_ns / 1e3, spin_ns / 1e3
-    return {"step_median": float(np.median(step_us)), "step_p99": float(np.quantile(step_us, 0.99)),
+    step_us, spin_us = np.sort(step_ns) / 1e3, np.sort(spin_ns) / 1e3
+    p99 = min(steps - 1, int(0.99 * steps))  # as ``_timed``'s
+    return {"step_median": float(step_us[steps // 2]), "step_p99": float(step_us[p99]),
             "step_slow_pct": float(100.0 * np.mean(step_us > SLOW_US)),
-            "spin_p99": float(np.quantile(spin_us, 0.99)),
+            "spin_p99": float(spin_us[p99]),
             "spin_slow_pct": float(100.0 * np.mean(spin_us > SLOW_US)),
             "cold_median": float(np.median(cold_ns) / 1e3), "steps": steps}
