@@ -360,9 +360,11 @@ class Link:
                     retries: int = 3) -> dict[str, float]:
         """Read parameters by name; names the vehicle never answered (after ``retries``
         requests each, or by ``timeout_s``) are missing from the result. Other messages
-        received meanwhile are kept for the next ``poll``."""
+        received meanwhile are kept for the next ``poll`` (not for this loop's: a poll that
+        has messages returns at once, and the loop would spin instead of waiting)."""
         wanted = set(names)
         values: dict[str, float] = {}
+        others: list = []
         deadline = time.monotonic() + timeout_s
         asked = 0
         last_ask = -1e9
@@ -383,7 +385,8 @@ class Link:
                 if msg.get_type() == "PARAM_VALUE" and msg.param_id in wanted:
                     values[msg.param_id] = float(msg.param_value)
                 else:
-                    self._pending.append(msg)
+                    others.append(msg)
+        self._pending.extend(others)
         return values
 
     def set_message_interval(self, message_id: int, rate_hz: float) -> None:

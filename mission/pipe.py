@@ -15,6 +15,10 @@ under the direction's condition and re-checks the deque before it waits, and a w
 (taking the condition) only when a reader is registered, so no datagram is missed and a write
 costs an append when nobody waits. The waiting thread gives up the GIL, as a blocked
 ``select.select`` would.
+
+An end may instead wait by taking turns (``take_turns``): both sides in one thread, its
+``select`` hands the thread to the other side until a datagram is there or the timeout passed
+(``mission.fly.turns``), and no thread is woken.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import os
 import threading
 from collections import deque
+from collections.abc import Callable
 
 os.environ.setdefault("MAVLINK20", "1")
 
@@ -54,6 +59,9 @@ class PipeEnd(mavutil.mavfile):
         self._outbox = outbox
         self._closed = False
         self.dropped = 0
+        self.take_turns: Callable[[PipeEnd, float], bool] | None = None
+        """Set by ``mission.fly.turns``: wait by running the other side; False when called
+        from outside the side's turns (then this end waits on its condition)."""
 
     def recv(self, n: int | None = None) -> bytes:
         """The next datagram, or b"" when none is waiting."""
@@ -84,6 +92,8 @@ class PipeEnd(mavutil.mavfile):
         box = self._inbox
         if box.queue or box.closed or timeout <= 0:
             return bool(box.queue)
+        if self.take_turns is not None and self.take_turns(self, timeout):
+            return bool(box.queue)
         with box.ready:
             box.waiting += 1
             try:
@@ -96,6 +106,11 @@ class PipeEnd(mavutil.mavfile):
     def pending(self) -> int:
         """Datagrams waiting to be read at this end."""
         return len(self._inbox.queue)
+
+    @property
+    def readable(self) -> bool:
+        """A datagram is waiting, or the end is closed (a read returns at once)."""
+        return bool(self._inbox.queue) or self._inbox.closed
 
     def close(self) -> None:
         """Close this end: what the other end writes from now on is lost; it still reads what

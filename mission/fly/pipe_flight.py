@@ -3,15 +3,16 @@
 ``PipeFlight`` is ``mission.fly.udp.Flight`` without sockets or child processes: the same
 plant-bridge and companion, built from the same command lines (``make_bridge`` /
 ``make_companion`` on the arguments of ``bridge_args`` / ``companion_args``), each running its
-own loop in a thread, the MAVLink bytes between them going through memory. The companion frames
-on each ATTITUDE and the bridge waits (lockstep) for its answer, exactly as over UDP, so a
-lockstep flight gives the same truth log and the same results.json as a flight over UDP
-(tested). It saves the two interpreter start-ups and the kernel round trips of each case: a
-campaign's cases run this way by default.
+own loop, the MAVLink bytes between them going through memory. The two loops share one thread
+and take turns where they wait (``mission.fly.turns``): no thread hand-off per frame. The
+companion frames on each ATTITUDE and the bridge waits (lockstep) for its answer, exactly as
+over UDP, so a lockstep flight gives the same truth log and the same results.json as a flight
+over UDP (tested). It saves the two interpreter start-ups and the kernel round trips of each
+case: a campaign's cases run this way by default.
 
 The sides' own output goes to ``bridge.log`` and ``companion.log`` as from the processes. A
 side that fails (a bad file, an exception) ends the flight with ``FlyError`` naming it, the
-other side stopped, everything written kept. Threads are daemons: a side that does not stop
+other side stopped, everything written kept. The thread is a daemon: a side that does not stop
 within ``STOP_GRACE_S`` of being asked cannot keep the interpreter alive.
 """
 
@@ -25,7 +26,7 @@ from typing import IO, Any, ClassVar
 
 from companion.config import ConfigError
 
-from ..pipe import pipe_pair
+from ..pipe import PipeEnd, pipe_pair
 from .flight import (
     END_GRACE_S,
     STOP_GRACE_S,
@@ -34,6 +35,7 @@ from .flight import (
     bridge_args,
     companion_args,
 )
+from .turns import Turns
 
 CONNECT_TIMEOUT_S = 30.0
 """How long the companion waits for the vehicle's heartbeat (as its command line's default)."""
@@ -41,15 +43,15 @@ CONNECT_TIMEOUT_S = 30.0
 
 @dataclass
 class _Side:
-    """One side's thread and how it ended."""
+    """One side and how it ended."""
 
     name: str
-    thread: threading.Thread | None = None
+    ended: threading.Event = field(default_factory=threading.Event)
     error: str | None = None
 
     @property
     def done(self) -> bool:
-        return self.thread is not None and not self.thread.is_alive()
+        return self.ended.is_set()
 
 
 @dataclass
@@ -61,6 +63,7 @@ class PipeFlight(BaseFlight):
     _bridge: Any = field(default=None, repr=False)
     _companion: Any = field(default=None, repr=False)
     _sides: dict[str, _Side] = field(default_factory=dict, repr=False)
+    _thread: threading.Thread | None = field(default=None, repr=False)
     _logs: list[IO[str]] = field(default_factory=list, repr=False)
 
     def start(self) -> None:
@@ -94,14 +97,18 @@ class PipeFlight(BaseFlight):
             raise FlyError(f"plant-bridge: {exc}") from None
         self._b_args = b_args
         self._sides = {"companion": _Side("companion"), "plant-bridge": _Side("plant-bridge")}
-        self._launch("companion", self._run_companion)
-        self._launch("plant-bridge", self._run_bridge)
+        turns = Turns()
+        self._add(turns, "companion", self._run_companion, companion_end)
+        self._add(turns, "plant-bridge", self._run_bridge, vehicle_end)
+        self._thread = threading.Thread(target=turns.run, name=f"pipe flight {self.law}",
+                                        daemon=True)
+        self._thread.start()
 
     def _say(self, text: str) -> None:
         self._clog.write(text + "\n")
         self._clog.flush()
 
-    def _launch(self, name: str, target: Any) -> None:
+    def _add(self, turns: Turns, name: str, target: Any, end: PipeEnd) -> None:
         side = self._sides[name]
 
         def run() -> None:
@@ -112,9 +119,10 @@ class PipeFlight(BaseFlight):
                 log = self._logs[0] if name == "plant-bridge" else self._clog
                 log.write(traceback.format_exc())
                 log.flush()
+            finally:
+                side.ended.set()
 
-        side.thread = threading.Thread(target=run, name=f"{name} {self.law}", daemon=True)
-        side.thread.start()
+        turns.add(run, end)
 
     def _run_companion(self) -> None:
         from companion.cli import latency_text
@@ -149,7 +157,7 @@ class PipeFlight(BaseFlight):
             # one ended at the scenario's end: the other follows within a frame; one that
             # does not is stopped, as the flight is over
             other = next(s for s in self._sides.values() if not s.done)
-            other.thread.join(END_GRACE_S)
+            other.ended.wait(END_GRACE_S)
             if not other.done:
                 self.stop()
             if other.error is not None:
@@ -158,7 +166,7 @@ class PipeFlight(BaseFlight):
         return False
 
     def _pause(self, wall_s: float) -> None:
-        next(iter(self._sides.values())).thread.join(wall_s)
+        self._thread.join(wall_s)
 
     def stop(self) -> None:
         """Ask both sides to stop and wait for them; idempotent."""
@@ -166,10 +174,8 @@ class PipeFlight(BaseFlight):
             self._companion.request_stop()
         if self._bridge is not None:
             self._bridge.request_stop()
-        end = time.monotonic() + STOP_GRACE_S
-        for side in self._sides.values():
-            if side.thread is not None:
-                side.thread.join(max(0.0, end - time.monotonic()))
+        if self._thread is not None:
+            self._thread.join(STOP_GRACE_S)
         if all(s.done for s in self._sides.values()):
             self._close_logs()
 
