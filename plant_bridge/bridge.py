@@ -22,14 +22,16 @@ servicing the link and re-sending the heartbeat and every stream due at frame 0,
 first accepted RC_CHANNELS_OVERRIDE arrives or the wait runs out (then it goes on as without it).
 The number of frames flown before the companion answers is then zero, whatever the wall time.
 Re-sends: every ``HOLD_RESEND_S`` (0.2 s wall) until a peer has sent anything (a udpin peer that
-binds late hears frame 0; it cannot speak first); then at once (but 0.2 s apart) when the
-stream intervals changed (the companion asked for its streams: they are due at frame 0), and
-otherwise only every ``HOLD_IDLE_RESEND_S`` (1 s), so that a companion building its controller
-on the frame that engaged it (170 ms measured under load) is not sent frame 0 again before it
-answered (it would fly frame 0 twice, and its answer to the repeat would pace frame 2). In a
-re-send ATTITUDE, the message a companion frames on, goes last, after the rest of frame 0: a
-companion that frames on ATTITUDE finds the frame complete and fresh, however far apart the
-re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1 stream).
+binds late hears frame 0; it cannot speak first); then at once (but ``HOLD_STREAMS_RESEND_S``,
+0.05 s, apart: a burst of requests is one change) when the stream intervals changed (the
+companion asked for its streams: they are due at frame 0; every flight's start waits for
+them), and otherwise only every ``HOLD_IDLE_RESEND_S`` (1 s), so that a companion building
+its controller on the frame that engaged it (170 ms measured under load) is not sent frame 0
+again before it answered (it would fly frame 0 twice, and its answer to the repeat would
+pace frame 2). In a re-send ATTITUDE, the message a companion frames on, goes last, after the
+rest of frame 0: a companion that frames on ATTITUDE finds the frame complete and fresh,
+however far apart the re-sends are (in normal frames ATTITUDE leads, as in ArduPlane's EXTRA1
+stream).
 """
 
 from __future__ import annotations
@@ -75,6 +77,8 @@ class RunSummary:
 
 HOLD_RESEND_S = 0.2
 """Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
+HOLD_STREAMS_RESEND_S = 0.05
+"""Wall seconds between re-sends of frame 0 for changed stream intervals."""
 HOLD_IDLE_RESEND_S = 1.0
 """Wall seconds between re-sends of frame 0 once a peer has spoken (streams unchanged)."""
 FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
@@ -230,8 +234,8 @@ class Bridge:
                 break
             since = now - last_resend
             heard = face.counters.messages + face.counters.ignored > heard0
-            if since >= HOLD_IDLE_RESEND_S or (since >= HOLD_RESEND_S and (
-                    not heard or streams() != sent_streams)):
+            if since >= HOLD_IDLE_RESEND_S or (since >= HOLD_RESEND_S and not heard) or (
+                    since >= HOLD_STREAMS_RESEND_S and streams() != sent_streams):
                 last_resend = now
                 sent_streams = streams()
                 self._resend_frame_zero(state)
