@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from companion.internals_wire import NAMED_VALUE_FLOAT, crc_x25
 
 from .flight import COMPANION_SYSID, VEHICLE_SYSID, FlyError
 
@@ -32,11 +35,46 @@ class FlightRecord:
 
 _WANTED_IDS = (30, 74, 11020, 251, 253)
 """ATTITUDE, VFR_HUD, AOA_SSA, NAMED_VALUE_FLOAT, STATUSTEXT: the messages the metrics need."""
+_NVF_ID, _NVF_CRC_EXTRA = NAMED_VALUE_FLOAT
+_NVF = struct.Struct("<If10s")
 
 
-def tlog_messages(path: str | Path, wanted: tuple[int, ...] | None = _WANTED_IDS):
+class NamedValue:
+    """A NAMED_VALUE_FLOAT as the metrics read it (pymavlink's message's fields and
+    accessors), decoded by ``named_value_float``."""
+
+    __slots__ = ("_src", "time_boot_ms", "name", "value")
+
+    def __init__(self, src: int, time_boot_ms: int, name: str, value: float) -> None:
+        self._src, self.time_boot_ms, self.name, self.value = src, time_boot_ms, name, value
+
+    def get_type(self) -> str:
+        return "NAMED_VALUE_FLOAT"
+
+    def get_srcSystem(self) -> int:  # noqa: N802 - pymavlink's name
+        return self._src
+
+
+def named_value_float(data: bytes, j: int, end: int) -> NamedValue | None:
+    """The unsigned MAVLink 2 NAMED_VALUE_FLOAT frame at ``data[j:end]`` as pymavlink decodes
+    it, or None if it is not one or fails its CRC (then pymavlink decides). A flight's tlog
+    holds some 25 a frame, and pymavlink's decoder took most of the reading."""
+    length = end - j - 12
+    if data[j] != 0xFD or data[j + 2] & 1 or length != data[j + 1] or length > _NVF.size:
+        return None
+    crc = crc_x25(data[j + 1:end - 2] + bytes((_NVF_CRC_EXTRA,)))
+    if crc != data[end - 2] | data[end - 1] << 8:
+        return None
+    t_ms, value, name = _NVF.unpack(data[j + 10:end - 2].ljust(_NVF.size, b"\x00"))
+    return NamedValue(data[j + 5], t_ms, name.split(b"\x00", 1)[0].decode("utf-8", "replace"),
+                      value)
+
+
+def tlog_messages(path: str | Path, wanted: tuple[int, ...] | None = _WANTED_IDS,
+                  fast_named: bool = False):
     """(unix time s, message) of a .tlog, decoded by pymavlink (CRC checked); only the
     message ids in ``wanted`` are decoded (all if None), the rest are skipped by their length.
+    ``fast_named``: NAMED_VALUE_FLOAT frames as ``NamedValue`` (``named_value_float``).
 
     The tlog framing (8-byte big-endian microseconds, then one MAVLink 1 or 2 frame) is walked
     here rather than by ``mavutil.mavlink_connection(tlog)``, which decodes and post-processes
@@ -55,6 +93,11 @@ def tlog_messages(path: str | Path, wanted: tuple[int, ...] | None = _WANTED_IDS
         for j, end, msgid in tlog_frames(data):
             if wanted is None or msgid in wanted:
                 t_s = int.from_bytes(data[j - 8:j], "big") / 1e6
+                fast = named_value_float(data, j, end) if fast_named and msgid == _NVF_ID \
+                    else None
+                if fast is not None:
+                    yield t_s, fast
+                    continue
                 try:
                     yield t_s, mav.decode(bytearray(data[j:end]))
                 except ardupilotmega.MAVError:
@@ -100,7 +143,7 @@ def read_tlog(path: str | Path, vehicle_sysid: int = VEHICLE_SYSID,
     row = [math.nan] * 4
     t_ms = 0
     n = 0
-    for _, m in tlog_messages(path):
+    for _, m in tlog_messages(path, fast_named=True):
         n += 1
         kind, src = m.get_type(), m.get_srcSystem()
         if src == vehicle_sysid:
