@@ -38,25 +38,6 @@ def vehicle_frames(tlog: Path) -> list[list[bytes]]:
     return frames
 
 
-def _internals():
-    """A real controller's internals and commands after a few steps near trim."""
-    from companion.cli import controller_path
-    from companion.controller_config import load_controller
-    from companion.core import Commands, FlightController, Measurement
-
-    config = load_controller(controller_path("c172p")).with_law("ir_mrac")
-    fc = FlightController(config)
-    t = config.trim
-    m = Measurement(roll=0.1, pitch=0.05, p=0.01, q=0.0, r=0.0, airspeed=50.0, altitude=1000.0,
-                    climb=0.0, alpha=0.05, beta=0.01,
-                    applied={"aileron": t.aileron, "elevator": t.elevator, "rudder": t.rudder,
-                             "throttle": t.throttle})
-    c = Commands(bank_rad=0.2, airspeed_mps=50.0, altitude_m=1000.0)
-    for _ in range(10):
-        fc.step(m, c)
-    return fc, c
-
-
 def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
     """Microseconds per frame (median, mean, p99) of the companion's link work on ``frames``
     replayed frames after ``WARMUP_FRAMES``, the parts' means, the tlog's bytes per frame, the
@@ -66,10 +47,14 @@ def companion_io_us(tlog: Path, frames: int = 3000) -> dict[str, float]:
     from companion.publish import publish
     from mission.pipe import pipe_pair
 
+    from .control import _controller
+
     recorded = vehicle_frames(tlog)
     if len(recorded) < WARMUP_FRAMES + 2:
         raise ValueError(f"{tlog}: {len(recorded)} frames, fewer than {WARMUP_FRAMES + 2}")
-    fc, commands = _internals()
+    fc, measurement, commands = _controller("ir_mrac", compiled=True)
+    for _ in range(10):  # internals after a few steps near trim
+        fc.step(measurement, commands)
     vehicle, end = pipe_pair("io")
     pauses: list[float] = []
     started: list[float] = []
