@@ -22,10 +22,11 @@ servicing the link and re-sending the heartbeat and every stream due at frame 0,
 first accepted RC_CHANNELS_OVERRIDE arrives or the wait runs out (then it goes on as without it).
 The number of frames flown before the companion answers is then zero, whatever the wall time.
 Re-sends: every ``HOLD_RESEND_S`` (0.2 s wall) until a peer has sent anything (a udpin peer that
-binds late hears frame 0; it cannot speak first); then at once (but ``HOLD_STREAMS_RESEND_S``,
-0.05 s, apart: a burst of requests is one change) when the stream intervals changed (the
-companion asked for its streams: they are due at frame 0; every flight's start waits for
-them), and otherwise only every ``HOLD_IDLE_RESEND_S`` (1 s), so that a companion building
+binds late hears frame 0; it cannot speak first); then once the stream intervals changed (the
+companion asked for its streams: they are due at frame 0, and every flight's start waits for
+them) and stayed so for ``HOLD_STREAMS_QUIET_S`` (0.05 s: the companion's burst of requests
+is one change, answered by one re-send, however its datagrams were spread over the reads),
+and otherwise only every ``HOLD_IDLE_RESEND_S`` (1 s), so that a companion building
 its controller on the frame that engaged it (170 ms measured under load) is not sent frame 0
 again before it answered (it would fly frame 0 twice, and its answer to the repeat would
 pace frame 2). In a re-send ATTITUDE, the message a companion frames on, goes last, after the
@@ -77,8 +78,9 @@ class RunSummary:
 
 HOLD_RESEND_S = 0.2
 """Wall seconds between re-sends of frame 0 while holding, until a peer speaks."""
-HOLD_STREAMS_RESEND_S = 0.05
-"""Wall seconds between re-sends of frame 0 for changed stream intervals."""
+HOLD_STREAMS_QUIET_S = 0.05
+"""Wall seconds without a further change of the stream intervals after which frame 0 is
+re-sent for the changed ones."""
 HOLD_IDLE_RESEND_S = 1.0
 """Wall seconds between re-sends of frame 0 once a peer has spoken (streams unchanged)."""
 FRAME_MESSAGE = mavlink.MAVLINK_MSG_ID_ATTITUDE
@@ -223,8 +225,8 @@ class Bridge:
         def streams() -> list[dict[int, int]]:
             return [dict(link.intervals_us) for link in face.links]
 
-        sent_streams = streams()
-        last_resend = t0
+        sent_streams = seen_streams = streams()
+        last_resend = changed_at = t0
         while not self._stop:
             now = time.monotonic()
             if face.answers > answers0:
@@ -234,12 +236,19 @@ class Bridge:
                 break
             since = now - last_resend
             heard = face.counters.messages + face.counters.ignored > heard0
+            current = streams()
+            if current != seen_streams:
+                seen_streams, changed_at = current, now
+            settled = changed_at + HOLD_STREAMS_QUIET_S  # when the requests' burst is over
+            changed = current != sent_streams
             if since >= HOLD_IDLE_RESEND_S or (since >= HOLD_RESEND_S and not heard) or (
-                    since >= HOLD_STREAMS_RESEND_S and streams() != sent_streams):
+                    changed and now >= settled):
                 last_resend = now
-                sent_streams = streams()
+                sent_streams = current
+                changed = False
                 self._resend_frame_zero(state)
-            face.poll(max(0.0, min(0.05, end - now)))
+            wait = min(0.05, end - now, settled - now if changed else math.inf)
+            face.poll(max(0.0, wait))
         self.summary.companion_wait_s = time.monotonic() - t0
 
     def _resend_frame_zero(self, state: AircraftState) -> None:
