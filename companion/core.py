@@ -169,6 +169,11 @@ class FlightController:
         over 1 s (``LateralLoop.fall_back_to_nominal``)."""
         self.lateral.fall_back_to_nominal()
 
+    def resume_law(self) -> None:
+        """Fly the file's lateral law again after ``fall_back_to_nominal``, started afresh
+        (``LateralLoop.resume_law``)."""
+        self.lateral.resume_law()
+
     def internals(self) -> dict[str, float | np.ndarray]:
         """Lateral internals prefixed ``lat.``, longitudinal ``lon.`` (compiled: arrays are
         views on the kernels' state, valid until the next step)."""

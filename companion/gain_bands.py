@@ -10,6 +10,8 @@ delay margins (written by ``mission design --delay-s`` / ``mission margin --writ
     [margins.ir_mrac]          # the largest total delay (s) that held, on each criterion
     stable_s = 0.156           # engaged and bank RMS below the bound (mission.margin)
     no_harm_s = 0.05           # bank RMS <= 1.1x / 1.0x the nominal law's before / after a fault
+    [margins.pitch]            # the pitch loop's (every law's): elevator clear of a limit cycle
+    stable_s = 0.15
 
 Bands may hold the laws ``FlightController.retune`` retunes (``BAND_LAWS``), must lie in
 0..``MAX_DELAY_S`` and must not overlap. Every key is checked: an unknown one, a value out of
@@ -33,6 +35,8 @@ from .lateral import LAWS, LateralGains
 BAND_LAWS = ("mrac", "cmrac", "ir_mrac")
 """The laws a band may retune (the registry's Gamma-driven laws)."""
 MARGIN_KEYS = ("stable_s", "no_harm_s")
+PITCH = "pitch"
+"""``[margins.pitch]``: the pitch loop's (the same for every lateral law) stable margin."""
 
 
 @dataclass(frozen=True)
@@ -104,8 +108,8 @@ def read_delay_design(data: dict, file: str | Path, shipped: LateralGains) -> De
     margins = {}
     m = root.table("margins", required=False)
     for law in list(m.data):
-        if law not in LAWS:
-            raise ConfigError(file, m.key(law), "a law: " + ", ".join(LAWS))
+        if law not in (*LAWS, PITCH):
+            raise ConfigError(file, m.key(law), "a law: " + ", ".join(LAWS) + f" (or {PITCH})")
         t = m.table(law)
         margins[law] = LawMargin(**{k: _delay(t, k) for k in MARGIN_KEYS if t.has(k)})
         t.done()

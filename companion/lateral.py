@@ -335,8 +335,10 @@ class LateralLoop:
         nominal = NominalLaw(design.design(), design.dt)
         self._nominal_kernel = self._kernel(nominal, compiled)
         self._nominal = self._nominal_kernel or nominal
+        self._on_nominal = False
         self._fade: list[float] | None = None  # [du_aileron, du_rudder, frames left]
         self._fade_frames = max(1.0, round(FALLBACK_FADE_S / design.dt))
+        self._fresh = None if self._law_kernel is None else self._law_kernel.state.copy()
 
     @staticmethod
     def _kernel(law: Law, compiled: bool):
@@ -360,7 +362,7 @@ class LateralLoop:
                     phi_cmd: float, aileron: float, rudder: float,
                     hold: bool) -> tuple[float, float]:
         """``step`` on numbers: x_p = [beta, p, r, phi], command [beta_cmd, phi_cmd]."""
-        kernel = self._nominal_kernel if self._fade is not None else self._law_kernel
+        kernel = self._nominal_kernel if self._on_nominal else self._law_kernel
         if kernel is not None:
             status = kernel.step(beta, p, r, phi, beta_cmd, phi_cmd, aileron, rudder, hold)
             if status:
@@ -369,7 +371,7 @@ class LateralLoop:
                     else "non-finite control output"))
             u0, u1 = kernel.views["u"].tolist()
         else:
-            law = self._nominal if self._fade is not None else self.law
+            law = self._nominal if self._on_nominal else self.law
             x_p = np.array([beta, p, r, phi])
             command = np.array([beta_cmd, phi_cmd])
             x = np.concatenate([x_p, self.z])
@@ -381,9 +383,16 @@ class LateralLoop:
             u0, u1 = float(u[0]), float(u[1])
         if self._fade is not None:
             self._fade[2] = max(0.0, self._fade[2] - 1.0)
-            share = self._fade[2] / self._fade_frames
-            u0, u1 = u0 + share * self._fade[0], u1 + share * self._fade[1]
+            du0, du1 = self._fading()
+            u0, u1 = u0 + du0, u1 + du1
         return u0, u1
+
+    def _fading(self) -> tuple[float, float]:
+        """The part of the last fall back's adaptive contribution still added."""
+        if self._fade is None:
+            return 0.0, 0.0
+        share = self._fade[2] / self._fade_frames
+        return share * self._fade[0], share * self._fade[1]
 
     def retune(self, gains: RangedGains) -> None:
         """Fly the law's gains ``gains`` (its own gains dataclass) from the next step, every
@@ -392,7 +401,7 @@ class LateralLoop:
         if not isinstance(gains, type(self.design.gains.of(law))):
             raise TypeError(f"{law} takes {type(self.design.gains.of(law)).__name__}, got "
                             f"{type(gains).__name__}")
-        if self._fade is not None:
+        if self._on_nominal:
             raise ValueError("the lateral loop has fallen back to the nominal law: no gains")
         if law == "nominal":
             return
@@ -409,7 +418,7 @@ class LateralLoop:
         integrators kept. The adaptive contribution of the last step (its command minus the
         nominal command at the same state) is added, held, and faded linearly to zero over
         ``FALLBACK_FADE_S``, so that the surfaces do not jump."""
-        if self._fade is not None:
+        if self._on_nominal:
             return
         if self._law_kernel is not None:
             v = self._law_kernel.views
@@ -417,21 +426,36 @@ class LateralLoop:
             self._nominal_kernel.views["z"][:] = v["z"]
         else:
             x, r, u = self._x, self._r, self._u
-        du = u - self.design.design().nominal(x, r)
+        du = u - self.design.design().nominal(x, r) + np.array(self._fading())
         self._fade = [float(du[0]), float(du[1]), self._fade_frames + 1.0]
+        self._on_nominal = True
+
+    def resume_law(self) -> None:
+        """After ``fall_back_to_nominal``, fly the design's law again from the next step,
+        started afresh as at an engagement (weights 0, reference model and filters from that
+        sample: its command is the nominal one), the integrators kept; a fade not finished goes
+        on."""
+        if not self._on_nominal:
+            return
+        if self._law_kernel is not None:
+            self._law_kernel.state[:] = self._fresh
+            self._law_kernel.views["z"][:] = self._nominal_kernel.views["z"]
+        else:
+            self.law = self.design.build_law()
+        self._on_nominal = False
 
     @property
     def fallen_back(self) -> bool:
-        """Flying the nominal law since ``fall_back_to_nominal``."""
-        return self._fade is not None
+        """Flying the nominal law since ``fall_back_to_nominal`` (and no ``resume_law``)."""
+        return self._on_nominal
 
     def internals(self, prefix: str = "") -> dict[str, float | np.ndarray]:
         """The law's internals and the integrators z and the state x, each name after
         ``prefix`` (compiled: views on the kernel's state, valid until the next step)."""
         if self._law_kernel is not None:
-            return (self._nominal_kernel if self._fade is not None
+            return (self._nominal_kernel if self._on_nominal
                     else self._law_kernel).internals(prefix)
-        law = self._nominal if self._fade is not None else self.law
+        law = self._nominal if self._on_nominal else self.law
         out = {prefix + k: v for k, v in law.internals().items()}
         out[prefix + "z"] = self.z.copy()
         out[prefix + "x"] = self._x.copy()

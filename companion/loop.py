@@ -111,7 +111,7 @@ class Companion:
         self._answered_at = -math.inf
         self._spare = new_controller(self)
         self.delay_meter = LoopDelay(config, lockstep=lockstep)
-        self.margin_gate = MarginGate(config)
+        self.margin_gate = MarginGate(config, longitudinal)
 
     @property
     def delay(self) -> DelayEstimate:
@@ -342,6 +342,8 @@ class Companion:
         self._flew = self.flew
         if event == "ENGAGED":
             self.controller, self._spare = self._spare or new_controller(self), None
+            # the gate's decision (the prior, a band) before the controller's first step
+            self.margin_gate.update(self.delay, self.controller, True, self._announce)
             self.monitor.start(self.flight_s)
             self._said_waiting = False
             self._sent_ms = self.intake.flight_ms

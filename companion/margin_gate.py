@@ -3,20 +3,30 @@
 From the total delay (``companion.delay_estimate.DelayEstimate``, once ``ready``) and the
 controller file's delay tables (``companion.gain_bands``), each frame:
 
-1. the adaptive law's no-harm margin (``[margins.<law>] no_harm_s``) exceeded: ``[safety]
-   on_margin = "refuse"`` refuses the law (the companion hands back, or does not engage),
-   ``"nominal"`` flies the nominal law (Eq 2.4) in its place;
-2. the nominal law (flown, or fallen back to) beyond its own stable margin
+1. the pitch loop (the same for every lateral law) beyond its margin (``[margins.pitch]
+   stable_s``): refused whatever ``on_margin`` says, as no lateral law can help it (the
+   companion hands back, or does not engage);
+2. the adaptive law's no-harm margin (``[margins.<law>] no_harm_s``) exceeded: ``[safety]
+   on_margin = "refuse"`` refuses the law, ``"nominal"`` flies the nominal law (Eq 2.4) in
+   its place;
+3. the nominal law (flown, or fallen back to) beyond its own stable margin
    (``[margins.nominal] stable_s``): refused whatever ``on_margin`` says;
-3. otherwise the gains of the band holding the delay (``[[delay_bands]]``; beyond the last band
+4. otherwise the gains of the band holding the delay (``[[delay_bands]]``; beyond the last band
    holding the law, that band's: the most cautious), else the file's ``[lateral.gains]``; the
    band flying is kept while the estimate stays within ``HYSTERESIS_S`` of it.
 
-Fallen back, a controller flies the nominal law until the next engagement (no return to the
-adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a refusal while
-engaged is said by the disengagement itself). With no estimate, or one not ready, nothing
-changes: the file's gains fly. A delay told in the file (``[actuators] input_delay_s`` > 0)
-stands for the estimate's actuator part (``companion.loop_delay.LoopDelay.in_force``).
+Until the first ready estimate, the prior (``[safety] delay_prior``): "nominal" (the default)
+flies the nominal law, which does no harm at any delay by the no-harm criterion's definition,
+then the law the estimate allows, started afresh (``FlightController.resume_law``); "band"
+flies the gains of the last band holding the law if its no-harm margin reaches that band's
+top (else the nominal law); "file" flies the file's gains. Once an estimate has been ready,
+one not ready changes nothing.
+
+Fallen back by a margin, a controller flies the nominal law until the next engagement (no
+return to the adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a
+refusal while engaged is said by the disengagement itself). A delay told in the file
+(``[actuators] input_delay_s`` > 0) stands for the estimate's actuator part
+(``companion.loop_delay.LoopDelay.in_force``): ready at once, no prior.
 """
 
 from __future__ import annotations
@@ -27,31 +37,60 @@ from dataclasses import dataclass, field
 from .controller_config import ControllerConfig
 from .core import FlightController
 from .delay_estimate import DelayEstimate
-from .gain_bands import GainBand
+from .gain_bands import PITCH, GainBand
 
 
 @dataclass(frozen=True)
 class Decision:
-    """``kind``: "none" (no estimate), "shipped" (the file's gains), "band", "nominal" or
-    "refuse"; equal decisions
-    differ at most in the delay their text states."""
+    """``kind``: "none" (no estimate, the file's gains), "prior" (the nominal law until the
+    delay is measured), "shipped" (the file's gains), "band" (``band``'s gains; ``prior``: the
+    prior's), "nominal" or "refuse"; equal decisions differ at most in the delay their text
+    states."""
 
     kind: str
     band: GainBand | None = None
     text: str = field(default="", compare=False)
+    prior: bool = False
 
 
 NO_ESTIMATE = Decision("none")
 
 
-def decide(config: ControllerConfig, estimate: DelayEstimate | None) -> Decision:
-    """The rules of the module docstring for the file's law at ``estimate``."""
-    if estimate is None or not estimate.ready or estimate.total_s is None:
+def _last_band(config: ControllerConfig) -> GainBand | None:
+    """The last band holding the file's law: its most cautious gains."""
+    law = config.lateral.law
+    return next((b for b in reversed(config.delay_design.bands) if law in b.gains), None)
+
+
+def prior(config: ControllerConfig) -> Decision:
+    """What flies until the delay is measured (``[safety] delay_prior``, module docstring)."""
+    law, how = config.lateral.law, config.safety.delay_prior
+    if law == "nominal" or how == "file":
         return NO_ESTIMATE
+    unknown = "loop delay not measured yet"
+    last = _last_band(config)
+    margin = config.delay_design.margins.get(law)
+    if how == "band" and last is not None and margin is not None \
+            and margin.no_harm_s is not None and margin.no_harm_s >= last.max_delay_s:
+        return Decision("band", last, f"{unknown}: {law} with the gains of the {last.text()} "
+                                      "band until it is", prior=True)
+    return Decision("prior", text=f"{unknown}: flying the nominal law until it is, then {law}")
+
+
+def decide(config: ControllerConfig, estimate: DelayEstimate | None,
+           longitudinal: bool = True) -> Decision:
+    """The rules of the module docstring for the file's law at ``estimate`` (``longitudinal``:
+    the pitch loop flies, and its margin counts)."""
+    if estimate is None or not estimate.ready or estimate.total_s is None:
+        return prior(config)
     tau, law = estimate.total_s, config.lateral.law
     tables = config.delay_design
     flying = law
     at = f"loop delay {1000 * tau:.0f} ms"
+    pitch = tables.margins.get(PITCH)
+    if longitudinal and pitch and pitch.stable_s is not None and tau > pitch.stable_s:
+        return Decision("refuse", text=f"{at} beyond the pitch loop's stable margin "
+                                       f"{1000 * pitch.stable_s:.0f} ms: refused")
     margin = tables.margins.get(law)
     if law != "nominal" and margin and margin.no_harm_s is not None and tau > margin.no_harm_s:
         beyond = f"{at} beyond {law}'s no-harm margin {1000 * margin.no_harm_s:.0f} ms"
@@ -67,7 +106,7 @@ def decide(config: ControllerConfig, estimate: DelayEstimate | None) -> Decision
     if flying != law:
         return fallback
     band = tables.band_for(tau)
-    last = next((b for b in reversed(tables.bands) if law in b.gains), None)
+    last = _last_band(config)
     if band is None and last is not None and tau >= last.max_delay_s:
         band = last  # beyond every band but within the margin: the most cautious gains
     if band is not None and law in band.gains:
@@ -83,9 +122,11 @@ are taken."""
 class MarginGate:
     """Applies ``decide`` to the controller flying, once per change (module docstring)."""
 
-    def __init__(self, config: ControllerConfig) -> None:
+    def __init__(self, config: ControllerConfig, longitudinal: bool = True) -> None:
         self.config = config
+        self.longitudinal = longitudinal
         self.decision = NO_ESTIMATE
+        self._measured = False  # an estimate has been ready: the prior is over
         self._applied: tuple[int, Decision] | None = None  # (id of the controller, decision)
         self._fallen: int | None = None  # id of the controller fallen back to nominal
 
@@ -93,12 +134,16 @@ class MarginGate:
                engaged: bool, say: Callable[[str], None]) -> str | None:
         """Decide, retune or fall back ``controller`` if the decision or the controller is
         new; the reason to refuse the law, if any."""
-        decision = decide(self.config, estimate)
+        decision = decide(self.config, estimate, self.longitudinal)
         held = self.decision
-        if held.kind == "band" and decision.kind in ("band", "shipped") \
+        ready = estimate is not None and estimate.ready and estimate.total_s is not None
+        if self._measured and not ready:
+            decision = held  # the prior is for the start only
+        elif held.kind == "band" and not held.prior and decision.kind in ("band", "shipped") \
                 and held.band.min_delay_s - HYSTERESIS_S <= estimate.total_s \
                 < held.band.max_delay_s + HYSTERESIS_S:
             decision = held  # an estimate wandering about a band's edge changes nothing
+        self._measured = self._measured or ready
         if decision != self.decision:
             self.decision = decision
             if decision.text and not (decision.kind == "refuse" and engaged):
@@ -112,10 +157,12 @@ class MarginGate:
         law = self.config.lateral.law
         if id(controller) == self._fallen:  # nominal until the next engagement
             return
-        if decision.kind == "nominal":
+        if decision.kind in ("prior", "nominal"):
             controller.fall_back_to_nominal()
-            self._fallen = id(controller)
-        elif decision.kind == "band" and decision.band is not None:
+            self._fallen = id(controller) if decision.kind == "nominal" else None
+            return
+        controller.resume_law()  # after the nominal prior (nothing otherwise)
+        if decision.kind == "band" and decision.band is not None:
             controller.retune(decision.band.gains[law])
         elif self._applied is not None and self._applied[0] == id(controller) \
                 and self._applied[1].kind == "band":

@@ -39,6 +39,7 @@ CLOCK_SOURCE = "ATTITUDE"
 LOCKSTEP_SILENCE_S = 10.0
 MANUAL = 0
 ON_MARGIN = ("refuse", "nominal")  # beyond a law's delay margin (companion.margin_gate)
+DELAY_PRIOR = ("nominal", "band", "file")  # until the delay is measured (companion.margin_gate)
 # ranges of each [safety] value: (minimum, maximum, what it is)
 RANGES = {
     "stale_s": (0.02, 1.0, "seconds (one frame to 1 s: overrides must not outlive the data)"),
@@ -73,6 +74,7 @@ class SafetyLimits:
     auto_reengage: bool = False
     reengage_after_s: float = 2.0
     on_margin: str = "nominal"
+    delay_prior: str = "nominal"
     # measured (lockstep, 240 s): the default flight's largest 2 s window at a limit is ~18 %
     # (CG-MRAC's aileron); the delay-driven elevator limit cycles 70-97 %
     saturation_window_s: float = 2.0
@@ -86,6 +88,9 @@ class SafetyLimits:
         if self.on_margin not in ON_MARGIN:
             raise FieldError("on_margin", " or ".join(f'"{v}"' for v in ON_MARGIN),
                              self.on_margin)
+        if self.delay_prior not in DELAY_PRIOR:
+            raise FieldError("delay_prior", " or ".join(f'"{v}"' for v in DELAY_PRIOR),
+                             self.delay_prior)
         for name, (lo, hi, what) in RANGES.items():
             value = getattr(self, name)
             if not (math.isfinite(value) and lo <= value <= hi):

@@ -16,7 +16,11 @@ actuator part identified from the frames (``companion.actuator_delay``, fed the 
 state and the reported input), the link part 0 (a command is in force from the frame it
 answers: on the report convention of the applied input, the fake vehicle's lockstep link over
 a perfect pipe). With ``[actuators] input_delay_s = "auto"`` the applied input follows the
-actuator part once it is ready, after each frame's step as in the loop.
+actuator part once it is ready, after each frame's step as in the loop, and the margin gate
+(``companion.margin_gate``: the prior until the estimate is ready, then the band or the
+fallback it picks) acts on that estimate before each step as in the loop; its refusals are
+notes (nothing hands back in process). A delay told in the file flies the file's gains as they
+are (the design checks of ``mission.design_delay``).
 
 Returns the time series, ``mission.metrics.flight_metrics`` and the final delay estimate.
 """
@@ -35,6 +39,7 @@ from companion.actuators import PwmRange
 from companion.controller_config import ControllerConfig, load_controller
 from companion.core import Commands, FlightController, Measurement
 from companion.delay_estimate import DelayEstimate
+from companion.margin_gate import MarginGate
 from mission.metrics import flight_metrics
 from mission.scenario import Scenario, load_scenario
 from plant_bridge.aircraft import Controls
@@ -114,6 +119,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
                  "throttle": trim.throttle}
     if quantize:
         commanded = _quantized(commanded)
+    gate = MarginGate(cfg, use_lon) if cfg.actuators.auto else None
     ctl_time = 0.0
     start = time.perf_counter()
     for k in range(n_frames):
@@ -125,6 +131,12 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         m = Measurement(roll=s.roll_rad, pitch=s.pitch_rad, p=s.p_rps, q=s.q_rps, r=s.r_rps,
                         airspeed=s.airspeed_mps, altitude=s.alt_msl_m, climb=s.climb_mps,
                         alpha=s.alpha_rad, beta=s.beta_rad, applied=reported)
+        if gate is not None:
+            delay = DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
+                                  confidence=estimator.confidence, ready=estimator.ready)
+            # as if disengaged, so that a refusal is said too: nothing hands back here
+            gate.update(delay, controller, False, lambda text, t=t: notes.append(
+                f"{t:.2f} s: {text}"))
         t0 = time.perf_counter()
         u = controller.step(m, c)
         ctl_time += time.perf_counter() - t0

@@ -26,14 +26,14 @@ def shipped():
     return load_controller(DESIGN)
 
 
-def _config(shipped, on_margin="nominal", law="ir_mrac"):
+def _config(shipped, on_margin="nominal", law="ir_mrac", delay_prior="file"):
     g = shipped.lateral.gains.ir_mrac
     tables = DelayDesign(
         bands=(GainBand(0.04, 0.08, {"ir_mrac": replace(g, Gamma=2.0)}),),
         margins={"ir_mrac": LawMargin(stable_s=0.156, no_harm_s=0.09),
                  "nominal": LawMargin(stable_s=0.15)})
     return replace(shipped.with_law(law), delay_design=tables,
-                   safety=replace(shipped.safety, on_margin=on_margin))
+                   safety=replace(shipped.safety, on_margin=on_margin, delay_prior=delay_prior))
 
 
 def _est(total, ready=True):
