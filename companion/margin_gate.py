@@ -15,12 +15,12 @@ controller file's delay tables (``companion.gain_bands``), each frame:
    holding the law, that band's: the most cautious), else the file's ``[lateral.gains]``; the
    band flying is kept while the estimate stays within ``HYSTERESIS_S`` of it.
 
-Until the first ready estimate, the prior (``[safety] delay_prior``): "nominal" (the default)
-flies the nominal law, which does no harm at any delay by the no-harm criterion's definition,
-then the law the estimate allows, started afresh (``FlightController.resume_law``); "band"
-flies the gains of the last band holding the law if its no-harm margin reaches that band's
-top (else the nominal law); "file" flies the file's gains. Once an estimate has been ready,
-one not ready changes nothing.
+Until the first ready estimate, the prior (``[safety] delay_prior``): "band" (the default)
+flies the gains of the last band holding the law (the most cautious) if the law's no-harm
+margin reaches that band's top, else as "nominal"; "nominal" flies the nominal law, which does
+no harm at any delay by the no-harm criterion's definition, then the law the estimate allows,
+started afresh (``FlightController.resume_law``); "file" flies the file's gains. Once an
+estimate has been ready, one not ready changes nothing.
 
 Fallen back by a margin, a controller flies the nominal law until the next engagement (no
 return to the adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a

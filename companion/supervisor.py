@@ -39,7 +39,7 @@ CLOCK_SOURCE = "ATTITUDE"
 LOCKSTEP_SILENCE_S = 10.0
 MANUAL = 0
 ON_MARGIN = ("refuse", "nominal")  # beyond a law's delay margin (companion.margin_gate)
-DELAY_PRIOR = ("nominal", "band", "file")  # until the delay is measured (companion.margin_gate)
+DELAY_PRIOR = ("band", "nominal", "file")  # until the delay is measured (companion.margin_gate)
 # ranges of each [safety] value: (minimum, maximum, what it is)
 RANGES = {
     "stale_s": (0.02, 1.0, "seconds (one frame to 1 s: overrides must not outlive the data)"),
@@ -74,7 +74,7 @@ class SafetyLimits:
     auto_reengage: bool = False
     reengage_after_s: float = 2.0
     on_margin: str = "nominal"
-    delay_prior: str = "nominal"
+    delay_prior: str = "band"
     # measured (lockstep, 240 s): the default flight's largest 2 s window at a limit is ~18 %
     # (CG-MRAC's aileron); the delay-driven elevator limit cycles 70-97 %
     saturation_window_s: float = 2.0

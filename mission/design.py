@@ -196,6 +196,25 @@ def longitudinal_model(aircraft: JsbsimAircraft, A: np.ndarray, B: np.ndarray,
         elevator_trim=trim.elevator, limits=limits)
 
 
+PITCH_RATE_SHARE = 0.175
+"""The OCM element's limiting pitch-rate gain (``pitch_sas.ocm_limit_gains``) as a share of
+the inversion's K_sp,q (Eq 6.4, 6.8, 6.11): the delay rule of ``PitchSASParams``, at most half,
+here chosen so that the pitch loop's delay margin lies above the last delay band's top (0.13 s).
+Measured on the c172p in process (the 240 s default flight, nominal lateral law, SIM_ACT_DELAY
+from t = 0; clean: the elevator at a limit in no frame): share 0.47 (nu 110) clean at 0.10 s,
+cycling at 0.12 s; 0.23 (nu 220) clean at 0.14 s; 0.17 (nu 300) clean at 0.15 s, cycling at
+0.16 s, the nominal lateral law's own stable margin."""
+
+
+def ocm_nu(model: AirframeModel, sas: PitchSASParams) -> float:
+    """The OCM's nu (Eq 6.8) by ``PITCH_RATE_SHARE``, rounded up to a multiple of 10."""
+    from companion.control.energy.pitch_sas import design_pitch_sas, ocm_limit_gains
+
+    design = design_pitch_sas(model, sas)
+    per_unit_nu = abs(float(ocm_limit_gains(design, 1.0)[2]))
+    return 10.0 * math.ceil(per_unit_nu / (PITCH_RATE_SHARE * abs(float(design.K_sp[2]))) / 10)
+
+
 # outer adaptive element's rate (1/s) and OCM corner (rad/s), see ``longitudinal_params``
 OUTER_RATE_RPS = 0.6
 OUTER_CORNER_RPS = 3.0
@@ -211,10 +230,11 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
     """Bandwidths for the airframe with loop separation three (energy <- flight path <- pitch).
 
     Pitch: omega_sp,d 1.3 x the airframe's short period (at least 9 rad/s, the 6.4 default),
-    zeta 0.8. Flight path: omega_sp,d / 3. Energy: omega_H = omega_L = 0.3 rad/s: below the
-    flight-path loop by far more than three, because the throttle reaches thrust through the
-    engine's rpm lag (~1.2 s on the c172p) that the steady-state model folds away; at 0.3
-    rad/s that lag costs ~20 deg of phase in the throttle channel.
+    zeta 0.8, the OCM's nu by the delay rule (``ocm_nu``). Flight path: omega_sp,d / 3.
+    Energy: omega_H = omega_L = 0.3 rad/s: below the flight-path loop by far more than three,
+    because the throttle reaches thrust through the engine's rpm lag (~1.2 s on the c172p) that
+    the steady-state model folds away; at 0.3 rad/s that lag costs ~20 deg of phase in the
+    throttle channel.
 
     Outer adaptation (6.19) on, with gains from ``OUTER_RATE_RPS`` and ``OUTER_CORNER_RPS``
     (``companion.control.energy.outer_gains_for``; the figures of ``EnergyParams``). The same
@@ -235,8 +255,9 @@ def longitudinal_params(model: AirframeModel, dt: float) -> ControllerParams:
     energy = EnergyParams(omega_H=omega_e, omega_L=omega_e, separation=3.0)
     gamma_o, nu_o = outer_gains_for(design_outer_loop(model, energy), OUTER_RATE_RPS,
                                     OUTER_CORNER_RPS)
+    sas = PitchSASParams(omega_sp_d=omega_sp, zeta_sp_d=0.8)
     return ControllerParams(
-        sas=PitchSASParams(omega_sp_d=omega_sp, zeta_sp_d=0.8),
+        sas=replace(sas, nu=ocm_nu(model, sas)),
         flight_path=FlightPathParams(omega_gamma=omega_gamma, separation=3.0),
         energy=replace(energy, gamma_o=gamma_o, nu_o=nu_o),
         switches=ControllerSwitches(inner_adaptation=True, outer_adaptation=True),

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_margin_gate import _config, _est, _fly
 
 import companion.controller_config
 from companion.config import ConfigError
@@ -17,8 +18,6 @@ from companion.core import FlightController
 from companion.delay_estimate import DelayEstimate
 from companion.gain_bands import PITCH, LawMargin
 from companion.margin_gate import MarginGate, decide
-
-from test_margin_gate import _config, _est, _fly
 
 DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 NOT_READY = DelayEstimate(link_s=0.01, actuator_s=0.05, confidence=0.01, ready=False)

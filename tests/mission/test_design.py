@@ -124,3 +124,17 @@ def test_shipped_designs_load(name, aircraft, airspeed):
     assert np.max(np.linalg.eigvals(config.lateral.design().A_r).real) < 0
     assert config.safety.engage_mode == 0
     assert (DESIGNS / name).read_text().startswith("# Controller for")
+
+
+def test_a_new_design_applies_the_ocm_delay_rule(c172p):
+    """nu by ``PITCH_RATE_SHARE`` (not PitchSASParams' default 5): the OCM's limiting
+    pitch-rate gain at most that share of the inversion's K_sp,q, and the shipped c172p the
+    same nu as a regenerated one."""
+    from companion.control.energy.pitch_sas import design_pitch_sas, ocm_limit_gains
+    from mission.design import PITCH_RATE_SHARE
+
+    sas = c172p.longitudinal.params.sas
+    design = design_pitch_sas(c172p.longitudinal.model, sas)
+    share = ocm_limit_gains(design, sas.nu)[2] / design.K_sp[2]
+    assert 0.8 * PITCH_RATE_SHARE < share <= PITCH_RATE_SHARE <= 0.5
+    assert load_controller(DESIGNS / "c172p.toml").longitudinal.params.sas.nu == sas.nu
