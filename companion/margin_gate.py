@@ -16,11 +16,11 @@ controller file's delay tables (``companion.gain_bands``), each frame:
    band flying is kept while the estimate stays within ``HYSTERESIS_S`` of it.
 
 Until the first ready estimate, the prior (``[safety] delay_prior``): "band" (the default)
-flies the gains of the last band holding the law (the most cautious) if the law's no-harm
-margin reaches that band's top, else as "nominal"; "nominal" flies the nominal law, which does
-no harm at any delay by the no-harm criterion's definition, then the law the estimate allows,
-started afresh (``FlightController.resume_law``); "file" flies the file's gains. Once an
-estimate has been ready, one not ready changes nothing.
+flies the gains of the last band holding the law (the most cautious) unless the law's no-harm
+margin ends below that band's top (then, or with no band, as "nominal"); "nominal" flies the
+nominal law, which does no harm at any delay by the no-harm criterion's definition, then the
+law the estimate allows, started afresh (``FlightController.resume_law``); "file" flies the
+file's gains. Once an estimate has been ready, one not ready changes nothing.
 
 Fallen back by a margin, a controller flies the nominal law until the next engagement (no
 return to the adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a
@@ -70,8 +70,9 @@ def prior(config: ControllerConfig) -> Decision:
     unknown = "loop delay not measured yet"
     last = _last_band(config)
     margin = config.delay_design.margins.get(law)
-    if how == "band" and last is not None and margin is not None \
-            and margin.no_harm_s is not None and margin.no_harm_s >= last.max_delay_s:
+    harmful = margin is not None and margin.no_harm_s is not None \
+        and margin.no_harm_s < last.max_delay_s if last is not None else True
+    if how == "band" and not harmful:
         return Decision("band", last, f"{unknown}: {law} with the gains of the {last.text()} "
                                       "band until it is", prior=True)
     return Decision("prior", text=f"{unknown}: flying the nominal law until it is, then {law}")

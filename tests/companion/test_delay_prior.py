@@ -44,6 +44,10 @@ def test_the_prior_until_the_delay_is_measured(shipped):
     short = replace(short, delay_design=replace(short.delay_design, margins={
         "ir_mrac": LawMargin(0.156, 0.07)}))
     assert decide(short, None).kind == "prior"
+    unmeasured = replace(short, delay_design=replace(short.delay_design, margins={}))
+    assert decide(unmeasured, None).kind == "band"  # no margin says it does harm there
+    no_band = replace(short, delay_design=replace(short.delay_design, bands=()))
+    assert decide(no_band, None).kind == "prior"
 
 
 def test_a_delay_prior_not_known_is_one_line(shipped, tmp_path):
