@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_margin_gate import _config, _est, _fly
+from test_margin_gate import _config, _est, _fly, _said
 
 import companion.controller_config
 from companion.config import ConfigError
@@ -120,3 +120,43 @@ def test_beyond_the_pitch_loops_margin_every_law_is_refused(shipped):
         assert refused.kind == "refuse" and "pitch loop's stable margin 120 ms" in refused.text
         assert decide(config, _est(0.125), longitudinal=False).kind != "refuse"
         assert decide(config, _est(0.115)).kind != "refuse"
+
+
+def _untold_flight(tmp_path, law, delay_prior):
+    """The short scenario over the pipe, 100 ms of actuator delay in the plant not told (the
+    shipped "auto"): 8 s, over before the estimate is ready."""
+    import tomllib
+
+    from companion.controller_config import save_controller
+    from companion.dataclass_toml import dumps
+    from mission.fly.run import fly
+    from mission.scenario import DEFAULT_SCENARIO
+
+    shipped = load_controller(DESIGN)
+    config = replace(shipped, safety=replace(shipped.safety, delay_prior=delay_prior))
+    save_controller(config, tmp_path / "controller.toml")
+    doc = tomllib.loads((DEFAULT_SCENARIO.parent / "short.toml").read_text())
+    doc["controller"]["file"] = str(tmp_path / "controller.toml")
+    doc["fault"] = [{"t_s": 0.0, "name": "SIM_ACT_DELAY", "value": 0.1}, *doc["fault"]]
+    path = tmp_path / "scenario.toml"
+    path.write_text(dumps(doc))
+    return fly(path, law, tmp_path / law, echo=False, transport="pipe")
+
+
+def test_closed_loop_prior_flies_the_nominal_law_and_says_so(tmp_path):
+    prior = _untold_flight(tmp_path, "ir_mrac", "nominal")
+    said = _said(tmp_path, "not measured yet")
+    assert len(said) == 1 and said[0][0] < 0.5
+    assert said[0][1].endswith("loop delay not measured yet: flying the nominal law until it "
+                               "is, then ir_mrac")
+    assert prior["disengagements"] == [] and prior["engaged_fraction"] > 0.99
+    nominal = _untold_flight(tmp_path, "nominal", "nominal")
+    for key in ("bank_rms_before_deg", "bank_rms_after_deg"):
+        assert prior[key] == pytest.approx(nominal[key], abs=1e-9)
+
+
+def test_closed_loop_band_prior_says_which_band(tmp_path):
+    _untold_flight(tmp_path, "ir_mrac", "band")
+    said = _said(tmp_path, "not measured yet")
+    assert len(said) == 1 and said[0][0] < 0.5
+    assert said[0][1].endswith("ir_mrac with the gains of the 0.09..0.13 s band until it is")
