@@ -162,7 +162,12 @@ class MarginGate:
             controller.fall_back_to_nominal()
             self._fallen = id(controller) if decision.kind == "nominal" else None
             return
-        controller.resume_law()  # after the nominal prior (nothing otherwise)
+        if self._applied is not None and self._applied[0] == id(controller) \
+                and self._applied[1].prior:
+            # the band prior's states were learned at a delay guessed: the law starts afresh,
+            # the prior's adaptive contribution faded out (bumpless)
+            controller.fall_back_to_nominal()
+        controller.resume_law()  # after a prior (nothing otherwise)
         if decision.kind == "band" and decision.band is not None:
             controller.retune(decision.band.gains[law])
         elif self._applied is not None and self._applied[0] == id(controller) \

@@ -93,10 +93,15 @@ def test_band_prior_flies_the_most_cautious_gains_then_the_estimates_band(shippe
     ctl = FlightController(config, longitudinal=False)
     gate.update(None, ctl, True, said.append)
     assert not ctl.lateral.fallen_back and ctl.lateral.design.gains.ir_mrac.Gamma == 2.0
-    _fly(ctl, 20)
+    before = _fly(ctl, 50)[-1]
+    assert ctl.lateral.law.internals()["W_hat"].any()
     gate.update(_est(0.03), ctl, True, said.append)  # below every band: the file's gains
     assert ctl.lateral.design.gains.ir_mrac.Gamma == shipped.lateral.gains.ir_mrac.Gamma
     assert len(said) == 2 and "file's gains" in said[1]
+    # the prior's states were learned at a guessed delay: the law starts afresh, bumpless
+    after = _fly(ctl, 1, 50)[0]
+    assert not ctl.lateral.law.internals()["W_hat"].any()
+    assert abs(after["aileron"] - before["aileron"]) < 0.01
 
 
 def test_a_margin_fallback_is_not_undone_by_the_prior_ending(shipped):
