@@ -70,9 +70,9 @@ def prior(config: ControllerConfig) -> Decision:
     unknown = "loop delay not measured yet"
     last = _last_band(config)
     margin = config.delay_design.margins.get(law)
-    harmful = margin is not None and margin.no_harm_s is not None \
-        and margin.no_harm_s < last.max_delay_s if last is not None else True
-    if how == "band" and not harmful:
+    harmful_there = last is not None and margin is not None and margin.no_harm_s is not None \
+        and margin.no_harm_s < last.max_delay_s
+    if how == "band" and last is not None and not harmful_there:
         return Decision("band", last, f"{unknown}: {law} with the gains of the {last.text()} "
                                       "band until it is", prior=True)
     return Decision("prior", text=f"{unknown}: flying the nominal law until it is, then {law}")
@@ -156,8 +156,8 @@ class MarginGate:
 
     def _apply(self, controller: FlightController, decision: Decision) -> None:
         law = self.config.lateral.law
-        if id(controller) == self._fallen:  # nominal until the next engagement
-            return
+        if id(controller) == self._fallen or decision.kind == "refuse":
+            return  # nominal until the next engagement; refused: the supervisor hands back
         if decision.kind in ("prior", "nominal"):
             controller.fall_back_to_nominal()
             self._fallen = id(controller) if decision.kind == "nominal" else None
