@@ -20,7 +20,9 @@ flies the gains of the last band holding the law (the most cautious) unless the 
 margin ends below that band's top (then, or with no band, as "nominal"); "nominal" flies the
 nominal law, which does no harm at any delay by the no-harm criterion's definition, then the
 law the estimate allows, started afresh (``FlightController.resume_law``); "file" flies the
-file's gains. Once an estimate has been ready, one not ready changes nothing.
+file's gains. At the first ready estimate a band prior goes on in place if the estimate picks
+its band, else the law starts afresh with the new gains (its states fit the prior's gains
+only). Once an estimate has been ready, one not ready changes nothing.
 
 Fallen back by a margin, a controller flies the nominal law until the next engagement (no
 return to the adaptive law mid-flight). A change of decision is said once (one STATUSTEXT; a
@@ -162,10 +164,11 @@ class MarginGate:
             controller.fall_back_to_nominal()
             self._fallen = id(controller) if decision.kind == "nominal" else None
             return
-        if self._applied is not None and self._applied[0] == id(controller) \
-                and self._applied[1].prior:
-            # the band prior's states were learned at a delay guessed: the law starts afresh,
-            # the prior's adaptive contribution faded out (bumpless)
+        before = self._applied[1] if self._applied and self._applied[0] == id(controller) \
+            else None
+        if before is not None and before.prior and decision.band != before.band:
+            # the band prior's states hold for its own gains only: the law starts afresh with
+            # the new ones, the prior's adaptive contribution faded out (bumpless)
             controller.fall_back_to_nominal()
         controller.resume_law()  # after a prior (nothing otherwise)
         if decision.kind == "band" and decision.band is not None:

@@ -102,6 +102,14 @@ def test_band_prior_flies_the_most_cautious_gains_then_the_estimates_band(shippe
     after = _fly(ctl, 1, 50)[0]
     assert not ctl.lateral.law.internals()["W_hat"].any()
     assert abs(after["aileron"] - before["aileron"]) < 0.01
+    # the estimate in the prior's own band: the law goes on in place, its states kept
+    same, ctl = MarginGate(config, longitudinal=False), FlightController(config, False)
+    same.update(None, ctl, True, said.append)
+    _fly(ctl, 50)
+    weights = ctl.lateral.law.internals()["W_hat"].copy()
+    same.update(_est(0.06), ctl, True, said.append)
+    np.testing.assert_array_equal(ctl.lateral.law.internals()["W_hat"], weights)
+    assert weights.any() and not ctl.lateral.fallen_back
 
 
 def test_a_margin_fallback_is_not_undone_by_the_prior_ending(shipped):
