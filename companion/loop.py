@@ -290,8 +290,8 @@ class Companion:
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
-        failure = self.margin_gate.update(self.delay, self.controller, self.supervisor.engaged,
-                                          self._announce) or failure
+        failure = self.margin_gate.update(self.delay, self._spare or self.controller,
+                                          self.supervisor.engaged, self._announce) or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
@@ -342,8 +342,6 @@ class Companion:
         self._flew = self.flew
         if event == "ENGAGED":
             self.controller, self._spare = self._spare or new_controller(self), None
-            # the gate's decision (the prior, a band) before the controller's first step
-            self.margin_gate.update(self.delay, self.controller, True, self._announce)
             self.monitor.start(self.flight_s)
             self._said_waiting = False
             self._sent_ms = self.intake.flight_ms
