@@ -131,12 +131,9 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         m = Measurement(roll=s.roll_rad, pitch=s.pitch_rad, p=s.p_rps, q=s.q_rps, r=s.r_rps,
                         airspeed=s.airspeed_mps, altitude=s.alt_msl_m, climb=s.climb_mps,
                         alpha=s.alpha_rad, beta=s.beta_rad, applied=reported)
-        if gate is not None:
-            delay = DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
-                                  confidence=estimator.confidence, ready=estimator.ready)
-            # as if disengaged, so that a refusal is said too: nothing hands back here
-            gate.update(delay, controller, False, lambda text, t=t: notes.append(
-                f"{t:.2f} s: {text}"))
+        if gate is not None:  # as if disengaged, so that a refusal is said: nothing hands back
+            gate.update(_estimate(estimator), controller, False,
+                        lambda text, t=t: notes.append(f"{t:.2f} s: {text}"))
         t0 = time.perf_counter()
         u = controller.step(m, c)
         ctl_time += time.perf_counter() - t0
@@ -173,10 +170,14 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     metrics = flight_metrics(out["t"], out["bank_deg"], out["bank_ref_deg"], out["sideslip_deg"],
                              out["airspeed_mps"], out["altitude_m"], np.ones(n_frames, bool),
                              sc.fault_t_s, sc.airspeed_step, sc.altitude_step)
-    delay = DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
-                          confidence=estimator.confidence, ready=estimator.ready)
     return FlightResult(cfg.lateral.law, out, metrics, wall, n_frames,
-                        ctl_time / max(n_frames, 1), notes, delay, actuator_delay)
+                        ctl_time / max(n_frames, 1), notes, _estimate(estimator), actuator_delay)
+
+
+def _estimate(estimator: ActuatorDelayEstimator) -> DelayEstimate:
+    """The loop delay in process: the link part 0 (module docstring)."""
+    return DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
+                         confidence=estimator.confidence, ready=estimator.ready)
 
 
 __all__ = ["FlightResult", "fly", "SERIES"]
