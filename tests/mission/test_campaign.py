@@ -130,11 +130,12 @@ def test_input_delay_axis_flies_a_controller_copy_with_it(tmp_path: Path,
         controller = tomllib.loads((folder / "controller.toml").read_text())
         assert controller["actuators"]["input_delay_s"] == delay
     # 50 ms of actuator delay: IR-MRAC assuming it tracks the 20 deg bank step better
-    # (measured 0.20 against 0.34 deg RMS; lockstep flights are deterministic, the bound
-    # 0.75x leaves room for a changed design; tests/companion/test_input_delay.py has the
-    # long closed-loop claim)
+    # (measured 0.214 against 0.252 deg RMS: with 0 the delay is not told, and the margin
+    # gate's prior flies the last band's cautious gains until it is measured; 0.34 with the
+    # file's gains; lockstep flights are deterministic; tests/companion/test_input_delay.py
+    # has the long closed-loop claim)
     before = {d: float(r["bank_rms_before_deg"]) for d, r in rows.items()}
-    assert before[0.05] < 0.75 * before[0.0]
+    assert before[0.05] < 0.9 * before[0.0]
     bad = write_spec(tmp_path / "bad", 'input_delay_s = [0.0, 0.9]\n')
     with pytest.raises(ConfigError, match="sweep.input_delay_s: expected a delay in 0..0.5"):
         load_spec(bad)
