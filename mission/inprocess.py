@@ -150,7 +150,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         plant.set_controls(Controls(aileron=u["aileron"], elevator=u["elevator"],
                                     rudder=u["rudder"], throttle=u["throttle"]))
         commanded = {name: u[name] for name in ("aileron", "elevator", "rudder", "throttle")}
-        x_r = controller.lateral.law.internals().get("x_r")
+        x_r = controller.lateral.internals().get("x_r")  # the law flying (the prior: nominal)
         row = out
         row["t"][k] = t
         row["bank_deg"][k] = math.degrees(s.roll_rad)

@@ -66,9 +66,14 @@ def test_law_is_selectable_everywhere_laws_is_used():
 
 def test_short_default_flight_tracks_bank_step(config):
     """30 s of the default scenario in process (c172p, JSBSim): wings level, then a +30 deg
-    bank step at 15 s, with the energy controller on throttle and elevator."""
+    bank step at 15 s, with the energy controller on throttle and elevator; the law from the
+    start (``delay_prior = "file"``: the shipped prior flies the nominal law until the delay is
+    measured, at 15.5 s, in the middle of the step)."""
+    from dataclasses import replace
+
     from mission.inprocess import fly
 
+    config = replace(config, safety=replace(config.safety, delay_prior="file"))
     result = fly(None, law="cg_mrac", config=config, duration_s=30.0)
     s, m = result.series, result.metrics
     err = s["bank_deg"] - s["bank_ref_deg"]

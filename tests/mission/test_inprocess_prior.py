@@ -29,7 +29,7 @@ def test_until_the_estimate_the_nominal_prior_is_the_nominal_law(shipped):
     prior = fly(SHORT, law="ir_mrac", config=_prior(shipped, "nominal"))
     assert not prior.delay.ready  # 8 s: the estimate is not ready, the prior flies throughout
     nominal = fly(SHORT, law="nominal", config=shipped)
-    for name in ("aileron", "rudder", "bank_deg"):
+    for name in ("aileron", "rudder", "bank_deg", "bank_ref_deg"):  # the reference flown
         np.testing.assert_array_equal(prior.series[name], nominal.series[name])
     assert any("flying the nominal law until it is" in n for n in prior.notes)
 
