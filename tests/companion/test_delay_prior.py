@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_margin_gate import _config, _est, _fly, _said
+from test_margin_gate import _config, _est, _fly, _said, delayed_short_flight
 
 import companion.controller_config
 from companion.config import ConfigError
@@ -138,22 +138,9 @@ def test_beyond_the_pitch_loops_margin_every_law_is_refused(shipped):
 def _untold_flight(tmp_path, law, delay_prior):
     """The short scenario over the pipe, 100 ms of actuator delay in the plant not told (the
     shipped "auto"): 8 s, over before the estimate is ready."""
-    import tomllib
-
-    from companion.controller_config import save_controller
-    from companion.dataclass_toml import dumps
-    from mission.fly.run import fly
-    from mission.scenario import DEFAULT_SCENARIO
-
     shipped = load_controller(DESIGN)
     config = replace(shipped, safety=replace(shipped.safety, delay_prior=delay_prior))
-    save_controller(config, tmp_path / "controller.toml")
-    doc = tomllib.loads((DEFAULT_SCENARIO.parent / "short.toml").read_text())
-    doc["controller"]["file"] = str(tmp_path / "controller.toml")
-    doc["fault"] = [{"t_s": 0.0, "name": "SIM_ACT_DELAY", "value": 0.1}, *doc["fault"]]
-    path = tmp_path / "scenario.toml"
-    path.write_text(dumps(doc))
-    return fly(path, law, tmp_path / law, echo=False, transport="pipe")
+    return delayed_short_flight(tmp_path, config, law)
 
 
 def test_closed_loop_prior_flies_the_nominal_law_and_says_so(tmp_path):

@@ -127,6 +127,16 @@ def test_refusal_is_a_reason_said_once_when_not_engaged(shipped):
 def _gated_flight(tmp_path, on_margin, law="ir_mrac"):
     """The short scenario over the pipe, 100 ms of actuator delay in the plant and told, the
     file saying IR-MRAC does no harm only up to 50 ms."""
+    shipped = load_controller(DESIGN)
+    config = replace(shipped, actuators=replace(shipped.actuators, input_delay_s=0.1),
+                     safety=replace(shipped.safety, on_margin=on_margin),
+                     delay_design=DelayDesign(margins={"ir_mrac": LawMargin(0.15, 0.05)}))
+    return delayed_short_flight(tmp_path, config, law)
+
+
+def delayed_short_flight(tmp_path, config, law):
+    """``law`` of ``config`` on the short scenario over the pipe, with 100 ms of actuator delay
+    in the plant from t = 0."""
     import tomllib
 
     from companion.controller_config import save_controller
@@ -134,10 +144,6 @@ def _gated_flight(tmp_path, on_margin, law="ir_mrac"):
     from mission.fly.run import fly
     from mission.scenario import DEFAULT_SCENARIO
 
-    shipped = load_controller(DESIGN)
-    config = replace(shipped, actuators=replace(shipped.actuators, input_delay_s=0.1),
-                     safety=replace(shipped.safety, on_margin=on_margin),
-                     delay_design=DelayDesign(margins={"ir_mrac": LawMargin(0.15, 0.05)}))
     save_controller(config, tmp_path / "controller.toml")
     doc = tomllib.loads((DEFAULT_SCENARIO.parent / "short.toml").read_text())
     doc["controller"]["file"] = str(tmp_path / "controller.toml")
