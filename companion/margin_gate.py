@@ -130,8 +130,10 @@ class MarginGate:
         self.longitudinal = longitudinal
         self.decision = NO_ESTIMATE
         self._measured = False  # an estimate has been ready: the prior is over
-        self._applied: tuple[int, Decision] | None = None  # (id of the controller, decision)
-        self._fallen: int | None = None  # id of the controller fallen back to nominal
+        # the controller last applied to and its decision; the one fallen back to nominal (the
+        # objects, not their ids: a new controller may take a freed one's id)
+        self._applied: tuple[FlightController, Decision] | None = None
+        self._fallen: FlightController | None = None
 
     def update(self, estimate: DelayEstimate | None, controller: FlightController | None,
                engaged: bool, say: Callable[[str], None]) -> str | None:
@@ -151,21 +153,21 @@ class MarginGate:
             self.decision = decision
             if decision.text and not (decision.kind == "refuse" and engaged):
                 say(decision.text)
-        if controller is not None and self._applied != (id(controller), decision):
+        if controller is not None and not (self._applied and self._applied[0] is controller
+                                           and self._applied[1] == decision):
             self._apply(controller, decision)
-            self._applied = (id(controller), decision)
+            self._applied = (controller, decision)
         return decision.text if decision.kind == "refuse" else None
 
     def _apply(self, controller: FlightController, decision: Decision) -> None:
         law = self.config.lateral.law
-        if id(controller) == self._fallen or decision.kind == "refuse":
+        if controller is self._fallen or decision.kind == "refuse":
             return  # nominal until the next engagement; refused: the supervisor hands back
         if decision.kind in ("prior", "nominal"):
             controller.fall_back_to_nominal()
-            self._fallen = id(controller) if decision.kind == "nominal" else None
+            self._fallen = controller if decision.kind == "nominal" else None
             return
-        before = self._applied[1] if self._applied and self._applied[0] == id(controller) \
-            else None
+        before = self._applied[1] if self._applied and self._applied[0] is controller else None
         if before is not None and before.prior and decision.band != before.band:
             # the band prior's states hold for its own gains only: the law starts afresh with
             # the new ones, the prior's adaptive contribution faded out (bumpless)
@@ -173,6 +175,5 @@ class MarginGate:
         controller.resume_law()  # after a prior (nothing otherwise)
         if decision.kind == "band" and decision.band is not None:
             controller.retune(decision.band.gains[law])
-        elif self._applied is not None and self._applied[0] == id(controller) \
-                and self._applied[1].kind == "band":
+        elif before is not None and before.kind == "band":
             controller.retune(self.config.lateral.gains.of(law))
