@@ -111,7 +111,7 @@ class Companion:
         self._answered_at = -math.inf
         self._spare = new_controller(self)
         self.delay_meter = LoopDelay(config, lockstep=lockstep, link=link)
-        self.margin_gate = MarginGate(config)
+        self.margin_gate = MarginGate(config, longitudinal)
 
     @property
     def delay(self) -> DelayEstimate:
@@ -290,8 +290,8 @@ class Companion:
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
-        failure = self.margin_gate.update(self.delay, self.controller, self.supervisor.engaged,
-                                          self._announce) or failure
+        failure = self.margin_gate.update(self.delay, self._spare or self.controller,
+                                          self.supervisor.engaged, self._announce) or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:

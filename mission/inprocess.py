@@ -16,7 +16,11 @@ actuator part identified from the frames (``companion.actuator_delay``, fed the 
 state and the reported input), the link part 0 (a command is in force from the frame it
 answers: on the report convention of the applied input, the fake vehicle's lockstep link over
 a perfect pipe). With ``[actuators] input_delay_s = "auto"`` the applied input follows the
-actuator part once it is ready, after each frame's step as in the loop.
+actuator part once it is ready, after each frame's step as in the loop, and the margin gate
+(``companion.margin_gate``: the prior until the estimate is ready, then the band or the
+fallback it picks) acts on that estimate before each step as in the loop; its refusals are
+notes (nothing hands back in process). A delay told in the file flies the file's gains as they
+are (the design checks of ``mission.design_delay``).
 
 Returns the time series, ``mission.metrics.flight_metrics`` and the final delay estimate.
 """
@@ -35,6 +39,7 @@ from companion.actuators import PwmRange
 from companion.controller_config import ControllerConfig, load_controller
 from companion.core import Commands, FlightController, Measurement
 from companion.delay_estimate import DelayEstimate
+from companion.margin_gate import MarginGate
 from mission.metrics import flight_metrics
 from mission.scenario import Scenario, load_scenario
 from plant_bridge.aircraft import Controls
@@ -114,6 +119,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
                  "throttle": trim.throttle}
     if quantize:
         commanded = _quantized(commanded)
+    gate = MarginGate(cfg, use_lon) if cfg.actuators.auto else None
     ctl_time = 0.0
     start = time.perf_counter()
     for k in range(n_frames):
@@ -125,6 +131,9 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         m = Measurement(roll=s.roll_rad, pitch=s.pitch_rad, p=s.p_rps, q=s.q_rps, r=s.r_rps,
                         airspeed=s.airspeed_mps, altitude=s.alt_msl_m, climb=s.climb_mps,
                         alpha=s.alpha_rad, beta=s.beta_rad, applied=reported)
+        if gate is not None:  # as if disengaged, so that a refusal is said: nothing hands back
+            gate.update(_estimate(estimator), controller, False,
+                        lambda text, t=t: notes.append(f"{t:.2f} s: {text}"))
         t0 = time.perf_counter()
         u = controller.step(m, c)
         ctl_time += time.perf_counter() - t0
@@ -141,7 +150,7 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
         plant.set_controls(Controls(aileron=u["aileron"], elevator=u["elevator"],
                                     rudder=u["rudder"], throttle=u["throttle"]))
         commanded = {name: u[name] for name in ("aileron", "elevator", "rudder", "throttle")}
-        x_r = controller.lateral.law.internals().get("x_r")
+        x_r = controller.lateral.internals().get("x_r")  # the law flying (the prior: nominal)
         row = out
         row["t"][k] = t
         row["bank_deg"][k] = math.degrees(s.roll_rad)
@@ -161,10 +170,14 @@ def fly(scenario: Scenario | str | Path | None = None, *, law: str | None = None
     metrics = flight_metrics(out["t"], out["bank_deg"], out["bank_ref_deg"], out["sideslip_deg"],
                              out["airspeed_mps"], out["altitude_m"], np.ones(n_frames, bool),
                              sc.fault_t_s, sc.airspeed_step, sc.altitude_step)
-    delay = DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
-                          confidence=estimator.confidence, ready=estimator.ready)
     return FlightResult(cfg.lateral.law, out, metrics, wall, n_frames,
-                        ctl_time / max(n_frames, 1), notes, delay, actuator_delay)
+                        ctl_time / max(n_frames, 1), notes, _estimate(estimator), actuator_delay)
+
+
+def _estimate(estimator: ActuatorDelayEstimator) -> DelayEstimate:
+    """The loop delay in process: the link part 0 (module docstring)."""
+    return DelayEstimate(link_s=0.0, actuator_s=estimator.estimate_s,
+                         confidence=estimator.confidence, ready=estimator.ready)
 
 
 __all__ = ["FlightResult", "fly", "SERIES"]
