@@ -360,8 +360,7 @@ class Link:
                     retries: int = 3) -> dict[str, float]:
         """Read parameters by name; names the vehicle never answered (after ``retries``
         requests each, or by ``timeout_s``) are missing from the result. Other messages
-        received meanwhile are kept for the next ``poll`` (not for this loop's: a poll that
-        has messages returns at once, and the loop would spin instead of waiting)."""
+        received meanwhile are kept for the next ``poll`` after this wait (not spun on here)."""
         wanted = set(names)
         values: dict[str, float] = {}
         others: list = []

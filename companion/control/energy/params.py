@@ -171,10 +171,11 @@ class PitchSASParams:
 
     Delay rule for nu (the text gives none): at a high Gamma the element acts as the feedback
     ``pitch_sas.ocm_limit_gains`` (gains 1/nu on the error, Eq 6.8 with P of Eq 6.11); choose
-    nu so that its pitch-rate gain is at most half the inversion's K_sp,q (Eq 6.4). On the
-    c172p (|M| 0.0085, (P B_2)_q 0.373, K_sp,q 0.848) that is nu >= 104: nu = 5 is ten times
-    K_sp,q and the pitch loop limit-cycles at full elevator from 0.015 s of actuator delay;
-    nu = 110 (0.47 K_sp,q) flies 0.10 s and not 0.115 s (in process, the 240 s default flight).
+    nu so that its pitch-rate gain is at most half the inversion's K_sp,q (Eq 6.4), and the
+    pitch loop's delay margin above the last delay band's (``mission.design.PITCH_RATE_SHARE``,
+    ``ocm_nu``). On the c172p (|M| 0.0085, (P B_2)_q 0.373, K_sp,q 0.848) nu = 5 is ten times
+    K_sp,q and the pitch loop limit-cycles at full elevator from 0.015 s of actuator delay; the
+    shipped nu = 300 (0.17 K_sp,q) flies 0.15 s (in process, the 240 s default flight).
     """
 
     omega_sp_d: float = 9.0
