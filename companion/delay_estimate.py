@@ -13,7 +13,7 @@ class DelayEstimate:
     ``downlink_s``: the vehicle's frame -> its receipt by us (measured only with the clocks
     aligned by TIMESYNC), the part of the loop's delay before the law runs, in no total here:
     ``total_s`` is issue 12's (override sent -> surface), ``loop_s`` the loop's own
-    (measurement -> surface)."""
+    (measurement -> surface), ``margin_s`` the one the margins and bands are held against."""
 
     link_s: float | None = None
     actuator_s: float | None = None
@@ -33,3 +33,12 @@ class DelayEstimate:
         """``downlink_s + total_s``, None while either is unknown."""
         total = self.total_s
         return None if total is None or self.downlink_s is None else self.downlink_s + total
+
+    @property
+    def margin_s(self) -> float | None:
+        """The delay the margins and delay bands are compared with: ``loop_s`` when the
+        downlink is measured (they were measured with the whole loop's delay after the
+        command, where a sample's age costs the loop as much as an override's), else
+        ``total_s`` (clocks aligned by receipts: its link part carries the downlink)."""
+        loop = self.loop_s
+        return self.total_s if loop is None else loop

@@ -1,6 +1,6 @@
 """Which gains the lateral law flies at the loop's delay, and whether it may fly at all.
 
-From the total delay (``companion.delay_estimate.DelayEstimate``, once ``ready``) and the
+From the loop delay (``companion.delay_estimate.DelayEstimate.margin_s``, once ``ready``) and the
 controller file's delay tables (``companion.gain_bands``), each frame:
 
 1. the pitch loop (the same for every lateral law) beyond its margin (``[margins.pitch]
@@ -84,9 +84,9 @@ def decide(config: ControllerConfig, estimate: DelayEstimate | None,
            longitudinal: bool = True) -> Decision:
     """The rules of the module docstring for the file's law at ``estimate`` (``longitudinal``:
     the pitch loop flies, and its margin counts)."""
-    if estimate is None or not estimate.ready or estimate.total_s is None:
+    if estimate is None or not estimate.ready or estimate.margin_s is None:
         return prior(config)
-    tau, law = estimate.total_s, config.lateral.law
+    tau, law = estimate.margin_s, config.lateral.law
     tables = config.delay_design
     flying = law
     at = f"loop delay {1000 * tau:.0f} ms"
@@ -141,11 +141,11 @@ class MarginGate:
         new; the reason to refuse the law, if any."""
         decision = decide(self.config, estimate, self.longitudinal)
         held = self.decision
-        ready = estimate is not None and estimate.ready and estimate.total_s is not None
+        ready = estimate is not None and estimate.ready and estimate.margin_s is not None
         if self._measured and not ready:
             decision = held  # the prior is for the start only
         elif held.kind == "band" and not held.prior and decision.kind in ("band", "shipped") \
-                and held.band.min_delay_s - HYSTERESIS_S <= estimate.total_s \
+                and held.band.min_delay_s - HYSTERESIS_S <= estimate.margin_s \
                 < held.band.max_delay_s + HYSTERESIS_S:
             decision = held  # an estimate wandering about a band's edge changes nothing
         self._measured = self._measured or ready

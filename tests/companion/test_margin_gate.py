@@ -58,6 +58,17 @@ def test_decisions_follow_the_delay(shipped):
     assert refuse.kind == "refuse" and "ir_mrac refused" in refuse.text
 
 
+def test_a_measured_downlink_counts_against_the_margins(shipped):
+    """With the clocks aligned by TIMESYNC the downlink is measured: a sample's age costs the
+    loop as much as an override's, and the margins were measured with all of it after the
+    command."""
+    config = _config(shipped)
+    est = replace(_est(0.06), downlink_s=0.04)
+    assert est.total_s == pytest.approx(0.06) and est.margin_s == pytest.approx(0.10)
+    assert decide(config, est).kind == "nominal"  # 100 ms: beyond the no-harm margin 90 ms
+    assert decide(config, _est(0.06)).kind == "band"  # downlink unknown: the total
+
+
 def test_the_nominal_law_is_gated_only_by_its_stable_margin(shipped):
     config = _config(shipped, law="nominal")
     assert decide(config, _est(0.1)).kind == "shipped"
