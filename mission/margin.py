@@ -104,7 +104,7 @@ def margin_scenario(aircraft: str, out_dir: Path, duration_s: float = 40.0,
     doc = {"name": f"margin_{aircraft}", "duration_s": float(duration_s),
            "aircraft": {"name": aircraft, "airspeed_mps": airspeed, "altitude_m": altitude,
                         "heading_deg": 0.0},
-           "controller": {"file": str(flown), "law": "ir_mrac", "longitudinal": True},
+           "controller": {"file": flown.name, "law": "ir_mrac", "longitudinal": True},
            "metrics": {"fault_t_s": SETTLE_S, "airspeed_step": [0.0, float(duration_s)],
                        "altitude_step": [0.0, float(duration_s)]},
            "command": commands}

@@ -264,12 +264,14 @@ def test_cases_are_derived_from_the_spec_only(tmp_path: Path) -> None:
     assert [c.case_id for c in cases_of(load_spec(spec))] != [c.case_id for c in a]
 
 
-def test_margin_flight_and_criterion(tmp_path: Path) -> None:
+def test_margin_flight_and_criterion(tmp_path: Path, monkeypatch) -> None:
     from mission.margin import holds, margin_scenario
     from mission.scenario import load_scenario
 
     scn = load_scenario(margin_scenario("c172p", tmp_path, 40.0))
     assert scn.duration_s == 40.0 and scn.aircraft == "c172p"
+    monkeypatch.chdir(tmp_path)  # mission margin's default --out is relative to the cwd
+    assert load_scenario(margin_scenario("c172p", Path("runs/m"), 40.0)).aircraft == "c172p"
     assert abs(scn.airspeed_mps - 50.0) < 0.01  # the shipped design's trim airspeed
     with pytest.raises(ConfigError, match="aircraft"):
         margin_scenario("wright_flyer", tmp_path)
