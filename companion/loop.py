@@ -97,7 +97,6 @@ class Companion:
         self.channels = ChannelMap.from_params({})
         self.monitor = OverrideMonitor(self.channels)
         self.announcer = Announcer(link, say, self.vehicle_time)
-        self._announce, self._notice = self.announcer.announce, self.announcer.notice
         self._flew = False
         self.dropped_frames = 0
         self._last_override: list[int] | None = None
@@ -124,13 +123,13 @@ class Companion:
         link = self.link
         link.stopped = lambda: self._stop
         link.wait_vehicle(timeout_s)
-        self._announce(f"locked onto {link.vehicle_text()}", mavlink.MAV_SEVERITY_INFO)
+        self.announcer.announce(f"locked onto {link.vehicle_text()}", mavlink.MAV_SEVERITY_INFO)
         return self._setup(min(10.0, timeout_s))
 
     def _setup(self, timeout_s: float) -> dict[str, float]:
         params, warnings = read_vehicle(self.link, self.config.rate_hz, timeout_s)
         for text, severity in warnings:
-            self._announce(text, severity)
+            self.announcer.announce(text, severity)
         self.channels = ChannelMap.from_params(params)
         self._flew = self.flew
         self.monitor = OverrideMonitor(self.channels)
@@ -191,7 +190,7 @@ class Companion:
             frame_gc.stop()
             event = self.supervisor.stop()
             if event:
-                self._announce(event)
+                self.announcer.announce(event)
             self._release(RELEASE_FRAMES)
 
     def vehicle_time(self) -> float:  # seconds (ATTITUDE.time_boot_ms), as the plant's faults
@@ -215,7 +214,7 @@ class Companion:
                 self._clock_event(v.clock_event, msg)
                 return self.intake.new_clock(msg, t_rx)
             if verdict == "rejected":
-                self._notice("rejected", f"rejected {v.reason}", t_rx)
+                self.announcer.notice("rejected", f"rejected {v.reason}", t_rx)
             elif verdict == "frame":
                 self.delay_meter.message(msg, t_rx, self.channels)
             return verdict
@@ -223,7 +222,7 @@ class Companion:
         if source is not None or kind == "TIMESYNC":
             self.delay_meter.message(msg, t_rx, self.channels)
         if rejected:
-            self._notice("rejected", f"rejected {rejected}", now)
+            self.announcer.notice("rejected", f"rejected {rejected}", now)
         elif self.supervisor.engaged and source == "SERVO_OUTPUT_RAW":
             self.monitor.servo(self.flight_s, self.state.servo_pwm)
         elif self.supervisor.engaged and source == "RC_CHANNELS":
@@ -242,7 +241,7 @@ class Companion:
             self._on_event(self.supervisor.update(self.state, time.monotonic(), extra=reason))
             self._release()
         else:
-            self._announce(reason, mavlink.MAV_SEVERITY_WARNING)
+            self.announcer.announce(reason, mavlink.MAV_SEVERITY_WARNING)
         self._answered_at = -math.inf
         self._setup(2.0)
 
@@ -284,14 +283,15 @@ class Companion:
         stale_s, else this frame hands back as a stall."""
         self.frames += 1
         failure = self.intake.enforce_rates(self.link, self.flight_s, self.supervisor.engaged,
-                                            self._notice)
+                                            self.announcer.notice)
         if self.supervisor.engaged:
             gap = self._override_age()
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
         failure = self.margin_gate.update(self.delay, self._spare or self.controller,
-                                          self.supervisor.engaged, self._announce) or failure
+                                          self.supervisor.engaged,
+                                          self.announcer.announce) or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
@@ -300,11 +300,11 @@ class Companion:
             self._release()
             self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
             self.delay_meter.frame(self.link, self.state.vehicle_time_ms, None,
-                                   self._announce)
+                                   self.announcer.announce)
             if self.supervisor.waiting_for_pilot and not self._said_waiting \
                     and not self.supervisor.blockers(self.state, t_rx, self._answered_at):
                 self._said_waiting = True
-                self._announce("ready: waiting for the pilot to switch into mode "
+                self.announcer.announce("ready: waiting for the pilot to switch into mode "
                                f"{self.config.safety.engage_mode} (or the switch) to engage")
             return
         commands = self._commands()
@@ -334,7 +334,7 @@ class Companion:
         self.latency_us.append(latency)
         self._publish(latency, commands)
         self.delay_meter.frame(self.link, self.state.vehicle_time_ms,
-                               self.controller.applied_delay, self._announce)
+                               self.controller.applied_delay, self.announcer.announce)
 
     def _on_event(self, event: str) -> None:
         if not event:
@@ -349,7 +349,7 @@ class Companion:
         else:
             self._release_left = RELEASE_FRAMES
             self._last_override = None
-        self._announce(event)
+        self.announcer.announce(event)
         if self._spare is None and not self.supervisor.engaged:
             self._spare = new_controller(self)  # for the next engagement, built now
 
@@ -368,7 +368,7 @@ class Companion:
             return
         result, refusal = self.commanding.command(msg)
         if refusal:
-            self._notice("refused", refusal, time.monotonic())
+            self.announcer.notice("refused", refusal, time.monotonic())
         if result is not None:
             self.link.command_ack(msg.command, result, msg.get_srcSystem(),
                                   msg.get_srcComponent())

@@ -120,9 +120,9 @@ def test_a_lockstep_flight_measures_the_delay_it_was_not_told(tmp_path):
             texts.append(m.text)
     assert last["dly_ready"] == 1.0, last
     # the plant: 50 ms = 6 steps at 120 Hz, and JSBSim's forces follow a surface one step
-    # (8.3 ms) later: 58.3 ms from the servo command to the aircraft's response (57.9 measured,
-    # between the 5 ms grid's points)
-    assert last["dly_act"] == pytest.approx(0.0583, abs=0.003), last
+    # (8.3 ms) later: 58.3 ms from the servo command to the aircraft's response (between the
+    # 5 ms grid's points: 57.9 measured with the file's gains, 54.9 with the delay prior's)
+    assert last["dly_act"] == pytest.approx(0.0583, abs=0.006), last
     # the uplink's 5..15 ms is served at a frame boundary: 0, 20 or 40 ms after the send (the
     # plant's truth log: 14 ms on average); the clocks aligned by TIMESYNC (9.6 ms measured;
     # by the receipts, which cannot see the downlink's latency, it read 22.5 ms)

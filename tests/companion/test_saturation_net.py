@@ -42,7 +42,7 @@ def test_watch_names_the_surface_beyond_the_fraction():
 def test_the_longest_reason_fits_one_statustext():
     watch = SaturationWatch(RANGES, 2.0, 0.5)
     fed(watch, 4.0, 1)
-    assert len(("companion: DISENGAGED: " + watch.failure()).encode()) <= 50  # loop._announce
+    assert len(("companion: DISENGAGED: " + watch.failure()).encode()) <= 50  # Announcer.announce
 
 
 def test_watch_judges_only_a_whole_window():

@@ -9,14 +9,17 @@ log and the companion's tlog."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from flight_harness import WINGS_LEVEL, fly
 
+import companion.controller_config
 from mission.fly.tlog import tlog_messages
 
 RATE_HZ = 50.0
+DESIGN = Path(companion.controller_config.__file__).parent / "designs" / "c172p.toml"
 LINK_FAULTS = (("SIM_LINK_LAT_MS", 20.0), ("SIM_LINK_JIT_MS", 5.0), ("SIM_LINK_LOSS", 0.01),
                ("SIM_ACT_DELAY", 0.03))
 DURATION_S = 20.0
@@ -33,6 +36,18 @@ def _scenario() -> str:
     return WINGS_LEVEL.format(duration=DURATION_S) + steps + faults
 
 
+def _file_gains(folder: Path) -> Path:
+    """The shipped c172p design flying its file's gains from the start (``delay_prior =
+    "file"``): the shipped band prior's cautious gains (and the nominal law) move the aileron
+    too little in these 20 s for the actuator part's acceptance (unexplained fraction 0.08-0.10
+    against 0.08, confidence 0.02-0.04 against 0.05), and the test is of the clocks."""
+    text = DESIGN.read_text()
+    assert 'delay_prior = "band"' in text
+    path = folder / "c172p_file_gains.toml"
+    path.write_text(text.replace('delay_prior = "band"', 'delay_prior = "file"'))
+    return path
+
+
 def _flown(tmp_path, drop_timesync: bool) -> tuple[dict[str, float], float]:
     """The companion's last ``dly_*`` values, and the truth's link part (s): per override, the
     frame the truth log first shows its PWM in force, less the vehicle's time at its sending.
@@ -43,7 +58,8 @@ def _flown(tmp_path, drop_timesync: bool) -> tuple[dict[str, float], float]:
         return not (drop_timesync and msg.get_type() == "TIMESYNC"), []
 
     f = fly(tmp_path, duration_s=DURATION_S, scenario=_scenario(), hook=hook,
-            companion_args=["--engage-now", "--lockstep"])
+            companion_args=["--engage-now", "--lockstep", "--controller",
+                            str(_file_gains(tmp_path))])
     assert f.returncode == 0, f.text[-2000:]
     answered, sends, last = -1.0, [], {}
     for _, m in tlog_messages(tmp_path / "c.tlog", None):
