@@ -66,7 +66,7 @@ def test_search_flies_each_law_beside_the_nominal_law_with_the_fault(tmp_path):
         report["no_harm_margin_s"]
     assert "no harm s" in margin_table(report)
     # the flights fly the file without [margins] (the gate must not stand in for the law)
-    flown = tomllib.loads(Path(scenario["controller"]["file"]).read_text())
+    flown = tomllib.loads((tmp_path / "no_harm" / scenario["controller"]["file"]).read_text())
     assert "margins" not in flown
 
 
