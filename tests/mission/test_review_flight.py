@@ -55,7 +55,10 @@ value = 0.6
 
 @pytest.fixture(scope="module")
 def flight(tmp_path_factory) -> dict[str, Path]:
-    """One 12 s lockstep flight: companion tlog + plant truth log."""
+    """One 12 s lockstep flight: companion tlog + plant truth log (the companion told it is
+    lockstep, as ``mission fly`` tells it: its delay meter then keeps the vehicle's clock,
+    which runs faster than the wall clock here; not told, it measured a link delay of 158 ms
+    and the margin gate refused the flight at 6 s)."""
     d = tmp_path_factory.mktemp("review_flight")
     scen = d / "scenario.toml"
     scen.write_text(SCENARIO)
@@ -68,7 +71,8 @@ def flight(tmp_path_factory) -> dict[str, Path]:
     comp = subprocess.run(
         [sys.executable, "-m", "companion.cli", "--connect", f"udpin:127.0.0.1:{port}",
          "--controller", "c172p", "--schedule", str(scen), "--tlog", str(d / "flight.tlog"),
-         "--duration-s", "11.5", "--engage-now"], capture_output=True, text=True, timeout=120)
+         "--duration-s", "11.5", "--engage-now", "--lockstep"], capture_output=True, text=True,
+        timeout=120)
     _, bridge_err = bridge.communicate(timeout=60)
     assert comp.returncode == 0, comp.stderr
     assert bridge.returncode == 0, bridge_err
