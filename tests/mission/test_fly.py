@@ -258,12 +258,16 @@ def test_killed_companion_the_stabilizer_takes_over_and_keeps_flying(tmp_path):
     roll_pwm = [r["rc_roll_pwm"] for r in rows]
     assert roll_pwm[int(5.0 * 50)] > 0  # the companion was flying the aileron at 5 s
     released = next(i for i in range(len(rows)) if i > 250 and roll_pwm[i] == 0)
-    last_set = max(i for i in range(released) if roll_pwm[i] != roll_pwm[i - 1])
+    channels = ("rc_roll_pwm", "rc_pitch_pwm", "rc_throttle_pwm", "rc_yaw_pwm")
+    last_set = max(i for i in range(1, released)
+                   if any(rows[i][c] != rows[i - 1][c] for c in channels))
     lapse_s = rows[released]["t_s"] - rows[last_set]["t_s"]
     print(f"overrides lapsed {lapse_s:.2f} s after the last one set (RC_OVERRIDE_TIME 3 s)")
     # the override lapses RC_OVERRIDE_TIME = 3 s (sim) after it was last set. The last set is
-    # seen as the last change of the (integer) PWM: in the roll reversal at 8 s it changes
-    # every frame or two, so the last change is up to a few frames before the last message
+    # seen as the last change of any overridden channel's (integer) PWM: the elevator's and the
+    # throttle's change every frame or two (the aileron alone, on the cautious gains of the delay
+    # prior, held one PWM for about 0.8 s before the kill once), so the last change is up to a few
+    # frames before the last message
     assert 2.9 <= lapse_s <= 3.2
     t_rel = rows[released]["t_s"]
     later = next(r for r in rows if r["t_s"] >= t_rel + 30.0)
