@@ -232,7 +232,7 @@ class LoopDelay:
             self._vehicle_s = msg.time_boot_ms / 1000.0
             self._request_clock()
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
-            self.link.received(self._vehicle_s, self._vehicle_s if self.lockstep else t_rx)
+            self.link.received(self._vehicle_s, self._ours(t_rx))
         elif kind == "AOA_SSA":
             self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
                                        math.radians(msg.SSA))
@@ -243,11 +243,15 @@ class LoopDelay:
             self.actuator.add_input(t, applied["aileron"], applied["rudder"])
             self.link.servo(t, pwm)
         elif kind == "TIMESYNC":
-            self.link.sync.answered(msg.tc1, msg.ts1, self._vehicle_s if self.lockstep else t_rx)
+            self.link.sync.answered(msg.tc1, msg.ts1, self._ours(t_rx))
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
         """An override went out at ``t`` (our monotonic clock)."""
-        self.link.sent(self._vehicle_s if self.lockstep else t, channels_pwm, channels)
+        self.link.sent(self._ours(t), channels_pwm, channels)
+
+    def _ours(self, t: float) -> float:
+        """Our clock at monotonic ``t``: in lockstep the newest frame's stamp (``__init__``)."""
+        return self._vehicle_s if self.lockstep else t
 
     def _request_clock(self) -> None:
         """At a frame, before its override: a TIMESYNC request when one is due. First, so that
@@ -255,7 +259,7 @@ class LoopDelay:
         handled in the frame it came in, whatever the wall time (lockstep repeats)."""
         sync = self.link.sync
         if self._out is not None and sync.request_due(self._vehicle_s):
-            self._out.timesync(sync.sent(self._vehicle_s if self.lockstep else time.monotonic()))
+            self._out.timesync(sync.sent(self._ours(time.monotonic())))
 
     def frame(self, link, time_boot_ms: int,
               applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:

@@ -64,6 +64,11 @@ def _last_band(config: ControllerConfig) -> GainBand | None:
     return next((b for b in reversed(config.delay_design.bands) if law in b.gains), None)
 
 
+def _measured(estimate: DelayEstimate | None) -> bool:
+    """A delay the gate acts on: an estimate ready, with its margin delay known."""
+    return estimate is not None and estimate.ready and estimate.margin_s is not None
+
+
 def prior(config: ControllerConfig) -> Decision:
     """What flies until the delay is measured (``[safety] delay_prior``, module docstring)."""
     law, how = config.lateral.law, config.safety.delay_prior
@@ -84,7 +89,7 @@ def decide(config: ControllerConfig, estimate: DelayEstimate | None,
            longitudinal: bool = True) -> Decision:
     """The rules of the module docstring for the file's law at ``estimate`` (``longitudinal``:
     the pitch loop flies, and its margin counts)."""
-    if estimate is None or not estimate.ready or estimate.margin_s is None:
+    if not _measured(estimate):
         return prior(config)
     tau, law = estimate.margin_s, config.lateral.law
     tables = config.delay_design
@@ -141,7 +146,7 @@ class MarginGate:
         new; the reason to refuse the law, if any."""
         decision = decide(self.config, estimate, self.longitudinal)
         held = self.decision
-        ready = estimate is not None and estimate.ready and estimate.margin_s is not None
+        ready = _measured(estimate)
         if self._measured and not ready:
             decision = held  # the prior is for the start only
         elif held.kind == "band" and not held.prior and decision.kind in ("band", "shipped") \
