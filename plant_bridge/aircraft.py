@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 
-@dataclass(frozen=True)
-class Controls:
-    """Absolute normalized commands (see module docstring for signs)."""
+class Controls(NamedTuple):
+    """Absolute normalized commands (see module docstring for signs). A named tuple (built
+    several times a frame)."""
 
     aileron: float = 0.0
     elevator: float = 0.0

@@ -191,9 +191,9 @@ class AutopilotFace:
     def truth(self) -> dict[str, float]:
         return self.plant.truth()
 
-    def servo_range(self, n: int) -> RcRange:
-        """SERVOn_* of output ``n`` (1-8)."""
-        return self._ranges.current().servo[n]
+    def servo_ranges(self) -> dict[int, RcRange]:
+        """SERVOn_* of outputs 1-8, by output number."""
+        return self._ranges.current().servo
 
     def rc_in(self, ch: int) -> int | None:
         """The PWM override in force on RC channel ``ch`` (1-based), or None."""

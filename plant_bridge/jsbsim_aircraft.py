@@ -62,6 +62,8 @@ __all__ = ["JsbsimAircraft", "TrimError"]
 
 _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
+_HEALTH_OF = operator.itemgetter(*(READ.index(p) for p in HEALTH))
+"""The ``HEALTH`` values of a ``READ`` list."""
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
@@ -177,7 +179,6 @@ class JsbsimAircraft:
         self._delay_steps = 0
         self._steps = 0
         self._getters_read = tuple(self._node(p).get_double_value for p in READ)
-        self._health = tuple(self._node(p).get_double_value for p in HEALTH)
         self._read_step = -1
         self._values: list[float] = []
         self._surfaces_read = self.trim
@@ -234,7 +235,7 @@ class JsbsimAircraft:
         rate = self._faults["SIM_ACT_RATE"]
         max_move = rate * self.dt_s
         act, history, lag = self._actuator, self._history, -1 - self._delay_steps
-        command, run = self._command, self._fdm.run
+        command, run, brake_now = self._command, self._fdm.run, self._brake
         for _ in range(n):
             history.append(command)
             target = history[lag]
@@ -246,10 +247,10 @@ class JsbsimAircraft:
                 act[0], act[1], act[2] = target[0], target[1], target[2]
             act[3] = throttle = target[3]
             brake = 1.0 if throttle <= 0.0 else 0.0
-            if brake != self._brake:
+            if brake != brake_now:
                 for node in self._brake_nodes:
                     node.set_double_value(brake)
-                self._brake = brake
+                self._brake = brake_now = brake
             set_ail(act[0] - roll_t)
             set_elev(-act[1] - pitch_t)
             set_rud(-act[2] - yaw_t)
@@ -258,7 +259,7 @@ class JsbsimAircraft:
             if not run():
                 raise RuntimeError(f"JSBSim stopped at t = {self._fdm.get_sim_time():.3f} s")
             self._steps += 1
-        if n and not all(math.isfinite(get()) for get in self._health):
+        if n and not all(map(math.isfinite, _HEALTH_OF(self._read()))):
             raise RuntimeError(f"JSBSim state of {self.aircraft!r} became non-finite at "
                                f"t = {self._fdm.get_sim_time():.3f} s")
 

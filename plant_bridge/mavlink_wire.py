@@ -115,9 +115,10 @@ class Link:
         if lay is None:
             self.send(mavlink.mavlink_map[msgid](*fields), addr)
             return
-        mav = self.mav
+        mav = self.conn.mav
+        signing = mav.signing
         buf = pack(lay, fields, mav.seq, mav.srcSystem, mav.srcComponent,
-                   mav.signing if mav.signing.sign_outgoing else None)
+                   signing if signing.sign_outgoing else None)
         mav.seq = (mav.seq + 1) % 256
         self._put(buf, addr, msgid)
 

@@ -55,7 +55,7 @@ class VehicleView(Protocol):
 
     def is_flying(self) -> bool: ...
     def truth(self) -> dict[str, float]: ...
-    def servo_range(self, n: int) -> RcRange: ...
+    def servo_ranges(self) -> dict[int, RcRange]: ...
     def rc_in_all(self) -> list[int]: ...
 
 
@@ -142,11 +142,10 @@ def _sys_status(v: VehicleView, s: AircraftState) -> tuple:
 
 
 def _servo_output_raw(v: VehicleView, s: AircraftState) -> tuple:
-    c = v.applied
-    sv = [angle_to_pwm(c.aileron, v.servo_range(1)), angle_to_pwm(c.elevator, v.servo_range(2)),
-          range_to_pwm(c.throttle, v.servo_range(3)), angle_to_pwm(c.rudder, v.servo_range(4)),
-          0, 0, 0, 0]
-    return _usec(v) & 0xFFFFFFFF, 0, *sv
+    c, servo = v.applied, v.servo_ranges()
+    return (_usec(v) & 0xFFFFFFFF, 0, angle_to_pwm(c.aileron, servo[1]),
+            angle_to_pwm(c.elevator, servo[2]), range_to_pwm(c.throttle, servo[3]),
+            angle_to_pwm(c.rudder, servo[4]), 0, 0, 0, 0)
 
 
 def _rc_channels(v: VehicleView, s: AircraftState) -> tuple:

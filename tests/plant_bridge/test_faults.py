@@ -3,7 +3,6 @@ and the time schedule."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -63,8 +62,8 @@ def _increment(aircraft: str, airspeed: float, altitude: float, surface: str, ra
         plant = JsbsimAircraft(aircraft, airspeed_mps=airspeed, altitude_m=altitude)
         for name, value in faults.items():
             plant.set_fault(name, value)
-        pulsed = dataclasses.replace(plant.trim,
-                                     **{surface: getattr(plant.trim, surface) + amplitude})
+        pulsed = plant.trim._replace(
+            **{surface: getattr(plant.trim, surface) + amplitude})
         plant.set_controls(pulsed)
         values = []
         for k in range(120):

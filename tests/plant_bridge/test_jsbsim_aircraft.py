@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -24,8 +23,8 @@ TRIM_CASES = [
 
 def offset(plant: JsbsimAircraft, **deltas: float) -> Controls:
     """Trim plus the given increments."""
-    return dataclasses.replace(
-        plant.trim, **{k: getattr(plant.trim, k) + v for k, v in deltas.items()})
+    return plant.trim._replace(
+        **{k: getattr(plant.trim, k) + v for k, v in deltas.items()})
 
 
 def response(aircraft: str, airspeed: float, altitude: float, key: str, seconds: float,
