@@ -6,9 +6,10 @@ the rest at ArduPlane's 1 Hz) over UDP to a socket on 127.0.0.1 and writes its t
 that never waits drives the frames. Times are this process's CPU time (``time.process_time``:
 other processes on the machine change them less than wall time). ``frame_us`` is one frame;
 ``jsbsim_us`` is ``FGFDMExec.run`` alone times the integration steps of a frame (2.4 at 50/120
-Hz), measured on the same model; ``python_us`` the difference. A second, instrumented pass
-splits the frame by stage (each wrapped call costs ~0.3 us of its own). Figures are medians over
-repeats.
+Hz), measured on the same model alone; ``python_us`` the difference. A second, instrumented
+pass splits the frame by stage (each wrapped call costs ~0.3 us of its own) and times
+``FGFDMExec.run`` inside the flight (``jsbsim_in_flight``: 2-3 times the figure alone here, the
+model's caches cold from the Python around it). Figures are medians over repeats.
 
     .venv/bin/python bench/bench_vehicle.py [SIM_SECONDS] [REPEATS]
 """
@@ -27,7 +28,7 @@ from pathlib import Path
 os.environ["MAVLINK20"] = "1"
 
 COMPANION_STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
-STAGES = ("poll", "controls", "step", "state", "truth_log", "publish")
+STAGES = ("poll", "controls", "step", "state", "truth_log", "publish", "jsbsim_in_flight")
 
 
 class NoWaitClock:
@@ -41,6 +42,23 @@ class NoWaitClock:
 
     def wait_frame(self, poll: Callable[[float], None], answered: Callable[[], bool]) -> None:
         poll(0.0)
+
+
+class _TimedRun:
+    """An ``FGFDMExec`` whose ``run`` adds its CPU time to ``spent[stage]``."""
+
+    def __init__(self, fdm: object, spent: dict[str, float], stage: str) -> None:
+        self._fdm, self._spent, self._stage = fdm, spent, stage
+
+    def run(self) -> bool:
+        t = time.process_time()
+        try:
+            return self._fdm.run()
+        finally:
+            self._spent[self._stage] += time.process_time() - t
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._fdm, name)
 
 
 def _bridge(truth_path: Path, sink_port: int):  # noqa: ANN202
@@ -102,6 +120,7 @@ def stage_us(sim_seconds: float, sink_port: int) -> dict[str, float]:
         plant.step = timed("step", plant.step)
         plant.state = timed("state", plant.state)
         bridge.truth_log.write = timed("truth_log", bridge.truth_log.write)
+        plant._fdm = _TimedRun(plant._fdm, spent, "jsbsim_in_flight")
         frames = int(sim_seconds * 50)
         bridge.run(max_frames=frames)
         face.close()
@@ -128,6 +147,8 @@ def main(argv: list[str]) -> None:
     print("stages_us " + "  ".join(
         f"{k} {statistics.median(s[k] for s in stages):.1f}" for k in STAGES)
         + "  (step includes JSBSim)")
+    in_flight = statistics.median(s["jsbsim_in_flight"] for s in stages)
+    print(f"python_us without JSBSim in flight {total - in_flight:.1f}")
 
 
 if __name__ == "__main__":

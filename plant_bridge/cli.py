@@ -26,6 +26,7 @@ frame, truth log flushed and closed (exit code 0).
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.metadata
 import json
 import math
@@ -97,6 +98,7 @@ def _home(text: str) -> tuple[float, float, float, float]:
     return lat, lon, alt, hdg
 
 
+@functools.cache
 def _version() -> str:
     try:
         return f"{PROG} {importlib.metadata.version(DISTRIBUTION)}"
