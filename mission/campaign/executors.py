@@ -3,6 +3,7 @@ workers that stop their flight (both sides) when the campaign stops or dies."""
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import threading
@@ -45,6 +46,24 @@ def _worker_init(parent: int) -> None:
         os._exit(128 + signal.SIGTERM)
 
     threading.Thread(target=watch, daemon=True).start()
+
+
+def warm_up(base: Path, laws: Iterable[str]) -> None:
+    """In the campaign's process, before its pool forks: the modules a case's flight imports
+    and each law's control kernels loaded (numba), which every worker then has from its start
+    (each paid 1-4 s on its first case, in parallel with the others on a shared machine)."""
+    import mission.fly.pipe_flight  # noqa: F401 - imported for the workers
+    import mission.fly.tlog  # noqa: F401
+    import plant_bridge.cli  # noqa: F401
+    import plant_bridge.jsbsim_aircraft  # noqa: F401
+    from companion.controller_config import load_controller
+    from companion.core import FlightController
+
+    from ..scenario import load_scenario
+
+    config = load_controller(load_scenario(base).controller_file)
+    for law in sorted(set(laws)):
+        FlightController(config.with_law(law))
 
 
 def _pool_case(*args: Any) -> dict[str, Any]:
@@ -138,6 +157,8 @@ class CaseRunner:
             return
         from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+        if multiprocessing.get_start_method() == "fork":
+            warm_up(self.base, (c.law for c in todo))
         pool = ProcessPoolExecutor(max_workers=min(self.workers, len(todo)),
                                    initializer=_worker_init, initargs=(os.getpid(),))
         clean = False
