@@ -380,3 +380,45 @@ def test_link_latency_is_set_in_every_margin_flight(tmp_path: Path, capsys) -> N
         assert {r["SIM_LINK_LAT_MS"] for r in csv.DictReader(f)} == {"20.0"}
     report = json.loads((tmp_path / "margin.json").read_text())
     assert report["plant_parameters"] == {"SIM_LINK_LAT_MS": 20.0}
+
+
+WARM_WORKER = textwrap.dedent("""
+    import sys
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+    from pathlib import Path
+
+    import numba
+
+    def compiled():
+        return sum(1 for m in list(sys.modules.values())
+                   if getattr(m, "__name__", "").startswith("companion.control.kernels")
+                   for f in vars(m).values()
+                   if isinstance(f, numba.core.registry.CPUDispatcher) and f.signatures)
+
+    def in_worker():
+        return "plant_bridge.jsbsim_aircraft" in sys.modules, compiled()
+
+    if __name__ == "__main__":
+        if sys.argv[1] == "warm":
+            from mission.campaign.executors import warm_up
+            warm_up(Path(sys.argv[2]), ["nominal", "ir_mrac", "nominal"])
+        with ProcessPoolExecutor(1, mp_context=get_context("fork")) as pool:
+            print(*pool.submit(in_worker).result())
+""")
+
+
+def test_warm_up_gives_forked_workers_the_modules_and_kernels(tmp_path: Path) -> None:
+    """A worker forked after ``warm_up`` has the flight's modules and the laws' compiled
+    kernels before its first case (without it, neither)."""
+    script = tmp_path / "warm.py"
+    script.write_text(WARM_WORKER)
+    base = ROOT / "mission" / "scenarios" / "short.toml"
+    seen = {}
+    for mode in ("cold", "warm"):
+        out = subprocess.run([sys.executable, str(script), mode, str(base)], cwd=ROOT,
+                             capture_output=True, text=True, timeout=300, check=True)
+        imported, kernels = out.stdout.split()
+        seen[mode] = (imported == "True", int(kernels))
+    assert seen["cold"] == (False, 0)
+    assert seen["warm"][0] and seen["warm"][1] >= 3
