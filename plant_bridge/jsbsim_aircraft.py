@@ -64,6 +64,7 @@ _MAX_DELAY_S = FAULTS["SIM_ACT_DELAY"].maximum
 
 _HEALTH_OF = operator.itemgetter(*(READ.index(p) for p in HEALTH))
 """The ``HEALTH`` values of a ``READ`` list."""
+
 _MAX_CONTACTS = 32
 """Structure contact points (``contact/unit[i]``) looked for besides the gear."""
 
