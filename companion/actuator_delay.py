@@ -25,6 +25,13 @@ vehicle's whole 1/120 s steps, would otherwise read up to ``GRID_S`` / 2 off: 45
 41.7 ms of 30 ms of SIM_ACT_DELAY and JSBSim's step). Window: the last ``WINDOW_S`` (10 s)
 of frames with every sample present, evaluated every ``EVERY_S``.
 
+Cost per frame. An evaluation is a few ms on a loaded small computer: it runs after the
+frame's override, in two slices. The frame before it fits the roll row on the window the
+evaluation will take (its samples are all in by then: the window ends two frames back); the
+evaluation's frame fits the yaw row and decides, on that slice's work when the samples the fit
+uses are still the same, else on its own (a late arrival), so that every estimate is the one a
+whole evaluation would give, at the same vehicle time.
+
 A window counts (``Window.accepted``) when the aileron command varied (variance >=
 ``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
 turn does not), the model explains it (J / 2 <= ``MAX_UNEXPLAINED``) and the minimum is sharp:
@@ -68,6 +75,39 @@ class Window:
     accepted: bool
 
 
+@dataclass(frozen=True, eq=False)
+class _Rows:
+    """A window's samples as the fit uses them: x_k, x_{k+1} and R_{k+1} .. R_{k+1-L} per row."""
+
+    x: np.ndarray
+    x_next: np.ndarray
+    u: np.ndarray
+
+    @property
+    def u_next(self) -> np.ndarray:
+        return self.u[:, 0]
+
+    def same(self, other: _Rows) -> bool:
+        return all(np.array_equal(a, b) for a, b in ((self.x, other.x),
+                   (self.x_next, other.x_next), (self.u, other.u)))
+
+
+@dataclass(frozen=True, eq=False)
+class _Slice:
+    """An evaluation's first slice: its window's end and samples, design matrix, the roll
+    row's costs and the candidates' aileron gains."""
+
+    end: int
+    rows: _Rows
+    Z: np.ndarray
+    costs: np.ndarray
+    gain: np.ndarray
+
+    def fits(self, end: int, rows: _Rows) -> bool:
+        """Whether it was made of exactly these samples."""
+        return end == self.end and rows.same(self.rows)
+
+
 class ActuatorDelayEstimator:
     """Fed samples on the vehicle clock; ``estimate_s`` / ``confidence`` / ``ready``."""
 
@@ -94,6 +134,10 @@ class ActuatorDelayEstimator:
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
         self._every = max(1, int(round(EVERY_S * rate_hz)))
+        self._back = 1 - np.arange(self._shifts)  # a row's input reports R_{k+1} .. R_{k+1-L}
+        self._weights = self._V[:, :, None, :, None] * self._V[:, None, :, None, :]
+        self._pairs = (self._I[:, :, None, :, None], self._I[:, None, :, None, :])
+        self._eye = np.eye(self._I.shape[1])
         self.reset()
 
     def reset(self) -> None:
@@ -106,6 +150,7 @@ class ActuatorDelayEstimator:
         self._u_at = np.full(n, -1, dtype=np.int64)
         self._newest = -1
         self._next_eval = -1
+        self._sliced: _Slice | None = None  # the first slice of the coming evaluation
         self._accepted: list[float] = []
         self.last: Window | None = None
         self.estimate_s: float | None = None
@@ -156,8 +201,13 @@ class ActuatorDelayEstimator:
         return self.update()
 
     def update(self) -> Window | None:
-        """Evaluate the window if ``EVERY_S`` has passed since the last evaluation."""
-        if self._newest < 0 or self._newest < self._next_eval:
+        """Evaluate the window if ``EVERY_S`` has passed since the last evaluation; the frame
+        before, its first slice (module docstring)."""
+        if self._newest < 0:
+            return None
+        if self._newest < self._next_eval:
+            if self._newest == self._next_eval - 1:
+                self._sliced = self._first_slice(self._newest - 1)
             return None
         self._next_eval = self._newest + self._every
         window = self.evaluate()
@@ -173,46 +223,69 @@ class ActuatorDelayEstimator:
     def evaluate(self) -> Window | None:
         """The window ending two frames before the newest sample (late arrivals are in)."""
         end = self._newest - 2
+        sliced, self._sliced = self._sliced, None
+        rows = self._rows(end)
+        if rows is None:
+            return None
+        if sliced is None or not sliced.fits(end, rows):
+            sliced = self._first_slice(end, rows)
+        costs, gain = sliced.costs.copy(), sliced.gain
+        self._row_cost(sliced.rows, sliced.Z, ROWS[1], costs)
+        return self._decide(costs, gain, sliced.rows.u_next[:, 0], float(end) / self.rate_hz)
+
+    def _rows(self, end: int) -> _Rows | None:
+        """The fit's samples of the window ending at grid index ``end``: a row needs x at k and
+        k + 1 and every input report the grid can reach (None: under half the window)."""
         k = np.arange(end - self._window, end)  # rows: intervals [t_k, t_k+1]
         span = np.arange(k[0] - self._lag, end + 1)
         slots = span % self._capacity
         full = (self._x_at[slots] == span) & (self._beta_at[slots] == span)
         have_u = self._u_at[slots] == span
         x, u = self._x[slots], self._u[slots]
-        # a row needs x at k and k + 1 and every input report the grid can reach
         j = k - span[0]
         u_ok = np.convolve(have_u, np.ones(self._lag + 1), "full")[j + 1] == self._lag + 1
         rows = j[full[j] & full[j + 1] & u_ok]
         if len(rows) < self._window // 2:
             return None
-        return self._fit(x, u, rows, float(end) / self.rate_hz)
+        return _Rows(x[rows], x[rows + 1], u[rows[:, None] + self._back])
 
-    def _fit(self, x: np.ndarray, u: np.ndarray, rows: np.ndarray, t_s: float) -> Window:
+    def _first_slice(self, end: int, rows: _Rows | None = None) -> _Slice | None:
+        """The design matrix of the window ending at ``end`` and its roll row's fit."""
+        rows = rows if rows is not None else self._rows(end)
+        if rows is None:
+            return None
         # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressor p is
         # sum_a V[c, p, a] Z[:, I[c, p, a]] (``_I``, ``_V``), so one Gram matrix of Z per row
         # serves every candidate. No BLAS call: small sums in numpy's own loops, which start
         # no threads to contend with the loop on a small computer.
-        mid = 0.5 * (x[rows] + x[rows + 1])
-        Z = np.empty((len(rows), 2 * self._shifts + 2))
-        Z[:, 1:-1] = u[rows[:, None] + 1 - np.arange(self._shifts)].reshape(len(rows), -1)
+        n = len(rows.x)
+        Z = np.empty((n, 2 * self._shifts + 2))
+        Z[:, 1:-1] = rows.u.reshape(n, -1)
         Z[:, -1] = 1.0
-        I, V = self._I, self._V
-        weights = V[:, :, None, :, None] * V[:, None, :, None, :]
-        eye = np.eye(I.shape[1])
         costs = np.zeros(len(self.taus))
-        for row in ROWS:
-            Z[:, 0] = np.einsum("nj,j->n", mid, self.A_p[row])
-            y = (x[rows + 1, row] - x[rows, row]) * self.rate_hz
-            S = np.einsum("ni,nj->ij", Z, Z)
-            gram = np.einsum("cpqab,cpqab->cpq", weights,
-                             S[I[:, :, None, :, None], I[:, None, :, None, :]])
-            gram += 1e-12 * np.trace(S) * eye
-            rhs = np.einsum("cpa,cpa->cp", V, np.einsum("ni,n->i", Z, y)[I])
-            theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
-            rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
-            costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
-            if row == ROWS[0]:
-                gain = theta[:, 1] / self.B_p[row, 0]  # aileron's, relative to the design's
+        theta = self._row_cost(rows, Z, ROWS[0], costs)
+        gain = theta[:, 1] / self.B_p[ROWS[0], 0]  # aileron's, relative to the design's
+        return _Slice(end, rows, Z, costs, gain)
+
+    def _row_cost(self, rows: _Rows, Z: np.ndarray, row: int, costs: np.ndarray) -> np.ndarray:
+        """Fit ``row`` of the model for every candidate: its unexplained fraction added to
+        ``costs``; the candidates' parameters."""
+        mid = 0.5 * (rows.x + rows.x_next)
+        I, V = self._I, self._V
+        Z[:, 0] = np.einsum("nj,j->n", mid, self.A_p[row])
+        y = (rows.x_next[:, row] - rows.x[:, row]) * self.rate_hz
+        S = np.einsum("ni,nj->ij", Z, Z)
+        gram = np.einsum("cpqab,cpqab->cpq", self._weights, S[self._pairs])
+        gram += 1e-12 * np.trace(S) * self._eye
+        rhs = np.einsum("cpa,cpa->cp", V, np.einsum("ni,n->i", Z, y)[I])
+        theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
+        rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
+        costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
+        return theta
+
+    def _decide(self, costs: np.ndarray, gain: np.ndarray, aileron: np.ndarray,
+                t_s: float) -> Window:
+        """The window's best plausible candidate, refined, and whether it counts."""
         plausible = (gain >= GAIN_RANGE[0]) & (gain <= GAIN_RANGE[1])
         if not plausible.any():
             return Window(t_s, 0.0, 0.0, 1.0, 0.0, False)
@@ -221,7 +294,7 @@ class ActuatorDelayEstimator:
         neighbours = [costs[j] for j in (best - span, best + span) if 0 <= j < len(costs)]
         confidence = max(0.0, 1.0 - costs[best] / min(neighbours)) if neighbours else 0.0
         unexplained = costs[best] / len(ROWS)
-        aileron_var = float(np.var(u[rows + 1, 0]))
+        aileron_var = float(np.var(aileron))
         accepted = bool(aileron_var >= MIN_AILERON_VAR and unexplained <= MAX_UNEXPLAINED
                         and confidence >= MIN_CONFIDENCE)
         return Window(t_s, self._vertex(costs, best), float(confidence), float(unexplained),

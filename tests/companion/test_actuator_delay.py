@@ -115,3 +115,59 @@ def test_a_restarted_clock_starts_over(model):
     assert est.ready
     est.add_state(0.0, 0.0, 0.0, 0.0)  # the vehicle's clock back at 0
     assert not est.ready
+
+
+def test_an_evaluation_is_split_over_two_frames_with_the_whole_evaluations_results(model):
+    # the loop runs the fit after a frame's override: at most one row's fit per frame, and
+    # every window, estimate and confidence exactly those of the whole evaluation
+    frames = fly(*model, 0.04, 30.0, 20.0)
+    solves = []
+    real_solve = np.linalg.solve
+
+    def counting(*args):
+        solves[-1] += 1
+        return real_solve(*args)
+
+    est, whole = ActuatorDelayEstimator(*model, RATE_HZ), ActuatorDelayEstimator(*model, RATE_HZ)
+    evaluated = 0
+    for t, x, u in frames:
+        for e in (est, whole):
+            e.add_sideslip(t, float(x[0]))
+            e.add_state(t, float(x[1]), float(x[2]), float(x[3]))
+            e.add_input(t, float(u[0]), float(u[1]))
+        due = est._newest >= est._next_eval
+        solves.append(0)
+        np.linalg.solve = counting
+        try:
+            window = est.update()
+        finally:
+            np.linalg.solve = real_solve
+        # the reference: no first slice on the frame before (updated at the evaluations only)
+        if due:
+            assert window == whole.update()
+            evaluated += window is not None
+    assert evaluated > 30 and max(solves) == 1
+    assert est.ready and (est.estimate_s, est.confidence) == (whole.estimate_s, whole.confidence)
+
+
+def test_a_sample_arriving_between_the_slices_is_in_the_evaluation(model):
+    # a late sample of the window, after its first slice: the evaluation is the whole one of
+    # the samples as they are then
+    frames = fly(*model, 0.05, 30.0, 20.0, seed=5)
+    est, whole = ActuatorDelayEstimator(*model, RATE_HZ), ActuatorDelayEstimator(*model, RATE_HZ)
+    changed = 0
+    for k, (t, x, u) in enumerate(frames):
+        for e in (est, whole):
+            e.add_sideslip(t, float(x[0]))
+            e.add_state(t, float(x[1]), float(x[2]), float(x[3]))
+            e.add_input(t, float(u[0]), float(u[1]))
+        due = est._newest >= est._next_eval
+        if due and est._sliced is not None:
+            t_late, x_late, _ = frames[k - 10]  # a report of the window, late and different
+            for e in (est, whole):
+                e.add_sideslip(t_late, float(x_late[0]) + 0.01)
+            changed += 1
+        window = est.update()
+        if due:
+            assert window == whole.update()
+    assert changed > 30
