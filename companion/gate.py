@@ -110,7 +110,12 @@ class SampleGate:
         self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
         self.trim = np.array([trim_aileron, trim_rudder])
         self.pitch = pitch
-        self._inputs: deque[tuple[int, np.ndarray]] = deque()  # (t_ms, reported inputs)
+        # the model's rows as floats (a frame's check is a few scalars: no arrays per frame)
+        self._rows = {name: (tuple(map(float, self.A_p[i])), tuple(map(float, self.B_p[i])),
+                             float(self.B_p[i] @ self.trim)) for name, i in (("p", 1), ("r", 2))}
+        self._trim_inputs = (trim_aileron, trim_rudder,
+                             *((pitch.throttle, pitch.elevator) if pitch else (0.0, 0.0)))
+        self._inputs: deque[tuple[int, tuple[float, ...]]] = deque()  # (t_ms, reported inputs)
         self.last: tuple | None = None  # the last accepted (t_ms, roll, pitch, p, q, r)
         self.clock_ms: int | None = None  # the vehicle's clock as last accepted
         self._candidate: int | None = None  # a jumped time stamp awaiting confirmation
@@ -155,9 +160,8 @@ class SampleGate:
 
     def _remember(self, t_ms: int, applied: tuple[float, ...]) -> None:
         """Keep the inputs reported over the last ``INPUT_SPAN_S`` (not reported yet: trim)."""
-        trim = (*self.trim, *((self.pitch.throttle, self.pitch.elevator) if self.pitch
-                              else (0.0, 0.0)))
-        u = np.array([v if math.isfinite(v) else trim[k] for k, v in enumerate(applied)])
+        trim = self._trim_inputs
+        u = tuple(v if math.isfinite(v) else trim[k] for k, v in enumerate(applied))
         if self._inputs and len(self._inputs[0][1]) != len(u):
             self._inputs.clear()
         self._inputs.append((t_ms, u))
@@ -167,22 +171,26 @@ class SampleGate:
     def _change(self, x: tuple, dt: float, beta: float,
                 air: tuple[float, float] | None) -> str:
         _, roll0, pitch0, p0, q0, r0 = self.last
-        inputs = np.array([u for _, u in self._inputs])
-        lo, hi = inputs.min(axis=0), inputs.max(axis=0)
-        xdot = self.A_p @ np.array([beta, p0, r0, roll0]) - self.B_p @ self.trim
-        B = self.B_p
-        ranges = {"p": (xdot[1], B[1], lo[:2], hi[:2]), "r": (xdot[2], B[2], lo[:2], hi[:2])}
+        columns = tuple(zip(*(u for _, u in self._inputs), strict=True))
+        lo, hi = tuple(map(min, columns)), tuple(map(max, columns))
+        state = (beta, p0, r0, roll0)
+        ranges = {}
+        for name, (a, b, trimmed) in self._rows.items():
+            base = sum(a_j * x_j for a_j, x_j in zip(a, state, strict=True)) - trimmed
+            ranges[name] = (base, b, lo[:2], hi[:2])
         if self.pitch is not None and air is not None and len(lo) == 4:
             pm = self.pitch
             base = pm.q_dot(q0, air[0], air[1], pm.throttle, pm.elevator) \
                 - pm.b_th * pm.throttle - pm.b_e * pm.elevator
-            ranges["q"] = (base, np.array([pm.b_th, pm.b_e]), lo[2:], hi[2:])
+            ranges["q"] = (base, (pm.b_th, pm.b_e), lo[2:], hi[2:])
         bound = MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS
         for name, got, held in (("p", x[2], p0), ("q", x[3], q0), ("r", x[4], r0)):
             if name in ranges:
                 base, b, u_lo, u_hi = ranges[name]
-                low = held + dt * (base + np.minimum(b * u_lo, b * u_hi).sum())
-                high = held + dt * (base + np.maximum(b * u_lo, b * u_hi).sum())
+                ends = [(b_i * lo_i, b_i * hi_i) for b_i, lo_i, hi_i in zip(b, u_lo, u_hi,
+                                                                          strict=True)]
+                low = held + dt * (base + sum(min(e) for e in ends))
+                high = held + dt * (base + sum(max(e) for e in ends))
             else:
                 low = high = held
             if not low - bound <= got <= high + bound:

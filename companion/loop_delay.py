@@ -32,7 +32,7 @@ Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, 
 unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied input has,
 NaN while not flying), ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) and ``dly_down``
 (the downlink part, NaN unless by TIMESYNC) to the tlog
-and monitor (``Link.named_value_float``); a TIMESYNC request every
+and monitor (``Link.internals``, in one write); a TIMESYNC request every
 ``timesync.REQUEST_EVERY_S`` of vehicle time, at an ATTITUDE (before its override); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
 ``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
@@ -62,6 +62,9 @@ KEEP = 100
 MIN_SAMPLES = 10
 ANNOUNCE_STEP_S = 0.01
 _WRAP_S = 2.0 ** 32 / 1e6  # SERVO_OUTPUT_RAW.time_usec is 32 bits
+PUBLISHED = tuple(name.encode() for name in ("dly_link", "dly_act", "dly_tot", "dly_conf",
+                                             "dly_ready", "dly_used", "dly_sync", "dly_down"))
+"""The NAMED_VALUE_FLOATs of every frame (module docstring), in this order."""
 
 
 @dataclass(frozen=True)
@@ -85,9 +88,20 @@ class LinkDelayMeter:
         self.samples: deque[float] = deque(maxlen=KEEP)
         self._downlink: deque[float] = deque(maxlen=KEEP)
         self._clock = self.clock  # the alignment the samples were taken with
+        # samples and downlink latencies taken so far: the means are computed once per change
+        self._taken = self._downlinks = 0
+        self._servo_of: tuple[ChannelMap | None, dict[tuple[str, int], int]] = (None, {})
+        self._estimate: tuple[tuple, float | None] = ((), None)
+        self._downlink_mean: tuple[tuple, float | None] = ((), None)
 
     @property
     def estimate_s(self) -> float | None:
+        key = (self._taken, len(self.samples))
+        if key != self._estimate[0]:
+            self._estimate = key, self._trimmed_mean()
+        return self._estimate[1]
+
+    def _trimmed_mean(self) -> float | None:
         if len(self.samples) < MIN_SAMPLES:
             return None
         ordered = sorted(self.samples)
@@ -114,13 +128,17 @@ class LinkDelayMeter:
             q.popleft()
         if self.sync.offset_s is not None:
             self._downlink.append(t_rx - self.sync.offset_s - t_vehicle)
+            self._downlinks += 1
 
     @property
     def downlink_s(self) -> float | None:
         """Mean downlink latency of the last ATTITUDEs (None unless clocks by TIMESYNC)."""
         if self.sync.offset_s is None or not self._downlink:
             return None
-        return max(0.0, sum(self._downlink) / len(self._downlink))
+        key = (self._downlinks, len(self._downlink))
+        if key != self._downlink_mean[0]:
+            self._downlink_mean = key, max(0.0, sum(self._downlink) / len(self._downlink))
+        return self._downlink_mean[1]
 
     @property
     def clock(self) -> str:
@@ -143,15 +161,18 @@ class LinkDelayMeter:
         t_sent = self.vehicle_time(t)
         if t_sent is None:
             return
+        if channels is not self._servo_of[0]:
+            self._servo_of = (channels, {})
+        known = self._servo_of[1]
         servo = {}
         for surface in SURFACES:
             pwm = channels_pwm[channels.rc_channel[surface] - 1]
             if not 0 < pwm < 65535:
                 continue
-            rc, out = channels.rc_range[surface], channels.servo_range[surface]
-            servo[channels.servo_index[surface]] = (
-                out.range_to_pwm(rc.pwm_to_range(pwm)) if surface == "throttle"
-                else out.angle_to_pwm(rc.pwm_to_angle(pwm)))
+            out = known.get((surface, pwm))
+            if out is None:
+                out = known[surface, pwm] = _servo_pwm(channels, surface, pwm)
+            servo[channels.servo_index[surface]] = out
         if not servo:
             return
         probe = _Probe(t_sent, servo)
@@ -177,9 +198,17 @@ class LinkDelayMeter:
                 break
             if all(abs(servo_pwm[n - 1] - v) <= MATCH_PWM for n, v in probe.servo.items()):
                 self.samples.append(t_report - interval - probe.t_sent)
+                self._taken += 1
                 for _ in range(i + 1):
                     pending.popleft()
                 return
+
+
+def _servo_pwm(channels: ChannelMap, surface: str, pwm: int) -> int:
+    """The servo PWM an RC override of ``pwm`` on ``surface``'s channel implies."""
+    rc, out = channels.rc_range[surface], channels.servo_range[surface]
+    return (out.range_to_pwm(rc.pwm_to_range(pwm)) if surface == "throttle"
+            else out.angle_to_pwm(rc.pwm_to_angle(pwm)))
 
 
 def _unwrap(t_s: float, near_s: float) -> float:
@@ -272,12 +301,10 @@ class LoopDelay:
                 and applied_delay.delay_s != est.actuator_s:
             applied_delay.set_delay(est.actuator_s)
         used = applied_delay.delay_s if applied_delay is not None else None
-        for name, value in (("dly_link", est.link_s), ("dly_act", est.actuator_s),
-                            ("dly_tot", est.total_s), ("dly_conf", est.confidence),
-                            ("dly_ready", float(est.ready)), ("dly_used", used),
-                            ("dly_sync", float(self.link.clock == "timesync")),
-                            ("dly_down", est.downlink_s)):
-            link.named_value_float(time_boot_ms, name, math.nan if value is None else value)
+        values = (est.link_s, est.actuator_s, est.total_s, est.confidence, float(est.ready),
+                  used, float(self.link.clock == "timesync"), est.downlink_s)
+        link.internals(time_boot_ms, [(name, math.nan if value is None else value)
+                                      for name, value in zip(PUBLISHED, values, strict=True)])
         news = self._news(est)
         if news:
             announce(news)

@@ -127,8 +127,12 @@ HYSTERESIS_S = 0.005
 are taken."""
 
 
+_UNDECIDED = object()
+
+
 class MarginGate:
-    """Applies ``decide`` to the controller flying, once per change (module docstring)."""
+    """Applies ``decide`` to the controller flying, once per change (module docstring);
+    decides only when the delay it decides on changes."""
 
     def __init__(self, config: ControllerConfig, longitudinal: bool = True) -> None:
         self.config = config
@@ -139,14 +143,18 @@ class MarginGate:
         # objects, not their ids: a new controller may take a freed one's id)
         self._applied: tuple[FlightController, Decision] | None = None
         self._fallen: FlightController | None = None
+        self._decided: tuple[object, Decision] = (_UNDECIDED, NO_ESTIMATE)  # (delay, decide's)
 
     def update(self, estimate: DelayEstimate | None, controller: FlightController | None,
                engaged: bool, say: Callable[[str], None]) -> str | None:
         """Decide, retune or fall back ``controller`` if the decision or the controller is
         new; the reason to refuse the law, if any."""
-        decision = decide(self.config, estimate, self.longitudinal)
-        held = self.decision
         ready = _measured(estimate)
+        delay = estimate.margin_s if ready else None  # all ``decide`` depends on
+        if delay != self._decided[0]:
+            self._decided = delay, decide(self.config, estimate, self.longitudinal)
+        decision = self._decided[1]
+        held = self.decision
         if self._measured and not ready:
             decision = held  # the prior is for the start only
         elif held.kind == "band" and not held.prior and decision.kind in ("band", "shipped") \
