@@ -29,6 +29,7 @@ NAME_LEN = 10
 _REVERSED = bytes(int(f"{i:08b}"[::-1], 2) for i in range(256))
 _HEADER = struct.Struct("<BBBBBBHB")
 _NVF = struct.Struct("<If10s")
+_MSGID = struct.Struct("<HB")
 _DFA_HEAD = "<QH10s"
 
 
@@ -50,6 +51,8 @@ class InternalsWire:
         self.sysid, self.compid = sysid, compid
         self.seq = 0
         self._dfa: dict[int, struct.Struct] = {}
+        msgid, self._nvf_extra = NAMED_VALUE_FLOAT[0], bytes((NAMED_VALUE_FLOAT[1],))
+        self._nvf_ids = bytes((sysid, compid)) + _MSGID.pack(msgid & 0xFFFF, msgid >> 16)
 
     def _frame(self, msgid: int, crc_extra: int, payload: bytes) -> bytes:
         payload = payload.rstrip(b"\x00") or payload[:1]
@@ -60,8 +63,12 @@ class InternalsWire:
         return b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
 
     def named_value_float(self, time_boot_ms: int, name: bytes, value: float) -> bytes:
-        """One NAMED_VALUE_FLOAT frame (``name``: at most 10 bytes)."""
-        return self._frame(*NAMED_VALUE_FLOAT, _NVF.pack(time_boot_ms, value, name))
+        """One NAMED_VALUE_FLOAT frame (``name``: at most 10 bytes): ``_frame`` with the
+        message's header bytes made once (the one frame every internal is sent in)."""
+        payload = _NVF.pack(time_boot_ms, value, name).rstrip(b"\x00") or b"\x00"
+        body = bytes((len(payload), 0, 0, self.seq)) + self._nvf_ids + payload
+        self.seq = (self.seq + 1) & 0xFF
+        return b"\xfd" + body + crc_x25(body + self._nvf_extra).to_bytes(2, "little")
 
     def debug_float_array(self, time_usec: int, name: bytes, array_id: int,
                           data: Sequence[float]) -> bytes:

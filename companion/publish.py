@@ -23,26 +23,29 @@ PUBLISHED = {
     "lon_de_n": ("lon.delta_e_nominal", None), "lon_de_a": ("lon.delta_e_adaptive", None),
 }
 _ENTRIES = tuple((name.encode(), key, index) for name, (key, index) in PUBLISHED.items())
+_BY_KEY = tuple((key, tuple((name, index) for name, k, index in _ENTRIES if k == key))
+                for key in dict.fromkeys(key for _, key, _ in _ENTRIES))
+"""The entries grouped by internal, each read once (an internal's entries are adjacent)."""
+assert [e for _, entries in _BY_KEY for e in entries] == [(n, i) for n, _, i in _ENTRIES]
 _COMMANDS = tuple(name.encode() for name in ("lat_phi_c", "lat_bet_c", "lon_V_c", "lon_h_c"))
 _LOOP_US, _ENGAGED, _WEIGHTS = b"loop_us", b"engaged", b"lat_W"
 assert all(len(name) <= 10 for name, _, _ in _ENTRIES), "NAMED_VALUE_FLOAT names: 10 bytes"
-
-
-def _element(value, index: int) -> float:
-    return float(value.flat[index] if isinstance(value, np.ndarray) else np.ravel(value)[index])
 
 
 def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | None) -> None:
     """One frame's internals, commands, loop latency (None: no override went out for this
     frame) and the engaged flag on ``link``, in one write (non-finite internals are left out)."""
     named = []
-    for name, key, index in _ENTRIES:
+    isfinite = math.isfinite
+    for key, entries in _BY_KEY:
         value = internals.get(key)
         if value is None:
             continue
-        v = float(value) if index is None else _element(value, index)
-        if math.isfinite(v):
-            named.append((name, v))
+        flat = None if entries[0][1] is None else np.ravel(value).tolist()
+        for name, index in entries:
+            v = float(value if index is None else flat[index])
+            if isfinite(v):
+                named.append((name, v))
     named += zip(_COMMANDS, (float(c.bank_rad), float(c.sideslip_rad), float(c.airspeed_mps),
                              float(c.altitude_m)), strict=True)
     if latency_us is not None:
