@@ -213,3 +213,19 @@ def test_beyond_the_last_band_the_most_cautious_gains_and_no_chatter_at_an_edge(
     assert len(said) == 1 and gate.decision.band == last  # within 5 ms of it: kept
     gate.update(_est(edge - 0.006), ctl, True, said.append)
     assert len(said) == 2 and gate.decision.band != last
+
+
+def test_the_gate_decides_only_when_the_delay_changes(shipped, monkeypatch):
+    # every frame asks the gate; it decides (and formats its text) only for a delay it has
+    # not decided on, and acts the same as deciding every frame
+    import companion.margin_gate as margin_gate
+
+    calls = []
+    monkeypatch.setattr(margin_gate, "decide", lambda *a: calls.append(a) or decide(*a))
+    gate, said = MarginGate(_config(shipped)), []
+    estimates = [None] * 3 + [_est(0.06)] * 5 + [replace(_est(0.06), confidence=0.5)] * 2 \
+        + [_est(0.1)] * 4
+    refusals = [gate.update(e, None, True, said.append) for e in estimates]
+    assert len(calls) == 3  # no estimate, 60 ms (whatever its confidence), 100 ms
+    assert refusals == [None] * len(estimates) and gate.decision.kind == "nominal"
+    assert len(said) == 2 and "60 ms" in said[0] and "no-harm margin" in said[1]
