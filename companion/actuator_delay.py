@@ -28,9 +28,9 @@ of frames with every sample present, evaluated every ``EVERY_S``.
 Cost per frame. An evaluation is a few ms on a loaded small computer: it runs after the
 frame's override, in two slices. The frame before it fits the roll row on the window the
 evaluation will take (its samples are all in by then: the window ends two frames back); the
-evaluation's frame fits the yaw row and decides, on that slice's work when the samples the fit
-uses are still the same, else on its own (a late arrival), so that every estimate is the one a
-whole evaluation would give, at the same vehicle time.
+evaluation's frame fits the yaw row and decides, on that slice's work unless a sample of the
+window arrived in between (a late one: then it evaluates whole), so that every estimate is the
+one a whole evaluation would give, at the same vehicle time.
 
 A window counts (``Window.accepted``) when the aileron command varied (variance >=
 ``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
@@ -87,10 +87,6 @@ class _Rows:
     def u_next(self) -> np.ndarray:
         return self.u[:, 0]
 
-    def same(self, other: _Rows) -> bool:
-        return all(np.array_equal(a, b) for a, b in ((self.x, other.x),
-                   (self.x_next, other.x_next), (self.u, other.u)))
-
 
 @dataclass(frozen=True, eq=False)
 class _Slice:
@@ -102,10 +98,6 @@ class _Slice:
     Z: np.ndarray
     costs: np.ndarray
     gain: np.ndarray
-
-    def fits(self, end: int, rows: _Rows) -> bool:
-        """Whether it was made of exactly these samples."""
-        return end == self.end and rows.same(self.rows)
 
 
 class ActuatorDelayEstimator:
@@ -164,6 +156,10 @@ class ActuatorDelayEstimator:
         k = int(round(t_s * self.rate_hz))
         if self._newest >= 0 and k <= self._newest - self._capacity:
             self.reset()  # older than anything kept: the vehicle's clock went back (a restart)
+        if self._sliced is not None and k <= self._sliced.end:
+            self._sliced = None  # a sample of its window: the evaluation is made whole
+        # (a later one, up to the evaluation's newest two frames on, overwrites only slots
+        # older than the window reads: the ring holds two frames more than it)
         self._newest = max(self._newest, k)
         return k
 
@@ -224,11 +220,10 @@ class ActuatorDelayEstimator:
         """The window ending two frames before the newest sample (late arrivals are in)."""
         end = self._newest - 2
         sliced, self._sliced = self._sliced, None
-        rows = self._rows(end)
-        if rows is None:
-            return None
-        if sliced is None or not sliced.fits(end, rows):
-            sliced = self._first_slice(end, rows)
+        if sliced is None or sliced.end != end:
+            sliced = self._first_slice(end)
+            if sliced is None:
+                return None
         costs, gain = sliced.costs.copy(), sliced.gain
         self._row_cost(sliced.rows, sliced.Z, ROWS[1], costs)
         return self._decide(costs, gain, sliced.rows.u_next[:, 0], float(end) / self.rate_hz)
@@ -249,9 +244,9 @@ class ActuatorDelayEstimator:
             return None
         return _Rows(x[rows], x[rows + 1], u[rows[:, None] + self._back])
 
-    def _first_slice(self, end: int, rows: _Rows | None = None) -> _Slice | None:
+    def _first_slice(self, end: int) -> _Slice | None:
         """The design matrix of the window ending at ``end`` and its roll row's fit."""
-        rows = rows if rows is not None else self._rows(end)
+        rows = self._rows(end)
         if rows is None:
             return None
         # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressor p is
