@@ -83,10 +83,6 @@ class _Rows:
     x_next: np.ndarray
     u: np.ndarray
 
-    @property
-    def u_next(self) -> np.ndarray:
-        return self.u[:, 0]
-
 
 @dataclass(frozen=True, eq=False)
 class _Slice:
@@ -156,10 +152,11 @@ class ActuatorDelayEstimator:
         k = int(round(t_s * self.rate_hz))
         if self._newest >= 0 and k <= self._newest - self._capacity:
             self.reset()  # older than anything kept: the vehicle's clock went back (a restart)
+        # a sample of the sliced window makes its evaluation whole; a later one, up to the
+        # evaluation's newest, overwrites only slots older than the window reads (the ring
+        # holds two frames more than the window reads)
         if self._sliced is not None and k <= self._sliced.end:
-            self._sliced = None  # a sample of its window: the evaluation is made whole
-        # (a later one, up to the evaluation's newest two frames on, overwrites only slots
-        # older than the window reads: the ring holds two frames more than it)
+            self._sliced = None
         self._newest = max(self._newest, k)
         return k
 
@@ -224,9 +221,9 @@ class ActuatorDelayEstimator:
             sliced = self._first_slice(end)
             if sliced is None:
                 return None
-        costs, gain = sliced.costs.copy(), sliced.gain
-        self._row_cost(sliced.rows, sliced.Z, ROWS[1], costs)
-        return self._decide(costs, gain, sliced.rows.u_next[:, 0], float(end) / self.rate_hz)
+        self._row_cost(sliced.rows, sliced.Z, ROWS[1], sliced.costs)
+        return self._decide(sliced.costs, sliced.gain, sliced.rows.u[:, 0, 0],
+                            float(end) / self.rate_hz)
 
     def _rows(self, end: int) -> _Rows | None:
         """The fit's samples of the window ending at grid index ``end``: a row needs x at k and
