@@ -90,9 +90,10 @@ class LinkDelayMeter:
         self._clock = self.clock  # the alignment the samples were taken with
         # samples and downlink latencies taken so far: the means are computed once per change
         self._taken = self._downlinks = 0
-        self._servo_of: tuple[ChannelMap | None, dict[tuple[str, int], int]] = (None, {})
         self._estimate: tuple[tuple, float | None] = ((), None)
         self._downlink_mean: tuple[tuple, float | None] = ((), None)
+        # the servo PWM each (surface, override PWM) implies, for the channel map it holds for
+        self._servo_of: tuple[ChannelMap | None, dict[tuple[str, int], int]] = (None, {})
 
     @property
     def estimate_s(self) -> float | None:
