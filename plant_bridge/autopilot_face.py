@@ -87,7 +87,8 @@ class AutopilotFace:
         """RC overrides heard from our ground station (before any uplink impairment)."""
         self.impairment = Impairment()
         self._uplinks: dict[int, ImpairedDirection] = {}
-        self._awaiting_answer = False
+        self._unanswered = 0
+        """ATTITUDEs that left the vehicle on an impaired link less the overrides heard since."""
         self._gcs_next_s: float | None = None
         self.last_rc_s = -math.inf
         self.overrides = RcOverrides()
@@ -176,10 +177,11 @@ class AutopilotFace:
 
     def answered(self) -> bool:
         """The companion has answered the last frame it could see (lockstep pacing): an
-        override since the last publish; on an impaired link, since the last ATTITUDE that
-        left the vehicle (or none left since)."""
+        override since the last publish; on an impaired link, one override for each ATTITUDE
+        that left the vehicle (frames bunched by the jitter are answered each, so that when
+        each answer enters the uplink does not depend on the companion's reads)."""
         if self.impairment.active:
-            return not self._awaiting_answer
+            return self._unanswered == 0
         return self.answers_since_publish > 0
 
     def heard_override(self, m: object) -> bool:
@@ -257,9 +259,9 @@ class AutopilotFace:
                 if self.impairment.active and m.get_type() != "HEARTBEAT":
                     if self.heard_override(m):
                         self.answers += 1
-                        self._awaiting_answer = False
+                        self._unanswered = max(0, self._unanswered - 1)
                     self._uplinks[link.index].submit(self.t_s, len(m.get_msgbuf()),
-                                                     (link, m, addr))
+                                                     m.get_msgId(), (link, m, addr))
                 else:
                     self._handle(link, m, addr)
             if link.kind in ("tcp", "tcpin") and len(data) < 4096:
@@ -323,8 +325,8 @@ class AutopilotFace:
                     link.send(self.handlers.param_value(link, name, i))
         self._publish_truth(t_s)
         for link in self.links:
-            if mavlink.MAVLINK_MSG_ID_ATTITUDE in link.flush(t_s + half / 1e6):
-                self._awaiting_answer = True
+            self._unanswered += link.flush(t_s + half / 1e6).count(
+                mavlink.MAVLINK_MSG_ID_ATTITUDE)
 
     def _publish_truth(self, t_s: float) -> None:
         """The plant's truth for reviews as NAMED_VALUE_FLOAT (``telemetry.truth_values``),

@@ -16,14 +16,20 @@ direction on its own (vehicle -> companion and companion -> vehicle, as on a ful
 
 Time is the vehicle's (sim) clock and datagrams are served at the frame boundary nearest their due
 time (the vehicle acts and publishes only there), so real time and lockstep give the same flight.
-The draws come from a generator per link and direction seeded from the run's seed, in the order
-the datagrams enter it: deterministic in lockstep. The companion's HEARTBEAT (timed by its wall
-clock) bypasses the uplink impairments, so that it cannot shift the draws of the frames' traffic.
+Each datagram's draws (loss, jitter) are keyed, not taken in turn from one generator: a
+counter-based hash (splitmix64) of the run's seed, the link and direction, the sim time the
+datagram entered, its message id and its number among the datagrams of that id that entered at
+that time (``KeyedDraws``). A datagram whose count or moment depends on wall time (a frame re-sent
+while the vehicle holds, a request timed by the companion's wall clock) then changes no other
+datagram's fate, and a lockstep flight repeats exactly. The UART queue still serves datagrams in
+the order they enter, as a real one. The companion's HEARTBEAT (timed by its wall clock, of no
+use to the vehicle's flight) bypasses the uplink impairments, so that on a UART it cannot delay
+the frames' traffic.
 """
 
 from __future__ import annotations
 
-import random
+import hashlib
 from collections import deque
 from dataclasses import dataclass
 
@@ -73,12 +79,46 @@ class Impairment:
             raise ValueError(f"{name} is not a link impairment")
 
 
+_MASK64 = (1 << 64) - 1
+_GOLDEN64 = 0x9E3779B97F4A7C15
+_UNIT = 2.0 ** -53
+
+
+def _mix64(x: int) -> int:
+    """splitmix64's finalizer: a 64-bit integer to a well-mixed 64-bit integer."""
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+class KeyedDraws:
+    """Two uniforms in [0, 1) per datagram, a function of (``seed``, the sim time it entered,
+    its message id, its number among those of that id that entered at that time) only."""
+
+    def __init__(self, seed: str) -> None:
+        self._base = int.from_bytes(hashlib.blake2b(seed.encode(), digest_size=8).digest(),
+                                    "little")
+        self._t_us: int | None = None
+        self._count: dict[int, int] = {}
+
+    def draw(self, t_s: float, msgid: int) -> tuple[float, float]:
+        """(u_loss, u_jitter) of the next datagram of ``msgid`` entering at sim time ``t_s``."""
+        t_us = round(t_s * 1e6)
+        if t_us != self._t_us:
+            self._t_us, self._count = t_us, {}
+        n = self._count.get(msgid, 0)
+        self._count[msgid] = n + 1
+        h = _mix64((self._base + t_us * _GOLDEN64) & _MASK64)
+        h = _mix64(h ^ ((msgid << 32 | n) * _GOLDEN64 & _MASK64))
+        return (h >> 11) * _UNIT, (_mix64(h ^ _GOLDEN64) >> 11) * _UNIT
+
+
 class ImpairedDirection:
     """One direction of one link: what enters at sim time t leaves at its due time, or never."""
 
     def __init__(self, settings: Impairment, seed: str) -> None:
         self.settings = settings
-        self._rng = random.Random(seed)
+        self.draws = KeyedDraws(seed)
         self._queue: deque[tuple[float, int, object]] = deque()
         self._uart_free_s = 0.0
         self._last_due_s = 0.0
@@ -86,10 +126,11 @@ class ImpairedDirection:
         self.lost = 0
         self.overflowed = 0
 
-    def submit(self, t_s: float, size: int, item: object) -> None:
-        """``item`` of ``size`` bytes enters at sim time ``t_s`` (dropped, or queued)."""
+    def submit(self, t_s: float, size: int, msgid: int, item: object) -> None:
+        """``item``, a message ``msgid`` of ``size`` bytes, enters at sim time ``t_s`` (dropped,
+        or queued)."""
         s = self.settings
-        u_loss, u_jitter = self._rng.random(), self._rng.random()
+        u_loss, u_jitter = self.draws.draw(t_s, msgid)
         if u_loss < s.loss:
             self.lost += 1
             return

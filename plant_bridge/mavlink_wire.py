@@ -123,7 +123,7 @@ class Link:
 
     def _put(self, buf: bytes, addr: tuple | None, msgid: int) -> None:
         if self.downlink is not None and self.downlink.settings.active:
-            self.downlink.submit(self.clock_s, len(buf), (buf, addr, msgid))
+            self.downlink.submit(self.clock_s, len(buf), msgid, (buf, addr, msgid))
         else:
             self.write(buf, addr)
 
