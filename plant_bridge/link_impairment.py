@@ -99,6 +99,7 @@ class KeyedDraws:
         self._base = int.from_bytes(hashlib.blake2b(seed.encode(), digest_size=8).digest(),
                                     "little")
         self._t_us: int | None = None
+        self._at_t = 0  # the key's hash so far: seed and time
         self._count: dict[int, int] = {}
 
     def draw(self, t_s: float, msgid: int) -> tuple[float, float]:
@@ -106,10 +107,10 @@ class KeyedDraws:
         t_us = round(t_s * 1e6)
         if t_us != self._t_us:
             self._t_us, self._count = t_us, {}
+            self._at_t = _mix64((self._base + t_us * _GOLDEN64) & _MASK64)
         n = self._count.get(msgid, 0)
         self._count[msgid] = n + 1
-        h = _mix64((self._base + t_us * _GOLDEN64) & _MASK64)
-        h = _mix64(h ^ ((msgid << 32 | n) * _GOLDEN64 & _MASK64))
+        h = _mix64(self._at_t ^ ((msgid << 32 | n) * _GOLDEN64 & _MASK64))
         return (h >> 11) * _UNIT, (_mix64(h ^ _GOLDEN64) >> 11) * _UNIT
 
 
