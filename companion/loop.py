@@ -11,9 +11,7 @@ the law not stepped; ``MAX_CONSECUTIVE`` in a row disengage). Every frame steps 
 the vehicle's order (frames bunched by a router or jitter, up to ``BUNCH_FRAMES`` before a
 read's newest, are stepped each at its own time; an older backlog is folded only); of the
 frames a read brings only the newest's override is sent, and a frame computed while a newer
-one waits is not sent either (counted), though never two in a row; in lockstep every frame
-is stepped and answered (the vehicle waits for an answer to each, so what it gets does not
-depend on how our reads batched its frames). A frame not sent, or
+one waits is not sent either (counted), though never two in a row. A frame not sent, or
 held, is still engaged: our last override is in force. Engaged, a frame more than ``stale_s`` of
 vehicle time after the last override sent (the companion stalled while the vehicle flew on)
 disengages. The supervisor decides whether we fly; engaged,
@@ -89,7 +87,6 @@ class Companion:
         (``companion.supervisor``)."""
         self.commanding = Commanding(config, schedule, schedule_clock)
         self.link = link
-        self.lockstep = lockstep
         self.config = config
         self.longitudinal = longitudinal
         self.say = say
@@ -166,8 +163,6 @@ class Companion:
                 messages = link.poll(0.02)
                 now = time.monotonic()
                 first, last, repeated = _flown_span(messages, link.from_vehicle)
-                if self.lockstep:  # the vehicle waits for an answer to each frame it sent
-                    first = -1
                 framed = False
                 for i, msg in enumerate(messages):
                     # a frame at each ATTITUDE, with what was folded in before it: the same
@@ -181,11 +176,10 @@ class Companion:
                     if i < first:
                         self.dropped_frames += verdict == "frame"
                     elif verdict == "frame":
-                        self._frame(getattr(msg, "t_rx", now),
-                                    send=i == last or self.lockstep)
+                        self._frame(getattr(msg, "t_rx", now), send=i == last)
                         framed = True
                     elif verdict == "rejected":
-                        self._hold(now, send=i == last or self.lockstep)
+                        self._hold(now, send=i == last)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
@@ -322,7 +316,7 @@ class Companion:
             self._release()
             return
         self.supervisor.saturation.observe(self.flight_s, surfaces)
-        if not send or (not self._skipped and not self.lockstep
+        if not send or (not self._skipped
                         and self.link.newer_frame_waiting(self.state.vehicle_time_ms)):
             self.dropped_frames += 1  # a newer frame is there: fly it instead
             self._skipped = send  # but never twice in a row: a slow loop would never send

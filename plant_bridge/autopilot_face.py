@@ -87,8 +87,7 @@ class AutopilotFace:
         """RC overrides heard from our ground station (before any uplink impairment)."""
         self.impairment = Impairment()
         self._uplinks: dict[int, ImpairedDirection] = {}
-        self._unanswered = 0
-        """ATTITUDEs that left the vehicle on an impaired link less the overrides heard since."""
+        self._awaiting_answer = False
         self._gcs_next_s: float | None = None
         self.last_rc_s = -math.inf
         self.overrides = RcOverrides()
@@ -177,11 +176,10 @@ class AutopilotFace:
 
     def answered(self) -> bool:
         """The companion has answered the last frame it could see (lockstep pacing): an
-        override since the last publish; on an impaired link, one override for each ATTITUDE
-        that left the vehicle (frames bunched by the jitter are answered each, so that when
-        each answer enters the uplink does not depend on the companion's reads)."""
+        override since the last publish; on an impaired link, since the last ATTITUDE that
+        left the vehicle (or none left since)."""
         if self.impairment.active:
-            return self._unanswered == 0
+            return not self._awaiting_answer
         return self.answers_since_publish > 0
 
     def heard_override(self, m: object) -> bool:
@@ -259,7 +257,7 @@ class AutopilotFace:
                 if self.impairment.active and m.get_type() != "HEARTBEAT":
                     if self.heard_override(m):
                         self.answers += 1
-                        self._unanswered = max(0, self._unanswered - 1)
+                        self._awaiting_answer = False
                     self._uplinks[link.index].submit(self.t_s, len(m.get_msgbuf()),
                                                      m.get_msgId(), (link, m, addr))
                 else:
@@ -325,8 +323,8 @@ class AutopilotFace:
                     link.send(self.handlers.param_value(link, name, i))
         self._publish_truth(t_s)
         for link in self.links:
-            self._unanswered += link.flush(t_s + half / 1e6).count(
-                mavlink.MAVLINK_MSG_ID_ATTITUDE)
+            if mavlink.MAVLINK_MSG_ID_ATTITUDE in link.flush(t_s + half / 1e6):
+                self._awaiting_answer = True
 
     def _publish_truth(self, t_s: float) -> None:
         """The plant's truth for reviews as NAMED_VALUE_FLOAT (``telemetry.truth_values``),

@@ -19,12 +19,16 @@ time (the vehicle acts and publishes only there), so real time and lockstep give
 Each datagram's draws (loss, jitter) are keyed, not taken in turn from one generator: a
 counter-based hash (splitmix64) of the run's seed, the link and direction, the sim time the
 datagram entered, its message id and its number among the datagrams of that id that entered at
-that time (``KeyedDraws``). A datagram whose count or moment depends on wall time (a frame re-sent
-while the vehicle holds, a request timed by the companion's wall clock) then changes no other
-datagram's fate, and a lockstep flight repeats exactly. The UART queue still serves datagrams in
-the order they enter, as a real one. The companion's HEARTBEAT (timed by its wall clock, of no
-use to the vehicle's flight) bypasses the uplink impairments, so that on a UART it cannot delay
-the frames' traffic.
+that time (``KeyedDraws``; about 1.5 us a datagram). A datagram whose count or moment depends on
+wall time (a frame re-sent while the vehicle holds, a parameter read retried on the companion's
+wall clock) then changes no other datagram's draws; only by waiting in line before another (no
+reordering, a UART's queue) can it delay the next ones, as on a real link. The companion's
+HEARTBEAT (timed by its wall clock, of no use to the flight) bypasses the uplink impairments, so
+that on a UART it cannot delay the frames' traffic. What is due at one frame boundary leaves as
+one datagram per destination (``mavlink_wire.Link.flush``), so that the companion reads frames the
+jitter bunched together, as it would from a byte-stream link, whatever the wall timing of its
+reads: it answers the newest, the lockstep vehicle waits for that answer, and an impaired
+lockstep flight repeats exactly.
 """
 
 from __future__ import annotations
@@ -93,7 +97,8 @@ def _mix64(x: int) -> int:
 
 class KeyedDraws:
     """Two uniforms in [0, 1) per datagram, a function of (``seed``, the sim time it entered,
-    its message id, its number among those of that id that entered at that time) only."""
+    its message id, its number among those of that id that entered at that time) only; the
+    datagrams enter in the order of sim time (the vehicle's clock only goes on)."""
 
     def __init__(self, seed: str) -> None:
         self._base = int.from_bytes(hashlib.blake2b(seed.encode(), digest_size=8).digest(),

@@ -50,6 +50,8 @@ HANDLED_IDS = frozenset({
     mavlink.MAVLINK_MSG_ID_MISSION_REQUEST_INT, mavlink.MAVLINK_MSG_ID_MISSION_REQUEST,
     mavlink.MAVLINK_MSG_ID_TIMESYNC})
 """The messages the vehicle decodes: those it acts on, and HEARTBEAT (a peer is there)."""
+BURST_BYTES = 16384
+"""The largest datagram an impaired downlink sends what is due at once in."""
 
 VALID_PREFIXES = ("udpout:", "udpin:", "udp:", "tcp:", "tcpin:")
 DATAGRAM_KINDS = ("udpin", "udpout", "pipe")
@@ -128,13 +130,24 @@ class Link:
             self.write(buf, addr)
 
     def flush(self, t_s: float) -> list[int]:
-        """Send what the impaired downlink holds due by ``t_s``; the message ids sent."""
+        """Send what the impaired downlink holds due by ``t_s``, each destination's run of
+        messages as one datagram (up to ``BURST_BYTES``), as a byte-stream link delivers what
+        arrives at once: a reader gets frames bunched by the jitter in one read, whatever its
+        wall timing (a lockstep flight repeats). The message ids sent."""
         if self.downlink is None:
             return []
-        sent = []
+        sent: list[int] = []
+        burst: list[bytes] = []
+        size, to = 0, None
         for buf, addr, msgid in self.downlink.due(t_s):
-            self.write(buf, addr)
+            if burst and (addr != to or size + len(buf) > BURST_BYTES):
+                self.write(b"".join(burst), to)
+                burst, size = [], 0
+            burst.append(buf)
+            size, to = size + len(buf), addr
             sent.append(msgid)
+        if burst:
+            self.write(b"".join(burst), to)
         return sent
 
     def write(self, buf: bytes, addr: tuple | None = None) -> None:
