@@ -99,17 +99,20 @@ class Relay:
                     self.to_vehicle(data)
 
     def _from_vehicle(self, data: bytes) -> None:
+        """A datagram may hold several messages (an impaired link's burst): the hook judges
+        each, and what it keeps or adds goes on as one datagram, in order."""
         msgs = self._parse_v.parse_buffer(data) or []
-        forward, extra = True, []
-        if self.hook is not None:
-            for msg in msgs:
-                f, e = self.hook(msg)
-                forward &= f
-                extra += e
-        if forward:
+        if self.hook is None:
             self.companion_side.sendto(data, self.companion)
-        for d in extra:
-            self.inject(d)
+            return
+        out = []
+        for msg in msgs:
+            forward, extra = self.hook(msg)
+            if forward:
+                out.append(bytes(msg.get_msgbuf()))
+            out += extra
+        if out:
+            self.companion_side.sendto(b"".join(out), self.companion)
 
     def close(self) -> None:
         self._stop = True
