@@ -259,7 +259,7 @@ class AutopilotFace:
                         self.answers += 1
                         self._awaiting_answer = False
                     self._uplinks[link.index].submit(self.t_s, len(m.get_msgbuf()),
-                                                     (link, m, addr))
+                                                     m.get_msgId(), (link, m, addr))
                 else:
                     self._handle(link, m, addr)
             if link.kind in ("tcp", "tcpin") and len(data) < 4096:
