@@ -9,25 +9,21 @@ where they do no harm (the law's ``[margins] no_harm_s``, or ``--ref-delay-s``).
 frequencies set the adaptive loop:
 
 - the gradient loop's. With the regressor frozen at phi, xi = W~^T phi obeys
-  xi' = -||phi||^2 B^T P (L e) while e' = A_r e + B xi(t - tau), L the learning rate: a
-  second-order loop whose natural frequency (scalar case) is
-  omega_a = sqrt(||phi||^2 B^T P L B), so omega_a tau = const gives
-  L(tau) = L_0 (tau_0 / tau)^2. MRAC and CMRAC: L = Gamma, so Gamma(tau) = Gamma_0 s^2 with
-  s = tau_0 / tau. IR-MRAC (Eq 3.4): L = (Gamma^-1 + gamma_m phi_f phi_f^T)^-1, so both
-  terms of the inverse are divided by s^2: Gamma s^2 and gamma_m / s^2 (``RATE_TERMS``).
-  Gamma alone scales L only where phi_f is not excited; along an excited phi_f L is about
-  (gamma_m ||phi_f||^2)^-1 whatever Gamma is. The information terms stay as the file has them
-  (gamma_1, gamma_2; gamma_m L, the weight of phi_f' Delta_f~, is unchanged);
+  xi' = -Gamma ||phi||^2 B^T P e while e' = A_r e + B xi(t - tau): a second-order loop whose
+  natural frequency (scalar case) is omega_a = sqrt(Gamma ||phi||^2 B^T P B), so
+  omega_a tau = const gives Gamma(tau) = Gamma_0 (tau_0 / tau)^2;
 - the filters' (Eq 2.12, CMRAC and IR-MRAC): Delta_f, phi_f and with them the information
   terms of Eq 3.4 respond up to the corner omega_f, so omega_f tau = const gives
-  omega_f(tau) = omega_f0 s.
+  omega_f(tau) = omega_f0 tau_0 / tau.
 
-Below tau_0 the file's gains stay; a band takes its upper end, tau = HI.
-Measured (c172p, default flight in process, delay told, bank RMS before / after the fault,
-deg): with Gamma alone, Gamma is not monotone in its effect and along an excited phi_f barely
-acts (57 ms, nominal 0.200 / 0.894: Gamma 1.11 / 1.6 / 2.5 / 10 with omega_f by the rule
-0.139 / 0.476, 0.142 / 0.467, 0.146 / 0.456, 0.157 / 0.456); with gamma_m / s^2 beside it
-(s = 0.4) 0.149 / 0.440. Hence the check.
+Below tau_0 the file's gains stay; a band takes its upper end, tau = HI. The other gamma
+terms stay as the file has them (they act through Gamma: Eq 3.4's L(t) <= Gamma).
+Measured (c172p, default flight in process, delay told, bank RMS before the fault, deg; the
+nominal law 0.19 at 50 ms, 0.27 at 90 ms): Gamma alone is not monotone in its effect (50 ms,
+Gamma 10 / 5 / 3 / 2: 2.05 / 2.72 / 3.06 / 0.15) and does not suffice at 90 ms (Gamma 0.28:
+0.75), where the corner does (Gamma 0.3 with omega_f 3 rad/s: 0.21); scaling gamma_1 and
+gamma_2 with Gamma made things worse (70 ms, Gamma 2: 1.15 -> 1.68), and so did a larger
+gamma_m or gamma_1. Hence the check.
 
 The check (``check_band``): the check scenario (the default flight unless ``--scenario``) at
 SIM_ACT_DELAY = LO and HI with the delay told (``input_delay_s``), the nominal law and the law
@@ -59,9 +55,6 @@ from .margin_no_harm import no_harm
 HALVINGS = 3
 CORNER = {"mrac": False, "cmrac": True, "ir_mrac": True}
 """Whether the law has the filters of Eq 2.12 (its omega_f follows the rule)."""
-RATE_TERMS = {"mrac": (), "cmrac": (), "ir_mrac": ("gamma_m",)}
-"""The law's gains beside Gamma^-1 inside its learning rate's inverse (Eq 3.4's L(t)): divided
-by the rule's Gamma factor, so that the whole learning rate scales."""
 
 
 def rule_scale(tau_s: float, ref_s: float) -> float:
@@ -70,11 +63,10 @@ def rule_scale(tau_s: float, ref_s: float) -> float:
 
 
 def scaled_gains(config: ControllerConfig, law: str, corner: float, gamma: float):
-    """The file's gains of ``law`` with omega_f times ``corner`` (if it has filters) and the
-    learning rate times ``gamma`` (Gamma times it, the ``RATE_TERMS`` divided by it)."""
+    """The file's gains of ``law`` with omega_f times ``corner`` (if it has filters) and Gamma
+    times ``gamma``."""
     g = config.lateral.gains.of(law)
     extra = {"omega_f": g.omega_f * corner} if CORNER[law] else {}
-    extra.update({name: getattr(g, name) / gamma for name in RATE_TERMS[law]})
     return replace(g, Gamma=g.Gamma * gamma, **extra)
 
 
@@ -167,7 +159,7 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                     break
                 scale /= 2.0
             text = ", ".join(f"{f.name} {getattr(gains, f.name):.4g}" for f in fields(gains)
-                             if f.name in ("Gamma", "gamma_m", "omega_f"))
+                             if f.name in ("Gamma", "omega_f"))
             flown = "; ".join(f"{k} {r['bank_rms_before_deg']}/{r['bank_rms_after_deg']}"
                               for k, r in rows.items())
             verdict = "unchecked" if not check else ("no harm" if passed else "harm: left out")

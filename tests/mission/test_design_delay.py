@@ -64,9 +64,6 @@ def test_unchecked_bands_are_written_and_read_back(tmp_path, bare):
     bands = load_controller(out).delay_design.bands
     assert [b.gains["ir_mrac"].Gamma for b in bands] == pytest.approx([2.5, 10 / 9])
     assert [b.gains["ir_mrac"].omega_f for b in bands] == pytest.approx([4.0, 8 / 3])
-    # the whole learning rate (Gamma^-1 + gamma_m phi_f phi_f^T)^-1 scales: gamma_m / s^2
-    assert [b.gains["ir_mrac"].gamma_m for b in bands] == pytest.approx([80.0, 180.0])
-    assert [b.gains["ir_mrac"].gamma_2 for b in bands] == pytest.approx([20.0, 20.0])
     assert out.read_text().startswith("# Controller for c172p (bare)")  # the header kept
 
 
