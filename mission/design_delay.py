@@ -26,10 +26,15 @@ gamma_2 with Gamma made things worse (70 ms, Gamma 2: 1.15 -> 1.68), and so did 
 gamma_m or gamma_1. Hence the check.
 
 The check (``check_band``): the check scenario (the default flight unless ``--scenario``) at
-SIM_ACT_DELAY = LO and HI with the delay told (``input_delay_s``), the nominal law and the law
-with the band's gains, flown in process (``mission.inprocess``: the design's flight, no link;
-``--workers`` processes). The law must do no harm (``mission.margin_no_harm.no_harm``: bank RMS
-before the fault <= 1.1x the nominal law's, after <= 1.0x). A band that fails has its scale
+every actuator delay the plant can fly in the band, each whole plant step (JSBSim's 1/120 s)
+from LO to HI (SIM_ACT_DELAY rounds to them), with that delay told (``input_delay_s``), the
+nominal law and the law with the band's gains, flown in process (``mission.inprocess``: the
+design's flight, no link; ``--workers`` processes). The law must do no harm at each
+(``mission.margin_no_harm.no_harm``: bank RMS before the fault <= 1.1x the nominal law's,
+after <= 1.0x). Why every step and not the two ends: the harm is not monotone in the delay
+(measured, c172p, the 0.09..0.13 s band's IR-MRAC gains of the two-end check: 0.228 / 0.722
+at 108 ms, 0.254 / 1.238 at 117 ms against the nominal law's 0.306 / 1.036, harm after the
+fault; both ends passed). A band that fails has its scale
 halved and is flown again, at most ``HALVINGS`` times; one that never passes is left out (the
 margin gate then decides there). Why not over MAVLink: on the pipe, today's sample gate
 (``companion.gate``, ATTITUDE q against its prediction) hands back even the nominal law at
@@ -100,25 +105,37 @@ def check_flight(scenario: Path, config: ControllerConfig) -> dict[str, str]:
             **{k: f"{m[k]:.6g}" for k in ("bank_rms_before_deg", "bank_rms_after_deg")}}
 
 
+def check_delays(band: GainBand) -> list[float]:
+    """The actuator delays the plant flies in ``band``: each whole plant step from its lower
+    to its upper end (``JsbsimAircraft`` rounds SIM_ACT_DELAY to its integration step)."""
+    import inspect
+
+    from plant_bridge.jsbsim_aircraft import JsbsimAircraft
+
+    dt = inspect.signature(JsbsimAircraft).parameters["dt_s"].default
+    return [k * dt for k in range(round(band.min_delay_s / dt), round(band.max_delay_s / dt) + 1)]
+
+
 def check_band(config: ControllerConfig, law: str, band: GainBand, scenario: Path, out: Path,
                workers: int) -> tuple[bool, dict[str, dict[str, str]]]:
-    """Fly the check of the module docstring for ``band``; (passed, {"lo"/"hi" + law: row})."""
+    """Fly the check of the module docstring for ``band``; (passed, {"<delay ms>." + law or
+    "nominal": row})."""
     from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)
     flights = {}
-    for end, d in (("lo", band.min_delay_s), ("hi", band.max_delay_s)):
+    delays = {f"{1000 * d:.1f}": d for d in check_delays(band)}
+    for at, d in delays.items():
         told = replace(config, actuators=replace(config.actuators, input_delay_s=d))
         path = delayed_scenario(scenario, d, out)
         lateral = replace(told.lateral, gains=replace(told.lateral.gains, **band.gains))
-        flights[f"{end}.nominal"] = (path, told.with_law("nominal"))
-        flights[f"{end}.{law}"] = (path, replace(told, lateral=lateral).with_law(law))
+        flights[f"{at}.nominal"] = (path, told.with_law("nominal"))
+        flights[f"{at}.{law}"] = (path, replace(told, lateral=lateral).with_law(law))
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {k: pool.submit(check_flight, *v) for k, v in flights.items()}
         rows = {k: f.result() for k, f in futures.items()}
     (out / "check.json").write_text(json.dumps(rows, indent=2) + "\n")
-    return all(no_harm(rows[f"{end}.{law}"], rows[f"{end}.nominal"])
-               for end in ("lo", "hi")), rows
+    return all(no_harm(rows[f"{at}.{law}"], rows[f"{at}.nominal"]) for at in delays), rows
 
 
 def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], laws: list[str],
@@ -160,7 +177,7 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                 scale /= 2.0
             text = ", ".join(f"{f.name} {getattr(gains, f.name):.4g}" for f in fields(gains)
                              if f.name in ("Gamma", "omega_f"))
-            flown = "; ".join(f"{k} {r['bank_rms_before_deg']}/{r['bank_rms_after_deg']}"
+            flown = "; ".join(f"{k} {r.get('bank_rms_before_deg')}/{r.get('bank_rms_after_deg')}"
                               for k, r in rows.items())
             verdict = "unchecked" if not check else ("no harm" if passed else "harm: left out")
             report.append(f"{law} {lo:g}..{hi:g} s: {text} ({verdict}"

@@ -81,7 +81,17 @@ def test_bad_arguments_are_one_line(tmp_path, capsys, bare, args, text):
     assert code == 2 and len(err) == 1 and text in err[0]
 
 
-def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
+def test_the_check_flies_every_plant_step_of_the_band():
+    """SIM_ACT_DELAY rounds to JSBSim's 1/120 s: each step from the band's lower to its upper
+    end is flown (harm is not monotone in the delay: the two ends are not enough)."""
+    from companion.gain_bands import GainBand
+    from mission.design_delay import check_delays
+
+    assert check_delays(GainBand(0.09, 0.13)) == pytest.approx([k / 120 for k in range(11, 17)])
+    assert check_delays(GainBand(0.04, 0.06)) == pytest.approx([5 / 120, 6 / 120, 7 / 120])
+
+
+def test_check_flies_each_law_at_each_delay_told(tmp_path):
     """``check_band`` on the short scenario: the nominal law's rows are the nominal law's
     in-process flight at that delay (not the scenario's law), the law's fly the band's gains."""
     from dataclasses import replace
@@ -94,19 +104,19 @@ def test_check_flies_each_law_at_each_end_with_the_delay_told(tmp_path):
     short = DEFAULT_SCENARIO.parent / "short.toml"
     config = load_controller(SHIPPED)
     gains = replace(config.lateral.gains.ir_mrac, Gamma=2.0)
-    _, rows = check_band(config, "ir_mrac", GainBand(0.02, 0.04, {"ir_mrac": gains}), short,
+    _, rows = check_band(config, "ir_mrac", GainBand(0.025, 0.035, {"ir_mrac": gains}), short,
                          tmp_path, workers=2)
-    assert set(rows) == {"lo.nominal", "lo.ir_mrac", "hi.nominal", "hi.ir_mrac"}
-    told = replace(config, actuators=replace(config.actuators, input_delay_s=0.04))
+    assert set(rows) == {"25.0.nominal", "25.0.ir_mrac", "33.3.nominal", "33.3.ir_mrac"}
+    told = replace(config, actuators=replace(config.actuators, input_delay_s=4 / 120))
     (tmp_path / "again").mkdir()
-    path = delayed_scenario(short, 0.04, tmp_path / "again")
+    path = delayed_scenario(short, 4 / 120, tmp_path / "again")
     nominal = fly(path, law="nominal", config=told).metrics
-    assert float(rows["hi.nominal"]["bank_rms_before_deg"]) == pytest.approx(
+    assert float(rows["33.3.nominal"]["bank_rms_before_deg"]) == pytest.approx(
         nominal["bank_rms_before_deg"], rel=1e-5)
     banded = replace(told, lateral=replace(told.lateral, gains=replace(
         told.lateral.gains, ir_mrac=gains)))
     adaptive = fly(path, law="ir_mrac", config=banded).metrics
-    assert float(rows["hi.ir_mrac"]["bank_rms_after_deg"]) == pytest.approx(
+    assert float(rows["33.3.ir_mrac"]["bank_rms_after_deg"]) == pytest.approx(
         adaptive["bank_rms_after_deg"], rel=1e-5)
 
 
