@@ -32,10 +32,10 @@ nominal law and the law with the band's gains, flown in process (``mission.inpro
 design's flight, no link; ``--workers`` processes). The law must do no harm at each
 (``mission.margin_no_harm.no_harm``: bank RMS before the fault <= 1.1x the nominal law's,
 after <= 1.0x). Why every step and not the two ends: the harm is not monotone in the delay
-(measured, c172p, the 0.09..0.13 s band's IR-MRAC gains of the two-end check: 0.228 / 0.722
-at 108 ms, 0.254 / 1.238 at 117 ms against the nominal law's 0.306 / 1.036, harm after the
-fault; both ends passed). A band that fails has its scale
-halved and is flown again, at most ``HALVINGS`` times; one that never passes is left out (the
+(measured, c172p, the 0.09..0.13 s band's IR-MRAC gains that passed the two-end check, Gamma
+0.53: bank RMS before / after 0.228 / 0.719 at 108 ms, 1.289 after at 117 ms and 1.364 at
+125 ms against the nominal law's 1.036 and 1.067). A band that fails has its scale halved and
+is flown again, at most ``HALVINGS`` times; one that never passes is left out (the
 margin gate then decides there). Why not over MAVLink: on the pipe, today's sample gate
 (``companion.gate``, ATTITUDE q against its prediction) hands back even the nominal law at
 40 and 60 ms of actuator delay (measured: nominal disengaged in both flights of the default
