@@ -143,8 +143,8 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                  workers: int = 1, check: bool = True, echo: bool = True
                  ) -> tuple[ControllerConfig, list[str]]:
     """The file with ``[[delay_bands]]`` for ``bands`` (module docstring), and a line per
-    band and law saying what was chosen and how it flew. A band of the file with the same
-    span keeps its other laws' gains; one overlapping a new band otherwise is replaced."""
+    band and law saying what was chosen and how it flew (the bands merged by
+    ``merged_bands``)."""
     bad = [law for law in laws if law not in BAND_LAWS]
     if bad or not laws:
         raise ConfigError("--law", "law", "one of " + ", ".join(BAND_LAWS), ",".join(bad))
@@ -186,14 +186,26 @@ def design_bands(config: ControllerConfig, bands: list[tuple[float, float]], law
                 print(report[-1], file=sys.stderr)
             if passed:
                 chosen[(lo, hi)][law] = gains
-    same = {(b.min_delay_s, b.max_delay_s): b.gains for b in config.delay_design.bands}
-    merged = {span: {**same.get(span, {}), **chosen[span]} for span in spans}
-    new = [GainBand(lo, hi, merged[(lo, hi)]) for lo, hi in spans if merged[(lo, hi)]]
-    others = [b for b in config.delay_design.bands  # replaced where the new bands lie
-              if not any(b.min_delay_s < hi and lo < b.max_delay_s for lo, hi in spans)]
     design = replace(config.delay_design,
-                     bands=tuple(sorted(others + new, key=lambda b: b.min_delay_s)))
+                     bands=merged_bands(config.delay_design.bands, chosen, laws))
     return replace(config, delay_design=design), report
+
+
+def merged_bands(old: tuple[GainBand, ...], chosen: dict[tuple[float, float], dict],
+                 laws: list[str]) -> tuple[GainBand, ...]:
+    """The file's bands ``old`` with ``chosen`` ({span: {law: gains}}, the spans designed for
+    ``laws``, a law only where it passed): a band of the file with the same span keeps the
+    gains of the laws not designed, and loses those of a designed law that failed there; one
+    overlapping a designed span otherwise is replaced."""
+    same = {(b.min_delay_s, b.max_delay_s): b.gains for b in old}
+    new = []
+    for (lo, hi), gains in sorted(chosen.items()):
+        kept = {law: g for law, g in same.get((lo, hi), {}).items() if law not in laws}
+        if kept or gains:
+            new.append(GainBand(lo, hi, {**kept, **gains}))
+    others = [b for b in old  # replaced where the new bands lie
+              if not any(b.min_delay_s < hi and lo < b.max_delay_s for lo, hi in chosen)]
+    return tuple(sorted(others + new, key=lambda b: b.min_delay_s))
 
 
 def file_header(controller: Path) -> str:

@@ -134,6 +134,23 @@ def test_a_second_law_joins_the_bands_of_the_first(tmp_path, bare):
     assert set(high.gains) == {"cmrac"}
 
 
+def test_a_law_failing_its_check_leaves_the_band_its_old_gains_do_not_stay():
+    from dataclasses import replace
+
+    from companion.gain_bands import GainBand
+    from mission.design_delay import merged_bands
+
+    gains = load_controller(SHIPPED).lateral.gains
+    old_c, old_i = replace(gains.cmrac, Gamma=0.3), replace(gains.ir_mrac, Gamma=0.5)
+    old = (GainBand(0.04, 0.06, {"ir_mrac": old_i}),
+           GainBand(0.09, 0.13, {"cmrac": old_c, "ir_mrac": old_i}))
+    new_c = replace(gains.cmrac, Gamma=2.0)
+    low, high = merged_bands(old, {(0.04, 0.06): {"cmrac": new_c}, (0.09, 0.13): {}}, ["cmrac"])
+    assert low.gains == {"ir_mrac": old_i, "cmrac": new_c}
+    assert high.gains == {"ir_mrac": old_i}  # cmrac failed there: none of its gains fly
+    assert merged_bands(old, {(0.05, 0.07): {}}, ["ir_mrac"]) == old[1:]  # overlapped: replaced
+
+
 def test_a_band_needs_a_file(capsys):
     assert main(["design", "--delay-band", "0.04,0.06", "--no-check"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
