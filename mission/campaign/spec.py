@@ -83,10 +83,10 @@ def _scenario_path(spec_path: Path, name: str | None) -> Path:
     if name is None:
         return DEFAULT_SCENARIO
     for candidate in (spec_path.parent / name, DEFAULT_SCENARIO.parent / name):
-        if candidate.is_file():
+        if candidate.is_file() and not candidate.samefile(spec_path):
             return candidate
-    raise ConfigError(spec_path, "scenario",
-                      f"a scenario file beside the spec or in {DEFAULT_SCENARIO.parent}", name)
+    raise ConfigError(spec_path, "scenario", "a scenario file (not the spec itself) beside the "
+                      f"spec or in {DEFAULT_SCENARIO.parent}", name)
 
 
 def _check_axis_value(spec_path: Path, key: str, axis: str, value: Any, laws: Iterable[str],

@@ -422,3 +422,17 @@ def test_warm_up_gives_forked_workers_the_modules_and_kernels(tmp_path: Path) ->
         seen[mode] = (imported == "True", int(kernels))
     assert seen["cold"] == (False, 0)
     assert seen["warm"][0] and seen["warm"][1] >= 3
+
+
+@pytest.mark.parametrize("spec", sorted((Path(__file__).parents[2] / "mission" / "campaigns")
+                                        .glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_campaign_loads_and_names_its_cases(spec: Path) -> None:
+    cases = cases_of(load_spec(spec))
+    assert cases and len({c.case_id for c in cases}) == len(cases)
+
+
+def test_a_spec_named_as_its_scenario_flies_the_scenario_not_itself(tmp_path: Path) -> None:
+    spec = tmp_path / "short.toml"
+    spec.write_text('name = "s"\nscenario = "short.toml"\nmetrics = ["bank_rms_after_deg"]\n'
+                    '[sweep]\nlaw = ["nominal"]\n')
+    assert load_spec(spec).scenario.parent.name == "scenarios"
