@@ -292,6 +292,7 @@ class Companion:
         failure = self.margin_gate.update(self.delay, self._spare or self.controller,
                                           self.supervisor.engaged,
                                           self.announcer.announce) or failure
+        failure = self.delay_meter.refusal or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:

@@ -5,8 +5,16 @@ identified from the aircraft's response (``companion.actuator_delay``).
 Link part (``LinkDelayMeter``). Clocks: the vehicle's time stamps (ATTITUDE.time_boot_ms,
 SERVO_OUTPUT_RAW.time_usec) against the companion's clock (monotonic; in lockstep the newest
 frame's stamp), aligned by TIMESYNC round trips once the vehicle answers them
-(``companion.timesync``: a symmetric link gives the offset unbiased). Until then, or with a
-vehicle that answers none, by the fallback: the offset ``t_rx - t_vehicle`` of each ATTITUDE,
+(``companion.timesync``: vehicle time = v0 + rate * (ours - t0), the rate fitted, so that a
+vehicle clock running at another rate than ours, SITL at ``--speedup``, a lockstep simulator
+we were not told of, a crystal 100 ppm off, is followed; a symmetric link gives the offset
+unbiased). Every figure here is in vehicle time, the clock the aircraft's dynamics and the
+laws' frames run on (an interval d of ours is ``d * rate`` of it): a link sample is a servo
+report's stamp less our send mapped onto the vehicle's clock, the downlink an ATTITUDE's
+receipt mapped less its stamp. A rate the round trips refuse (``ClockSync.refusal``) maps
+nothing: no sample, no estimate, and ``LoopDelay.refusal`` keeps the companion from engaging.
+Until TIMESYNC is answered, or with a vehicle that answers none, by the fallback, which assumes
+our rate (1): the offset ``t_rx - t_vehicle`` of each ATTITUDE,
 min-filtered over the last ``OFFSET_WINDOW_S`` of receipts, the clock offset plus the *least*
 downlink latency of that window, which makes sent times look that much earlier, i.e. the
 link part that much longer (in lockstep: by the mean downlink latency less its least, as
@@ -127,14 +135,14 @@ class LinkDelayMeter:
         q.append((t_rx, offset))
         while q[0][0] < t_rx - OFFSET_WINDOW_S:
             q.popleft()
-        if self.sync.offset_s is not None:
-            self._downlink.append(t_rx - self.sync.offset_s - t_vehicle)
+        if self.sync.ready:
+            self._downlink.append(self.sync.vehicle_s(t_rx) - t_vehicle)
             self._downlinks += 1
 
     @property
     def downlink_s(self) -> float | None:
         """Mean downlink latency of the last ATTITUDEs (None unless clocks by TIMESYNC)."""
-        if self.sync.offset_s is None or not self._downlink:
+        if not self.sync.ready or not self._downlink:
             return None
         key = (self._downlinks, len(self._downlink))
         if key != self._downlink_mean[0]:
@@ -144,12 +152,15 @@ class LinkDelayMeter:
     @property
     def clock(self) -> str:
         """How the clocks are aligned: "timesync" or "receipt" (the fallback)."""
-        return "receipt" if self.sync.offset_s is None else "timesync"
+        return "timesync" if self.sync.ready else "receipt"
 
     def vehicle_time(self, t: float) -> float | None:
-        """Our clock's ``t`` on the vehicle's clock (None before any frame)."""
-        if self.sync.offset_s is not None:
-            return t - self.sync.offset_s
+        """Our clock's ``t`` on the vehicle's clock (None before any frame, and with a clock
+        rate the round trips refuse: ``ClockSync.refusal``)."""
+        if self.sync.ready:
+            return self.sync.vehicle_s(t)
+        if self.sync.refusal:
+            return None
         return t - self._offsets[0][1] if self._offsets else None
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
@@ -234,6 +245,13 @@ class LoopDelay:
         self.link = LinkDelayMeter(config.rate_hz, lockstep)
         self._vehicle_s = 0.0
         self._said: float | None = None  # the total last announced
+        self._said_refusal: str | None = None  # the refusal in force when last announced
+
+    @property
+    def refusal(self) -> str | None:
+        """Why no loop delay can be measured (a vehicle clock rate outside
+        ``timesync.RATE_RANGE``): a reason not to engage, or None."""
+        return self.link.sync.refusal
 
     @property
     def estimate(self) -> DelayEstimate:
@@ -306,6 +324,10 @@ class LoopDelay:
                   used, float(self.link.clock == "timesync"), est.downlink_s)
         link.internals(time_boot_ms, [(name, math.nan if value is None else value)
                                       for name, value in zip(PUBLISHED, values, strict=True)])
+        refusal = self.refusal
+        if refusal and not self._said_refusal:
+            announce(f"clocks: {refusal}: not engaging")  # once while it lasts
+        self._said_refusal = refusal
         news = self._news(est)
         if news:
             announce(news)

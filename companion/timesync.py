@@ -15,19 +15,31 @@ A round trip sent at s and answered at r (our clock) gives the offset sample
 difference, and a sending time mapped with it is then ``(u - d) / 2`` late, the link part that
 much short (an uplink 10 ms slower than the downlink: 5 ms short).
 
-Free-running clocks (real time, a real aircraft): the offset is a constant; queuing only adds
-latency, so the least-queued round trips, the fastest ``FASTEST_FRACTION`` of the last
-``KEEP``, give it with the least asymmetry: their mean. Lockstep (``lockstep``): our clock is
-the vehicle's as we last heard it (the newest frame's stamp) and the vehicle, held until we
-answer, is ahead of it by that frame's downlink latency, which varies frame to frame: the
-offset every send needs is that latency, and a mean link part needs its mean, so every round
-trip of the last ``KEEP`` counts (the mean less the highest and lowest tenth). The vehicle's
-clock stands still between frames there; a request is answered with the time of the frame it
-was handled in, the frame the override sent with it goes into force in.
+Free-running clocks (real time, a real aircraft, ArduPilot SITL at ``--speedup N``, a lockstep
+simulator flown by a companion not told so): the clocks need not run at one rate (a crystal
+50-100 ppm off; SITL N times faster; a lockstep simulator as fast as we answer), so the
+vehicle's clock is ``v = v0 + rate * (t - t0)`` of ours. Queuing only adds latency, so the
+least-queued round trips, the fastest ``FASTEST_FRACTION`` of the last ``KEEP`` (at least
+``MIN_ROUND_TRIPS``), give it with the least asymmetry: the least-squares line through their
+midpoints ``((s + r) / 2, tc1)`` (``(t0, v0)`` their centroid, ``rate`` its slope). The window
+is ``KEEP`` requests, 30 s of vehicle time. A rate outside ``RATE_RANGE`` (0.1..100: SITL's
+speed-ups and slow-downs with a factor 10 to spare either way; a real clock is within 1e-4 of
+1) is no clock we can fly on: ``refusal`` says so and ``vehicle_s`` gives None. A rate error
+dr makes an interval d of ours ``d * dr`` off (1e-3 of 50 ms: 0.05 ms); the mapped time of a
+send within the window is off by the fit's error at its end, of the order of the fastest
+round trips' asymmetry (tested: ``tests/companion/test_clock_sync.py``).
+
+Lockstep (``lockstep``): our clock is the vehicle's as we last heard it (the newest frame's
+stamp), the rate 1 by construction, and the vehicle, held until we answer, is ahead of it by
+that frame's downlink latency, which varies frame to frame: the offset every send needs is
+that latency, and a mean link part needs its mean, so every round trip of the last ``KEEP``
+counts (the mean of ``s_mid - tc1`` less the highest and lowest tenth). The vehicle's clock
+stands still between frames there; a request is answered with the time of the frame it was
+handled in, the frame the override sent with it goes into force in.
 
 Fallback: until ``MIN_ROUND_TRIPS`` answers came (a vehicle that answers no TIMESYNC: older
-firmware, or a router that drops it), ``offset_s`` is None and the caller keeps its own
-(``companion.loop_delay``: the min-filtered receipt offset of ATTITUDE).
+firmware, or a router that drops it), ``ready`` is false and the caller keeps its own
+(``companion.loop_delay``: the receipts of ATTITUDE).
 """
 
 from __future__ import annotations
@@ -40,10 +52,12 @@ MIN_ROUND_TRIPS = 3
 FASTEST_FRACTION = 0.25
 OUTSTANDING = 8
 """Requests remembered while unanswered (the oldest is forgotten: lost on the way)."""
+RATE_RANGE = (0.1, 100.0)
+"""The vehicle's clock rate against ours that is flown on (module docstring)."""
 
 
 class ClockSync:
-    """Requests out (``request_due``/``sent``), answers in (``answered``), ``offset_s`` out."""
+    """Requests out (``request_due``/``sent``), answers in (``answered``), ``vehicle_s`` out."""
 
     def __init__(self, lockstep: bool = False) -> None:
         self.lockstep = lockstep
@@ -52,10 +66,29 @@ class ClockSync:
     def reset(self) -> None:
         """Forget every round trip (the vehicle restarted: a new clock)."""
         self._outstanding: deque[int] = deque(maxlen=OUTSTANDING)
-        self._trips: deque[tuple[float, float]] = deque(maxlen=KEEP)  # (rtt, offset)
+        self._trips: deque[tuple[float, float, float]] = deque(maxlen=KEEP)  # (rtt, mid, tc1)
         self._next_request_s = -1.0
-        self.offset_s: float | None = None
+        self._offset: float | None = None  # lockstep: our clock minus the vehicle's
+        self._line: tuple[float, float] | None = None  # free-running: (t0, v0)
+        self.rate = 1.0
+        """The vehicle's seconds per second of ours (1 in lockstep and until fitted)."""
+        self.refusal: str | None = None
+        """Why the round trips give no usable clock (a rate outside ``RATE_RANGE``), or None."""
         self.answers = 0
+
+    @property
+    def ready(self) -> bool:
+        """The clocks are aligned by round trips (enough answers, a rate in ``RATE_RANGE``)."""
+        return (self._offset is not None or self._line is not None) and self.refusal is None
+
+    def vehicle_s(self, t: float) -> float | None:
+        """Our clock's ``t`` on the vehicle's clock (None unless ``ready``)."""
+        if not self.ready:
+            return None
+        if self.lockstep:
+            return t - self._offset
+        t0, v0 = self._line
+        return v0 + self.rate * (t - t0)
 
     def request_due(self, vehicle_s: float) -> bool:
         """Whether a request is due at this frame's vehicle time (every ``REQUEST_EVERY_S``)."""
@@ -80,17 +113,33 @@ class ClockSync:
         s = ts1_ns / 1e9
         if t_rx < s:
             return
-        self._trips.append((t_rx - s, 0.5 * (s + t_rx) - tc1_ns / 1e9))
+        self._trips.append((t_rx - s, 0.5 * (s + t_rx), tc1_ns / 1e9))
         self.answers += 1
         if len(self._trips) >= MIN_ROUND_TRIPS:
-            self.offset_s = self._offset()
+            if self.lockstep:
+                self._offset = self._lockstep_offset()
+            else:
+                self._fit()
 
-    def _offset(self) -> float:
-        trips = sorted(self._trips)
-        if self.lockstep:
-            offsets = sorted(o for _, o in trips)
-            cut = len(offsets) // 10
-            offsets = offsets[cut:len(offsets) - cut]
-        else:
-            offsets = [o for _, o in trips[:max(1, int(len(trips) * FASTEST_FRACTION))]]
+    def _lockstep_offset(self) -> float:
+        offsets = sorted(mid - v for _, mid, v in self._trips)
+        cut = len(offsets) // 10
+        offsets = offsets[cut:len(offsets) - cut]
         return sum(offsets) / len(offsets)
+
+    def _fit(self) -> None:
+        """The line through the fastest round trips' midpoints (module docstring)."""
+        trips = sorted(self._trips)
+        fastest = trips[:max(MIN_ROUND_TRIPS, int(len(trips) * FASTEST_FRACTION))]
+        n = len(fastest)
+        t0 = sum(mid for _, mid, _ in fastest) / n
+        v0 = sum(v for _, _, v in fastest) / n
+        stt = sum((mid - t0) ** 2 for _, mid, _ in fastest)
+        if stt <= 0.0:
+            return  # every midpoint at one time: no line yet
+        rate = sum((mid - t0) * (v - v0) for _, mid, v in fastest) / stt
+        lo, hi = RATE_RANGE
+        self.refusal = None if lo <= rate <= hi else (
+            f"the vehicle's clock runs {rate:.3g}x ours, outside {lo:g}..{hi:g}x: "
+            "no loop delay can be measured")
+        self.rate, self._line = rate, (t0, v0)

@@ -1,7 +1,8 @@
 """Clock alignment from TIMESYNC round trips (``companion.timesync``) and its use by the loop
 delay's link part (``companion.loop_delay.LinkDelayMeter``): the offset recovered through a
-jittered, queuing link, what an asymmetric link leaves, answers that are not ours ignored,
-and the receipt offset kept while the vehicle answers none."""
+jittered, queuing link, the rate of a vehicle clock running 2x, 5x or 100 ppm fast, a rate
+outside the flown range refused, what an asymmetric link leaves, answers that are not ours
+ignored, and the receipt offset kept while the vehicle answers none."""
 
 from __future__ import annotations
 
@@ -11,21 +12,31 @@ import pytest
 
 from companion.actuators import ChannelMap
 from companion.loop_delay import LinkDelayMeter
-from companion.timesync import KEEP, MIN_ROUND_TRIPS, ClockSync
+from companion.timesync import KEEP, MIN_ROUND_TRIPS, RATE_RANGE, ClockSync
 
-OFFSET_S = 1234.5678  # our clock minus the vehicle's
+OFFSET_S = 1234.5678  # our clock minus the vehicle's at our clock's T0_S
+T0_S = 100.0
 
 
-def _round_trips(sync: ClockSync, n: int, up_s, down_s, seed: int = 1) -> None:
-    """``n`` requests 0.5 s apart; the vehicle stamps each at its arrival (its clock is ours
-    minus OFFSET_S); ``up_s(rng)`` / ``down_s(rng)`` draw the one-way latencies."""
+def _vehicle(t: float, rate: float = 1.0) -> float:
+    """The vehicle's clock at our ``t``."""
+    return T0_S - OFFSET_S + rate * (t - T0_S)
+
+
+def _round_trips(sync: ClockSync, n: int, up_s, down_s, seed: int = 1,
+                 rate: float = 1.0) -> float:
+    """``n`` requests 0.5 s of vehicle time apart; the vehicle stamps each at its arrival (its
+    clock ``_vehicle``); ``up_s(rng)`` / ``down_s(rng)`` draw the one-way latencies (s of
+    ours). Our clock at the last answer."""
     rng = random.Random(seed)
     for k in range(n):
-        s = 100.0 + 0.5 * k
+        s = T0_S + 0.5 * k / rate
         ts1 = sync.sent(s)
         arrive = s + up_s(rng)
-        tc1 = int(round((arrive - OFFSET_S) * 1e9))
-        sync.answered(tc1, ts1, arrive + down_s(rng))
+        tc1 = int(round(_vehicle(arrive, rate) * 1e9))
+        r = arrive + down_s(rng)
+        sync.answered(tc1, ts1, r)
+    return r
 
 
 def test_a_symmetric_jittered_and_queuing_link_gives_the_offset_within_2_ms():
@@ -36,15 +47,57 @@ def test_a_symmetric_jittered_and_queuing_link_gives_the_offset_within_2_ms():
         return 0.010 + rng.uniform(-0.005, 0.005) + (rng.uniform(0, 0.04) if rng.random() < 0.2
                                                      else 0.0)
     sync = ClockSync()
-    _round_trips(sync, 3 * KEEP, way, way)
-    assert sync.offset_s == pytest.approx(OFFSET_S, abs=0.002)
+    now = _round_trips(sync, 3 * KEEP, way, way)
+    assert sync.vehicle_s(now) == pytest.approx(now - OFFSET_S, abs=0.002)
+
+
+@pytest.mark.parametrize("rate", [2.0, 5.0, 1 + 100e-6, 1 - 50e-6])
+def test_the_vehicle_clocks_rate_is_estimated_from_jittered_round_trips(rate):
+    # SITL at --speedup 2 and 5, a crystal 100 ppm fast and one 50 ppm slow, on a 2 +- 1 ms
+    # link each way with one round trip in five queued 0..20 ms more: the vehicle time of now
+    # (the window's end: a send) within 1 ms, the rate within 2e-5 rate^2 (the vehicle's
+    # stamps' noise grows with the rate, the window's span on our clock shrinks with it: 30 s
+    # at 1x, 6 s at 5x): 100 ppm told from 1 within 20 ppm; an interval of ours converted
+    def way(rng):
+        return 0.002 + rng.uniform(-0.001, 0.001) + (rng.uniform(0, 0.02) if rng.random() < 0.2
+                                                     else 0.0)
+    sync = ClockSync()
+    now = _round_trips(sync, 2 * KEEP, way, way, rate=rate)
+    assert sync.ready and sync.refusal is None
+    assert sync.rate == pytest.approx(rate, abs=2e-5 * rate ** 2)
+    assert sync.vehicle_s(now) == pytest.approx(_vehicle(now, rate), abs=0.001)
+    d = 0.050
+    assert sync.vehicle_s(now + d) - sync.vehicle_s(now) == pytest.approx(d * rate, abs=1e-5)
+
+
+def test_a_wire_link_gives_a_crystals_100_ppm_within_5_ppm():
+    # a real autopilot on a serial line: 1 ms +- 50 us each way, 30 s of round trips
+    def way(rng):
+        return 0.001 + rng.uniform(-5e-5, 5e-5)
+    sync = ClockSync()
+    _round_trips(sync, KEEP, way, way, rate=1 + 100e-6)
+    assert sync.rate == pytest.approx(1 + 100e-6, abs=5e-6)
+
+
+@pytest.mark.parametrize("rate", [0.05, 250.0])
+def test_a_rate_outside_the_flown_range_is_refused(rate):
+    meter = LinkDelayMeter(50.0)
+    meter.received(0.0, T0_S)  # the receipts' fallback had a frame
+    _round_trips(meter.sync, MIN_ROUND_TRIPS, lambda rng: 0.001, lambda rng: 0.001, rate=rate)
+    sync = meter.sync
+    assert not sync.ready and sync.vehicle_s(T0_S) is None
+    lo, hi = RATE_RANGE
+    assert sync.refusal == (f"the vehicle's clock runs {rate:.3g}x ours, outside {lo:g}..{hi:g}x"
+                            ": no loop delay can be measured")
+    assert meter.vehicle_time(T0_S) is None  # and not the receipts' alignment instead
 
 
 def test_an_asymmetric_link_leaves_half_the_difference_of_its_one_way_latencies():
     sync = ClockSync()
-    _round_trips(sync, KEEP, lambda rng: 0.030, lambda rng: 0.010)
+    now = _round_trips(sync, KEEP, lambda rng: 0.030, lambda rng: 0.010)
     # sample = offset + (down - up) / 2: vehicle times of our sends read 10 ms late
-    assert sync.offset_s == pytest.approx(OFFSET_S - 0.010, abs=1e-6)
+    assert sync.rate == pytest.approx(1.0, abs=1e-9)
+    assert sync.vehicle_s(now) == pytest.approx(now - OFFSET_S + 0.010, abs=1e-6)
 
 
 def test_lockstep_counts_every_round_trip():
@@ -65,8 +118,8 @@ def test_lockstep_counts_every_round_trip():
     ahead = fly(sync)
     fly(fastest)
     mean_ahead = sum(ahead[-KEEP:]) / KEEP
-    assert sync.offset_s == pytest.approx(-mean_ahead, abs=0.004)
-    assert fastest.offset_s > -0.003  # the fastest round trips: the frames not delayed
+    assert sync.vehicle_s(0.0) == pytest.approx(mean_ahead, abs=0.004)
+    assert fastest.vehicle_s(0.0) < 0.003  # the fastest round trips: the frames not delayed
 
 
 def test_answers_not_ours_and_requests_are_ignored_and_too_few_give_none():
@@ -79,7 +132,7 @@ def test_answers_not_ours_and_requests_are_ignored_and_too_few_give_none():
         ts1 = sync.sent(20.0 + k)
         sync.answered(int((20.0 + k) * 1e9), ts1, 20.0 + k)
         sync.answered(int((20.0 + k) * 1e9), ts1, 20.0 + k)  # the same answer again: once
-    assert sync.answers == MIN_ROUND_TRIPS - 1 and sync.offset_s is None
+    assert sync.answers == MIN_ROUND_TRIPS - 1 and not sync.ready
 
 
 def test_the_link_meter_maps_sends_by_timesync_once_answered_else_by_receipts():
