@@ -128,6 +128,7 @@ class LinkDelayMeter:
             self._recent.clear()
             self._last_report = None
         self._last_vehicle = t_vehicle
+        self.sync.heard(t_vehicle, t_rx)
         offset = t_rx - t_vehicle
         q = self._offsets
         while q and q[-1][1] >= offset:
@@ -135,14 +136,19 @@ class LinkDelayMeter:
         q.append((t_rx, offset))
         while q[0][0] < t_rx - OFFSET_WINDOW_S:
             q.popleft()
-        if self.sync.ready:
+        if self.sync.ready and self.sync.lockstep:
             self._downlink.append(self.sync.vehicle_s(t_rx) - t_vehicle)
             self._downlinks += 1
 
     @property
     def downlink_s(self) -> float | None:
-        """Mean downlink latency of the last ATTITUDEs (None unless clocks by TIMESYNC)."""
-        if not self.sync.ready or not self._downlink:
+        """Mean downlink latency of the last ATTITUDEs, vehicle s (None unless clocks by
+        TIMESYNC; free-running: ``ClockSync.downlink_s``, never below 0)."""
+        if not self.sync.ready:
+            return None
+        if not self.sync.lockstep:
+            return max(0.0, self.sync.downlink_s)
+        if not self._downlink:
             return None
         key = (self._downlinks, len(self._downlink))
         if key != self._downlink_mean[0]:
@@ -278,9 +284,9 @@ class LoopDelay:
         kind = msg.get_type()
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
+            self.link.received(self._vehicle_s, self._ours(t_rx))
             self._request_clock()
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
-            self.link.received(self._vehicle_s, self._ours(t_rx))
         elif kind == "AOA_SSA":
             self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
                                        math.radians(msg.SSA))

@@ -17,17 +17,24 @@ much short (an uplink 10 ms slower than the downlink: 5 ms short).
 
 Free-running clocks (real time, a real aircraft, ArduPilot SITL at ``--speedup N``, a lockstep
 simulator flown by a companion not told so): the clocks need not run at one rate (a crystal
-50-100 ppm off; SITL N times faster; a lockstep simulator as fast as we answer), so the
-vehicle's clock is ``v = v0 + rate * (t - t0)`` of ours. Queuing only adds latency, so the
-least-queued round trips, the fastest ``FASTEST_FRACTION`` of the last ``KEEP`` (at least
-``MIN_ROUND_TRIPS``), give it with the least asymmetry: the least-squares line through their
-midpoints ``((s + r) / 2, tc1)`` (``(t0, v0)`` their centroid, ``rate`` its slope). The window
-is ``KEEP`` requests, 30 s of vehicle time. A rate outside ``RATE_RANGE`` (0.1..100: SITL's
-speed-ups and slow-downs with a factor 10 to spare either way; a real clock is within 1e-4 of
-1) is no clock we can fly on: ``refusal`` says so and ``vehicle_s`` gives None. A rate error
-dr makes an interval d of ours ``d * dr`` off (1e-3 of 50 ms: 0.05 ms); the mapped time of a
-send within the window is off by the fit's error at its end, of the order of the fastest
-round trips' asymmetry (tested: ``tests/companion/test_clock_sync.py``).
+50-100 ppm off; SITL N times faster; a lockstep simulator as fast as we answer, and unevenly:
+5-15x on this machine), so the vehicle's seconds per second of ours, ``rate``, is fitted:
+the slope of the least-squares line through the midpoints ``((s + r) / 2, tc1)`` of the least
+queued round trips, the fastest ``FASTEST_FRACTION`` of the last ``KEEP`` (at least
+``MIN_ROUND_TRIPS``; ``KEEP`` requests are 30 s of vehicle time). A line through the whole
+window would be off by seconds at its end on an uneven clock, so a time is mapped from the
+newest vehicle frame we heard (``heard``: its stamp v_a, its receipt t_a):
+``vehicle_s(t) = v_a + downlink + rate * (t - t_a)``, extrapolating over the frame's compute
+time only (a rate 30 % off costs 0.3 ms of every ms there). ``downlink_s`` (vehicle s) is that
+frame's latency on average: each round trip gives ``tc1 - v_a - rate * ((s + r) / 2 - t_a)``
+for the frame heard when it was sent, the trimmed mean (less the highest and lowest tenth) of
+the last ``KEEP``. A rate outside ``RATE_RANGE`` (0.1..100: SITL's speed-ups and slow-downs
+with a factor 10 to spare either way; a real clock is within 1e-4 of 1) is no clock we can fly
+on: ``refusal`` says so and ``vehicle_s`` gives None. On the lockstep simulator the vehicle is
+held at v_a while we compute, its downlink 0; the round trips' midpoints lie a little after
+t_a, so ``downlink_s`` reads ``-rate`` times that, and a send just after a request maps to v_a
+within ``rate`` times the time between them (tested in closed loop:
+``tests/companion/test_clock_rate_flight.py``).
 
 Lockstep (``lockstep``): our clock is the vehicle's as we last heard it (the newest frame's
 stamp), the rate 1 by construction, and the vehicle, held until we answer, is ahead of it by
@@ -57,7 +64,8 @@ RATE_RANGE = (0.1, 100.0)
 
 
 class ClockSync:
-    """Requests out (``request_due``/``sent``), answers in (``answered``), ``vehicle_s`` out."""
+    """Frames heard (``heard``), requests out (``request_due``/``sent``), answers in
+    (``answered``), ``vehicle_s`` out."""
 
     def __init__(self, lockstep: bool = False) -> None:
         self.lockstep = lockstep
@@ -65,13 +73,19 @@ class ClockSync:
 
     def reset(self) -> None:
         """Forget every round trip (the vehicle restarted: a new clock)."""
-        self._outstanding: deque[int] = deque(maxlen=OUTSTANDING)
-        self._trips: deque[tuple[float, float, float]] = deque(maxlen=KEEP)  # (rtt, mid, tc1)
+        # requests unanswered: (ts1, the frame heard when it was sent)
+        self._outstanding: deque[tuple[int, tuple[float, float] | None]] = \
+            deque(maxlen=OUTSTANDING)
+        # (rtt, mid, tc1, the frame heard at the send): s of ours but tc1
+        self._trips: deque[tuple[float, float, float, tuple[float, float] | None]] = \
+            deque(maxlen=KEEP)
         self._next_request_s = -1.0
         self._offset: float | None = None  # lockstep: our clock minus the vehicle's
-        self._line: tuple[float, float] | None = None  # free-running: (t0, v0)
+        self._heard: tuple[float, float] | None = None  # (t_a ours, v_a vehicle)
         self.rate = 1.0
         """The vehicle's seconds per second of ours (1 in lockstep and until fitted)."""
+        self.downlink_s: float | None = None
+        """Free-running: the newest frame's mean latency, vehicle s (module docstring)."""
         self.refusal: str | None = None
         """Why the round trips give no usable clock (a rate outside ``RATE_RANGE``), or None."""
         self.answers = 0
@@ -79,7 +93,13 @@ class ClockSync:
     @property
     def ready(self) -> bool:
         """The clocks are aligned by round trips (enough answers, a rate in ``RATE_RANGE``)."""
-        return (self._offset is not None or self._line is not None) and self.refusal is None
+        if self.lockstep:
+            return self._offset is not None
+        return self.downlink_s is not None and self._heard is not None and self.refusal is None
+
+    def heard(self, v_s: float, t_rx: float) -> None:
+        """A vehicle frame stamped ``v_s`` (vehicle s) came in at ``t_rx`` (ours)."""
+        self._heard = (t_rx, v_s)
 
     def vehicle_s(self, t: float) -> float | None:
         """Our clock's ``t`` on the vehicle's clock (None unless ``ready``)."""
@@ -87,8 +107,8 @@ class ClockSync:
             return None
         if self.lockstep:
             return t - self._offset
-        t0, v0 = self._line
-        return v0 + self.rate * (t - t0)
+        t_a, v_a = self._heard
+        return v_a + self.downlink_s + self.rate * (t - t_a)
 
     def request_due(self, vehicle_s: float) -> bool:
         """Whether a request is due at this frame's vehicle time (every ``REQUEST_EVERY_S``)."""
@@ -102,44 +122,51 @@ class ClockSync:
     def sent(self, t_s: float) -> int:
         """A request leaves at ``t_s`` (our clock); its ts1 (ns)."""
         ts1 = int(round(t_s * 1e9))
-        self._outstanding.append(ts1)
+        self._outstanding.append((ts1, self._heard))
         return ts1
 
     def answered(self, tc1_ns: int, ts1_ns: int, t_rx: float) -> None:
         """A TIMESYNC answer (tc1 != 0) received at ``t_rx`` (our clock)."""
-        if tc1_ns == 0 or ts1_ns not in self._outstanding:
+        request = next((r for r in self._outstanding if r[0] == ts1_ns), None)
+        if tc1_ns == 0 or request is None:
             return
-        self._outstanding.remove(ts1_ns)
+        self._outstanding.remove(request)
         s = ts1_ns / 1e9
         if t_rx < s:
             return
-        self._trips.append((t_rx - s, 0.5 * (s + t_rx), tc1_ns / 1e9))
+        self._trips.append((t_rx - s, 0.5 * (s + t_rx), tc1_ns / 1e9, request[1]))
         self.answers += 1
         if len(self._trips) >= MIN_ROUND_TRIPS:
             if self.lockstep:
-                self._offset = self._lockstep_offset()
+                self._offset = _trimmed_mean([mid - v for _, mid, v, _ in self._trips])
             else:
                 self._fit()
 
-    def _lockstep_offset(self) -> float:
-        offsets = sorted(mid - v for _, mid, v in self._trips)
-        cut = len(offsets) // 10
-        offsets = offsets[cut:len(offsets) - cut]
-        return sum(offsets) / len(offsets)
-
     def _fit(self) -> None:
-        """The line through the fastest round trips' midpoints (module docstring)."""
-        trips = sorted(self._trips)
+        """The rate and the newest frame's latency (module docstring)."""
+        trips = sorted(self._trips, key=lambda trip: trip[0])
         fastest = trips[:max(MIN_ROUND_TRIPS, int(len(trips) * FASTEST_FRACTION))]
         n = len(fastest)
-        t0 = sum(mid for _, mid, _ in fastest) / n
-        v0 = sum(v for _, _, v in fastest) / n
-        stt = sum((mid - t0) ** 2 for _, mid, _ in fastest)
+        t0 = sum(trip[1] for trip in fastest) / n
+        v0 = sum(trip[2] for trip in fastest) / n
+        stt = sum((trip[1] - t0) ** 2 for trip in fastest)
         if stt <= 0.0:
             return  # every midpoint at one time: no line yet
-        rate = sum((mid - t0) * (v - v0) for _, mid, v in fastest) / stt
+        rate = sum((mid - t0) * (v - v0) for _, mid, v, _ in fastest) / stt
         lo, hi = RATE_RANGE
         self.refusal = None if lo <= rate <= hi else (
             f"the vehicle's clock runs {rate:.3g}x ours, outside {lo:g}..{hi:g}x: "
             "no loop delay can be measured")
-        self.rate, self._line = rate, (t0, v0)
+        self.rate = rate
+        latencies = [v - heard[1] - rate * (mid - heard[0])
+                     for _, mid, v, heard in self._trips if heard is not None]
+        if latencies:
+            self.downlink_s = _trimmed_mean(latencies)
+
+
+def _trimmed_mean(values: list[float]) -> float:
+    """The mean less the highest and lowest tenth."""
+    ordered = sorted(values)
+    cut = len(ordered) // 10
+    central = ordered[cut:len(ordered) - cut]
+    return sum(central) / len(central)

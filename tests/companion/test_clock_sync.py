@@ -24,50 +24,57 @@ def _vehicle(t: float, rate: float = 1.0) -> float:
 
 
 def _round_trips(sync: ClockSync, n: int, up_s, down_s, seed: int = 1,
-                 rate: float = 1.0) -> float:
-    """``n`` requests 0.5 s of vehicle time apart; the vehicle stamps each at its arrival (its
-    clock ``_vehicle``); ``up_s(rng)`` / ``down_s(rng)`` draw the one-way latencies (s of
-    ours). Our clock at the last answer."""
+                 rate: float = 1.0) -> list[float]:
+    """``n`` frames 0.5 s of vehicle time apart (its clock ``_vehicle``), each heard
+    ``down_s(rng)`` later (s of ours), a request sent 1 ms after, ``up_s(rng)`` on its way,
+    stamped at its arrival and answered ``down_s(rng)`` later. The error of each send mapped
+    onto the vehicle's clock once ``ready`` (vehicle s)."""
     rng = random.Random(seed)
+    errors = []
     for k in range(n):
-        s = T0_S + 0.5 * k / rate
+        published = T0_S + 0.5 * k / rate
+        t_a = published + down_s(rng)
+        sync.heard(_vehicle(published, rate), t_a)
+        s = t_a + 0.001
+        if sync.ready:
+            errors.append(sync.vehicle_s(s) - _vehicle(s, rate))
         ts1 = sync.sent(s)
         arrive = s + up_s(rng)
         tc1 = int(round(_vehicle(arrive, rate) * 1e9))
-        r = arrive + down_s(rng)
-        sync.answered(tc1, ts1, r)
-    return r
+        sync.answered(tc1, ts1, arrive + down_s(rng))
+    return errors
 
 
-def test_a_symmetric_jittered_and_queuing_link_gives_the_offset_within_2_ms():
-    # 10 +- 5 ms each way, and one round trip in five queued 0..40 ms more on either side; the
-    # offset is the mean of the 15 fastest of 60 round trips, each off by (d - u) / 2 (2 ms
-    # standard deviation for two uniform +-5 ms draws): 2 ms is four of the mean's
+def test_a_symmetric_jittered_and_queuing_link_maps_sends_within_2_ms_on_average():
+    # 10 +- 5 ms each way, and one datagram in five queued 0..40 ms more; a send is mapped from
+    # the frame heard before it, off by that frame's latency less the mean, which the link
+    # part's mean of 100 samples takes out: the mean error of the last 60 sends within 2 ms
     def way(rng):
         return 0.010 + rng.uniform(-0.005, 0.005) + (rng.uniform(0, 0.04) if rng.random() < 0.2
                                                      else 0.0)
     sync = ClockSync()
-    now = _round_trips(sync, 3 * KEEP, way, way)
-    assert sync.vehicle_s(now) == pytest.approx(now - OFFSET_S, abs=0.002)
+    errors = _round_trips(sync, 3 * KEEP, way, way)
+    assert abs(sum(errors[-KEEP:]) / KEEP) < 0.002
+    assert sync.downlink_s == pytest.approx(0.014, abs=0.002)  # 10 ms + a fifth of 20 ms
 
 
 @pytest.mark.parametrize("rate", [2.0, 5.0, 1 + 100e-6, 1 - 50e-6])
 def test_the_vehicle_clocks_rate_is_estimated_from_jittered_round_trips(rate):
     # SITL at --speedup 2 and 5, a crystal 100 ppm fast and one 50 ppm slow, on a 2 +- 1 ms
-    # link each way with one round trip in five queued 0..20 ms more: the vehicle time of now
-    # (the window's end: a send) within 1 ms, the rate within 2e-5 rate^2 (the vehicle's
-    # stamps' noise grows with the rate, the window's span on our clock shrinks with it: 30 s
-    # at 1x, 6 s at 5x): 100 ppm told from 1 within 20 ppm; an interval of ours converted
+    # link each way with one datagram in five queued 0..20 ms more: the rate within 2e-5 rate^2
+    # (the vehicle's stamps' noise grows with the rate, the window's span on our clock shrinks
+    # with it: 30 s at 1x, 6 s at 5x): 100 ppm told from 1 within 20 ppm; the sends' mean error
+    # within 1 ms of vehicle time per unit of rate (a latency of ours is rate times longer)
     def way(rng):
         return 0.002 + rng.uniform(-0.001, 0.001) + (rng.uniform(0, 0.02) if rng.random() < 0.2
                                                      else 0.0)
     sync = ClockSync()
-    now = _round_trips(sync, 2 * KEEP, way, way, rate=rate)
+    errors = _round_trips(sync, 2 * KEEP, way, way, rate=rate)
     assert sync.ready and sync.refusal is None
     assert sync.rate == pytest.approx(rate, abs=2e-5 * rate ** 2)
-    assert sync.vehicle_s(now) == pytest.approx(_vehicle(now, rate), abs=0.001)
-    d = 0.050
-    assert sync.vehicle_s(now + d) - sync.vehicle_s(now) == pytest.approx(d * rate, abs=1e-5)
+    assert abs(sum(errors[-KEEP:]) / KEEP) < 0.001 * rate
+    d = 0.050  # an interval of ours, converted with the rate
+    assert sync.vehicle_s(T0_S + d) - sync.vehicle_s(T0_S) == pytest.approx(d * rate, rel=1e-4)
 
 
 def test_a_wire_link_gives_a_crystals_100_ppm_within_5_ppm():
@@ -82,8 +89,8 @@ def test_a_wire_link_gives_a_crystals_100_ppm_within_5_ppm():
 @pytest.mark.parametrize("rate", [0.05, 250.0])
 def test_a_rate_outside_the_flown_range_is_refused(rate):
     meter = LinkDelayMeter(50.0)
-    meter.received(0.0, T0_S)  # the receipts' fallback had a frame
     _round_trips(meter.sync, MIN_ROUND_TRIPS, lambda rng: 0.001, lambda rng: 0.001, rate=rate)
+    meter.received(_vehicle(T0_S + 2.0, rate), T0_S + 2.0)  # the receipts' fallback has a frame
     sync = meter.sync
     assert not sync.ready and sync.vehicle_s(T0_S) is None
     lo, hi = RATE_RANGE
@@ -94,10 +101,10 @@ def test_a_rate_outside_the_flown_range_is_refused(rate):
 
 def test_an_asymmetric_link_leaves_half_the_difference_of_its_one_way_latencies():
     sync = ClockSync()
-    now = _round_trips(sync, KEEP, lambda rng: 0.030, lambda rng: 0.010)
+    errors = _round_trips(sync, KEEP, lambda rng: 0.030, lambda rng: 0.010)
     # sample = offset + (down - up) / 2: vehicle times of our sends read 10 ms late
     assert sync.rate == pytest.approx(1.0, abs=1e-9)
-    assert sync.vehicle_s(now) == pytest.approx(now - OFFSET_S + 0.010, abs=1e-6)
+    assert errors[-1] == pytest.approx(0.010, abs=1e-6)
 
 
 def test_lockstep_counts_every_round_trip():
@@ -114,12 +121,10 @@ def test_lockstep_counts_every_round_trip():
             sync.answered(int(round(tc1 * 1e9)), sync.sent(t), tc1)
         return ahead
 
-    sync, fastest = ClockSync(lockstep=True), ClockSync()
+    sync = ClockSync(lockstep=True)
     ahead = fly(sync)
-    fly(fastest)
     mean_ahead = sum(ahead[-KEEP:]) / KEEP
     assert sync.vehicle_s(0.0) == pytest.approx(mean_ahead, abs=0.004)
-    assert fastest.vehicle_s(0.0) < 0.003  # the fastest round trips: the frames not delayed
 
 
 def test_answers_not_ours_and_requests_are_ignored_and_too_few_give_none():
@@ -141,14 +146,13 @@ def test_the_link_meter_maps_sends_by_timesync_once_answered_else_by_receipts():
     assert meter.clock == "receipt" and meter.downlink_s is None
     assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(5.985)  # 15 ms early
     _round_trips(meter.sync, MIN_ROUND_TRIPS, lambda rng: 0.015, lambda rng: 0.015)
-    assert meter.clock == "timesync" and meter.downlink_s is None
+    assert meter.clock == "timesync" and meter.downlink_s == pytest.approx(0.015)
     meter.samples.append(0.015)  # one taken with the receipts' alignment
-    meter.sent(6.0 + OFFSET_S, [1600, 1500, 65535, 1500, 65535, 65535, 65535, 65535],
+    meter.received(6.0, 6.0 + OFFSET_S + 0.015)  # the frame the next override answers
+    meter.sent(6.0 + OFFSET_S + 0.016, [1600, 1500, 65535, 1500, 65535, 65535, 65535, 65535],
                ChannelMap.from_params({}))
     assert not meter.samples  # dropped: a mix of alignments is neither
-    assert meter.vehicle_time(6.0 + OFFSET_S) == pytest.approx(6.0)
-    meter.received(6.0, 6.0 + OFFSET_S + 0.015)  # the downlink part: seen now
-    assert meter.downlink_s == pytest.approx(0.015)
+    assert meter.vehicle_time(6.0 + OFFSET_S + 0.016) == pytest.approx(6.016)
     meter.received(0.02, 0.02 + OFFSET_S)  # the vehicle restarted: a new clock
     assert meter.clock == "receipt"
 
