@@ -7,9 +7,11 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class DelayEstimate:
-    """Seconds; None until measured. ``link_s``: override sent -> the servo command that first
-    reports it (link + autopilot); ``actuator_s``: servo command -> surface in force
-    (identified in flight); ``confidence`` 0..1; ``ready``: confident enough to act on.
+    """Seconds of the vehicle's clock (the plant's time, which the laws' frames and dynamics
+    run on; ``companion.loop_delay`` maps our clock onto it); None until measured.
+    ``link_s``: override sent -> the servo command that first reports it (link + autopilot);
+    ``actuator_s``: servo command -> surface in force (identified in flight); ``confidence``
+    0..1; ``ready``: confident enough to act on.
     ``downlink_s``: the vehicle's frame -> its receipt by us (measured only with the clocks
     aligned by TIMESYNC), the part of the loop's delay before the law runs, in no total here:
     ``total_s`` is issue 12's (override sent -> surface), ``loop_s`` the loop's own

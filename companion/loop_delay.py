@@ -19,7 +19,12 @@ min-filtered over the last ``OFFSET_WINDOW_S`` of receipts, the clock offset plu
 downlink latency of that window, which makes sent times look that much earlier, i.e. the
 link part that much longer (in lockstep: by the mean downlink latency less its least, as
 the vehicle is that far ahead of the newest stamp when we send). ``clock`` says which is in
-use. A sending time t on our clock is vehicle time ``t - offset``.
+use. A sending time t on our clock is vehicle time ``t - offset``. The receipts cannot give a
+rate (their latency and the clock's run are one slope): with a vehicle clock faster than
+ours the newest receipt holds the minimum, so the offset is the newest frame's and a send is
+off by ``(rate - 1)`` times our compute time (a lockstep simulator at 10x: ~10 ms); slower,
+the window's oldest, off by up to ``OFFSET_WINDOW_S * (1 - rate)`` (SITL at 0.5x: 1 s, which
+the margin gate refuses; a crystal 100 ppm slow: 0.2 ms).
 
 An override is a probe when the servo PWM it implies (through the vehicle's RC and SERVO
 ranges, ``ChannelMap``) differs by more than ``DISTINCT_PWM`` on some channel from every

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from flight_harness import WINGS_LEVEL, fly
+from flight_harness import WINGS_LEVEL, Flight, fly
 
 import companion.controller_config
 from mission.fly.tlog import tlog_messages
@@ -48,8 +48,10 @@ def _file_gains(folder: Path) -> Path:
     return path
 
 
-def _flown(tmp_path, drop_timesync: bool) -> tuple[dict[str, float], float]:
-    """The companion's last ``dly_*`` values, and the truth's link part (s): per override, the
+def _flown(tmp_path, drop_timesync: bool, told_lockstep: bool = True,
+           ) -> tuple[dict[str, float], float, Flight]:
+    """The companion's last ``dly_*`` values (``told_lockstep``: the companion is told
+    ``--lockstep``), the truth's link part (s) and the flight: per override, the
     frame the truth log first shows its PWM in force, less the vehicle's time at its sending.
     That time: each datagram of this link is one frame late (15..25 ms, served at the next
     frame boundary), so the ATTITUDE of frame j leaves the vehicle at frame j + 1, and the
@@ -58,8 +60,8 @@ def _flown(tmp_path, drop_timesync: bool) -> tuple[dict[str, float], float]:
         return not (drop_timesync and msg.get_type() == "TIMESYNC"), []
 
     f = fly(tmp_path, duration_s=DURATION_S, scenario=_scenario(), hook=hook,
-            companion_args=["--engage-now", "--lockstep", "--controller",
-                            str(_file_gains(tmp_path))])
+            companion_args=["--engage-now", *(["--lockstep"] if told_lockstep else []),
+                            "--controller", str(_file_gains(tmp_path))])
     assert f.returncode == 0, f.text[-2000:]
     answered, sends, last = -1.0, [], {}
     for _, m in tlog_messages(tmp_path / "c.tlog", None):
@@ -87,12 +89,12 @@ def _flown(tmp_path, drop_timesync: bool) -> tuple[dict[str, float], float]:
                 links.append(t_row[r] - 1 / RATE_HZ - t_sent)
                 break
     assert len(links) > 100, len(links)
-    return last, float(np.mean(links))
+    return last, float(np.mean(links)), f
 
 
 @pytest.mark.slow
 def test_timesync_aligns_the_clocks_and_the_link_part_is_the_truths(tmp_path):
-    last, true_link = _flown(tmp_path, drop_timesync=False)
+    last, true_link, _ = _flown(tmp_path, drop_timesync=False)
     assert last["dly_ready"] == 1.0 and last["dly_sync"] == 1.0, last
     # the truth: one frame up (20 ms), a few overrides more around the lost datagrams; within
     # 3 ms (the receipts' alignment reads 20 ms more: the next test)
@@ -103,7 +105,7 @@ def test_timesync_aligns_the_clocks_and_the_link_part_is_the_truths(tmp_path):
 
 @pytest.mark.slow
 def test_without_timesync_answers_the_receipt_offset_is_used(tmp_path):
-    last, true_link = _flown(tmp_path, drop_timesync=True)
+    last, true_link, _ = _flown(tmp_path, drop_timesync=True)
     assert last["dly_ready"] == 1.0 and last["dly_sync"] == 0.0, last
     assert math.isnan(last["dly_down"]), last  # the receipts cannot see it
     # the downlink's frame, invisible to the receipts, reads as link delay
