@@ -6,13 +6,15 @@ frame late; 30 ms of actuator delay the companion is not told). The clocks by TI
 the fitted rate (``companion.timesync``): the link part is the truth log's within 5 ms (one
 frame is 20 ms: the lockstep vehicle, held while we compute, is mapped a little ahead, the
 rate times our compute time), the downlink within a frame of its one frame, and nothing
-refused (a constant offset read 158 ms there and the margin gate refused the flight)."""
+refused (a constant offset read 158 ms there and the margin gate refused the flight). A clock
+rate outside the flown range (a router rewriting TIMESYNC answers) is refused in one line."""
 
 from __future__ import annotations
 
 import time
 
 import pytest
+from flight_harness import fly, vehicle_mav
 from test_timesync_flight import EFFECTIVE_ACTUATOR_S, RATE_HZ, _flown
 
 
@@ -29,3 +31,24 @@ def test_a_companion_not_told_lockstep_measures_the_link_and_is_not_refused(tmp_
     handbacks = [line for line in flight.text.splitlines() if "DISENGAGED" in line]
     assert handbacks == [] or all("stop requested" in line for line in handbacks), flight.text
     assert "refused" not in flight.text and "clocks:" not in flight.text, flight.text
+
+
+@pytest.mark.slow
+def test_a_vehicle_clock_outside_the_flown_rates_is_refused_in_one_line(tmp_path):
+    # a vehicle (here: a router rewriting its TIMESYNC answers) whose clock runs 1000x ours:
+    # the rate is refused, said once, and the companion hands back within 0.5 s of the
+    # refusal and does not engage again
+    mav = vehicle_mav()
+
+    def hook(msg):
+        if msg.get_type() == "TIMESYNC" and msg.tc1 != 0:
+            return False, [mav.timesync_encode(msg.tc1 * 1000, msg.ts1).pack(mav)]
+        return True, []
+
+    flight = fly(tmp_path, duration_s=6.0, hook=hook, companion_args=["--engage-now"])
+    said = flight.event_times("clocks: the vehicle's clock runs")
+    assert len(said) == 1, flight.text
+    assert "outside 0.1..100x: no loop delay can be measured: not engaging" in flight.text
+    handed_back = flight.event_times("DISENGAGED: the vehicle's clock runs")
+    assert len(handed_back) == 1 and 0 <= handed_back[0] - said[0] <= 0.5, flight.text
+    assert flight.text.count("ENGAGED") - flight.text.count("DISENGAGED") == 1, flight.text
