@@ -5,13 +5,14 @@ identified from the aircraft's response (``companion.actuator_delay``).
 Link part (``LinkDelayMeter``). Clocks: the vehicle's time stamps (ATTITUDE.time_boot_ms,
 SERVO_OUTPUT_RAW.time_usec) against the companion's clock (monotonic; in lockstep the newest
 frame's stamp), aligned by TIMESYNC round trips once the vehicle answers them
-(``companion.timesync``: vehicle time = v0 + rate * (ours - t0), the rate fitted, so that a
-vehicle clock running at another rate than ours, SITL at ``--speedup``, a lockstep simulator
-we were not told of, a crystal 100 ppm off, is followed; a symmetric link gives the offset
-unbiased). Every figure here is in vehicle time, the clock the aircraft's dynamics and the
-laws' frames run on (an interval d of ours is ``d * rate`` of it): a link sample is a servo
-report's stamp less our send mapped onto the vehicle's clock, the downlink an ATTITUDE's
-receipt mapped less its stamp. A rate the round trips refuse (``ClockSync.refusal``) maps
+(``companion.timesync``: from the newest frame heard, its mean latency and the fitted rate,
+so that a vehicle clock running at another rate than ours, SITL at ``--speedup``, a lockstep
+simulator we were not told of, a crystal 100 ppm off, is followed; a symmetric link gives the
+offset unbiased). Every figure here is in vehicle time, the clock the aircraft's dynamics and
+the laws' frames run on (an interval d of ours is ``d * rate`` of it): a link sample is a
+servo report's stamp less our send mapped onto the vehicle's clock, the downlink the round
+trips' (``ClockSync.downlink_s``; in lockstep each ATTITUDE's receipt mapped less its stamp,
+the mean of the last ``KEEP``). A rate the round trips refuse (``ClockSync.refusal``) maps
 nothing: no sample, no estimate, and ``LoopDelay.refusal`` keeps the companion from engaging.
 Until TIMESYNC is answered, or with a vehicle that answers none, by the fallback, which assumes
 our rate (1): the offset ``t_rx - t_vehicle`` of each ATTITUDE,
@@ -38,8 +39,7 @@ command went into force at the earliest, the same convention as the applied inpu
 exact. The link part is the mean of the last ``KEEP`` samples without their highest and
 lowest tenth (a jittered link's delay is a spread, its mean what the loop sees on average;
 never below 0), ready from ``MIN_SAMPLES``. With the clocks aligned by TIMESYNC the downlink
-part is measured too: each ATTITUDE's receipt on the vehicle's clock less its stamp, the mean
-of the last ``KEEP`` (the receipts' offset cannot see it).
+part is measured too (above; the receipts' offset cannot see it).
 
 Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
 unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied input has,

@@ -40,7 +40,7 @@ Lockstep (``lockstep``): our clock is the vehicle's as we last heard it (the new
 stamp), the rate 1 by construction, and the vehicle, held until we answer, is ahead of it by
 that frame's downlink latency, which varies frame to frame: the offset every send needs is
 that latency, and a mean link part needs its mean, so every round trip of the last ``KEEP``
-counts (the mean of ``s_mid - tc1`` less the highest and lowest tenth). The vehicle's clock
+counts (the mean of ``(s + r) / 2 - tc1`` less the highest and lowest tenth). The vehicle's clock
 stands still between frames there; a request is answered with the time of the frame it was
 handled in, the frame the override sent with it goes into force in.
 
