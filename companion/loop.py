@@ -289,10 +289,9 @@ class Companion:
             stalled = f"{gap:.2f} s of frames missed (a stall)" \
                 if gap > self.config.safety.stale_s else None
             failure = stalled or failure or self.monitor.failure(self.flight_s)
-        failure = self.margin_gate.update(self.delay, self._spare or self.controller,
-                                          self.supervisor.engaged,
-                                          self.announcer.announce) or failure
-        failure = self.delay_meter.refusal or failure
+        failure = self.margin_gate.update(
+            self.delay, self._spare or self.controller, self.supervisor.engaged,
+            self.announcer.announce) or self.delay_meter.refusal or failure
         event = self.supervisor.update(self.state, t_rx, answered_at=self._answered_at,
                                        extra=failure)
         if event:
