@@ -5,13 +5,27 @@ identified from the aircraft's response (``companion.actuator_delay``).
 Link part (``LinkDelayMeter``). Clocks: the vehicle's time stamps (ATTITUDE.time_boot_ms,
 SERVO_OUTPUT_RAW.time_usec) against the companion's clock (monotonic; in lockstep the newest
 frame's stamp), aligned by TIMESYNC round trips once the vehicle answers them
-(``companion.timesync``: a symmetric link gives the offset unbiased). Until then, or with a
-vehicle that answers none, by the fallback: the offset ``t_rx - t_vehicle`` of each ATTITUDE,
+(``companion.timesync``: from the newest frame heard, its mean latency and the fitted rate,
+so that a vehicle clock running at another rate than ours, SITL at ``--speedup``, a lockstep
+simulator we were not told of, a crystal 100 ppm off, is followed; a symmetric link gives the
+offset unbiased). Every figure here is in vehicle time, the clock the aircraft's dynamics and
+the laws' frames run on (an interval d of ours is ``d * rate`` of it): a link sample is a
+servo report's stamp less our send mapped onto the vehicle's clock, the downlink the round
+trips' (``ClockSync.downlink_s``; in lockstep each ATTITUDE's receipt mapped less its stamp,
+the mean of the last ``KEEP``). A rate the round trips refuse (``ClockSync.refusal``) maps
+nothing: no sample, no estimate, and ``LoopDelay.refusal`` keeps the companion from engaging.
+Until TIMESYNC is answered, or with a vehicle that answers none, by the fallback, which assumes
+our rate (1): the offset ``t_rx - t_vehicle`` of each ATTITUDE,
 min-filtered over the last ``OFFSET_WINDOW_S`` of receipts, the clock offset plus the *least*
 downlink latency of that window, which makes sent times look that much earlier, i.e. the
 link part that much longer (in lockstep: by the mean downlink latency less its least, as
 the vehicle is that far ahead of the newest stamp when we send). ``clock`` says which is in
-use. A sending time t on our clock is vehicle time ``t - offset``.
+use. A sending time t on our clock is vehicle time ``t - offset``. The receipts cannot give a
+rate (their latency and the clock's run are one slope): with a vehicle clock faster than
+ours the newest receipt holds the minimum, so the offset is the newest frame's and a send is
+off by ``(rate - 1)`` times our compute time (a lockstep simulator at 10x: ~10 ms); slower,
+the window's oldest, off by up to ``OFFSET_WINDOW_S * (1 - rate)`` (SITL at 0.5x: 1 s, which
+the margin gate refuses; a crystal 100 ppm slow: 0.2 ms).
 
 An override is a probe when the servo PWM it implies (through the vehicle's RC and SERVO
 ranges, ``ChannelMap``) differs by more than ``DISTINCT_PWM`` on some channel from every
@@ -25,8 +39,7 @@ command went into force at the earliest, the same convention as the applied inpu
 exact. The link part is the mean of the last ``KEEP`` samples without their highest and
 lowest tenth (a jittered link's delay is a spread, its mean what the loop sees on average;
 never below 0), ready from ``MIN_SAMPLES``. With the clocks aligned by TIMESYNC the downlink
-part is measured too: each ATTITUDE's receipt on the vehicle's clock less its stamp, the mean
-of the last ``KEEP`` (the receipts' offset cannot see it).
+part is measured too (above; the receipts' offset cannot see it).
 
 Published: every frame the internals ``dly_link``, ``dly_act``, ``dly_tot`` (s, NaN while
 unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied input has,
@@ -120,6 +133,7 @@ class LinkDelayMeter:
             self._recent.clear()
             self._last_report = None
         self._last_vehicle = t_vehicle
+        self.sync.heard(t_vehicle, t_rx)
         offset = t_rx - t_vehicle
         q = self._offsets
         while q and q[-1][1] >= offset:
@@ -127,14 +141,19 @@ class LinkDelayMeter:
         q.append((t_rx, offset))
         while q[0][0] < t_rx - OFFSET_WINDOW_S:
             q.popleft()
-        if self.sync.offset_s is not None:
-            self._downlink.append(t_rx - self.sync.offset_s - t_vehicle)
+        if self.sync.ready and self.sync.lockstep:
+            self._downlink.append(self.sync.vehicle_s(t_rx) - t_vehicle)
             self._downlinks += 1
 
     @property
     def downlink_s(self) -> float | None:
-        """Mean downlink latency of the last ATTITUDEs (None unless clocks by TIMESYNC)."""
-        if self.sync.offset_s is None or not self._downlink:
+        """Mean downlink latency of the last ATTITUDEs, vehicle s (None unless clocks by
+        TIMESYNC; free-running: ``ClockSync.downlink_s``, never below 0)."""
+        if not self.sync.ready:
+            return None
+        if not self.sync.lockstep:
+            return max(0.0, self.sync.downlink_s)
+        if not self._downlink:
             return None
         key = (self._downlinks, len(self._downlink))
         if key != self._downlink_mean[0]:
@@ -144,12 +163,15 @@ class LinkDelayMeter:
     @property
     def clock(self) -> str:
         """How the clocks are aligned: "timesync" or "receipt" (the fallback)."""
-        return "receipt" if self.sync.offset_s is None else "timesync"
+        return "timesync" if self.sync.ready else "receipt"
 
     def vehicle_time(self, t: float) -> float | None:
-        """Our clock's ``t`` on the vehicle's clock (None before any frame)."""
-        if self.sync.offset_s is not None:
-            return t - self.sync.offset_s
+        """Our clock's ``t`` on the vehicle's clock (None before any frame, and with a clock
+        rate the round trips refuse: ``ClockSync.refusal``)."""
+        if self.sync.ready:
+            return self.sync.vehicle_s(t)
+        if self.sync.refusal:
+            return None
         return t - self._offsets[0][1] if self._offsets else None
 
     def sent(self, t: float, channels_pwm: list[int], channels: ChannelMap) -> None:
@@ -234,6 +256,13 @@ class LoopDelay:
         self.link = LinkDelayMeter(config.rate_hz, lockstep)
         self._vehicle_s = 0.0
         self._said: float | None = None  # the total last announced
+        self._said_refusal: str | None = None  # the refusal in force when last announced
+
+    @property
+    def refusal(self) -> str | None:
+        """Why no loop delay can be measured (a vehicle clock rate outside
+        ``timesync.RATE_RANGE``): a reason not to engage, or None."""
+        return self.link.sync.refusal
 
     @property
     def estimate(self) -> DelayEstimate:
@@ -260,9 +289,9 @@ class LoopDelay:
         kind = msg.get_type()
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
+            self.link.received(self._vehicle_s, self._ours(t_rx))
             self._request_clock()
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
-            self.link.received(self._vehicle_s, self._ours(t_rx))
         elif kind == "AOA_SSA":
             self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
                                        math.radians(msg.SSA))
@@ -306,6 +335,10 @@ class LoopDelay:
                   used, float(self.link.clock == "timesync"), est.downlink_s)
         link.internals(time_boot_ms, [(name, math.nan if value is None else value)
                                       for name, value in zip(PUBLISHED, values, strict=True)])
+        refusal = self.refusal
+        if refusal and not self._said_refusal:
+            announce(f"clocks: {refusal}: not engaging")  # once while it lasts
+        self._said_refusal = refusal
         news = self._news(est)
         if news:
             announce(news)
