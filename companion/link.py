@@ -40,6 +40,7 @@ from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from .frame_decoder import FrameDecoder  # noqa: E402
+from .frame_encoder import FrameEncoder  # noqa: E402
 from .internals_wire import InternalsWire  # noqa: E402
 from .tlog import TlogWriter  # noqa: E402
 
@@ -50,6 +51,8 @@ _SERIAL = re.compile(r"^(/dev/[\w./-]+|COM\d+)(,(\d+))?$")
 FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW",
                 "RC_CHANNELS", "HEARTBEAT")
 """The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
+_NO_EXTENSIONS = (0,) * 10
+"""RC_CHANNELS_OVERRIDE's channels 9-18 (extensions): 0, as pymavlink's encoder defaults."""
 
 
 class LinkError(RuntimeError):
@@ -144,6 +147,15 @@ def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
     return FrameDecoder([by_name[name] for name in FAST_DECODED], dialect.MAVLink_header)
 
 
+def _override_encoder(mav: mavlink.MAVLink) -> FrameEncoder | None:
+    """The fast packer of RC_CHANNELS_OVERRIDE in the dialect ``mav`` packs with, if that is
+    MAVLink 2 (else None: pymavlink packs)."""
+    dialect = sys.modules[type(mav).__module__]
+    if dialect.WIRE_PROTOCOL_VERSION != "2.0":
+        return None
+    return FrameEncoder(dialect.mavlink_map[dialect.MAVLINK_MSG_ID_RC_CHANNELS_OVERRIDE])
+
+
 def _parse_datagram(data: bytes, fast: FrameDecoder | None, mav: mavlink.MAVLink
                     ) -> tuple[list, bool]:
     """The messages of one datagram: the fast decoder's while it can, then pymavlink's parser
@@ -202,6 +214,7 @@ class Link:
             self.conn.mav.check_signature = signature_checker(self.conn.mav.signing,
                                                               signing_key)
         self._fast = None if signing_key is not None else _frame_decoder(self.conn.mav)
+        self._override = _override_encoder(self.conn.mav)
         self.tlog = TlogWriter(tlog_path) if tlog_path else None
         self.monitor: mavutil.mavfile | None = None
         self._wire = InternalsWire(sysid, compid)
@@ -231,6 +244,21 @@ class Link:
         self.sent += 1
         if self.tlog is not None:
             self.tlog.write(msg.get_msgbuf())
+
+    def _send_frame(self, frame: bytes) -> None:
+        """Send and log one frame packed for the connection's next sequence number, as
+        pymavlink's ``MAVLink.send`` does with the frame it packs."""
+        mav = self.conn.mav
+        try:
+            mav.file.write(frame)
+        except OSError as exc:
+            raise LinkError(f"send on {self.connection} failed: {exc}") from exc
+        mav.seq = (mav.seq + 1) % 256
+        mav.total_packets_sent += 1
+        mav.total_bytes_sent += len(frame)
+        self.sent += 1
+        if self.tlog is not None:
+            self.tlog.write(frame)
 
     def heartbeat_if_due(self, now: float | None = None) -> None:
         now = time.monotonic() if now is None else now
@@ -400,8 +428,15 @@ class Link:
     def rc_override(self, channels: list[int]) -> None:
         """RC_CHANNELS_OVERRIDE for channels 1-8 (0 releases a channel, 65535 leaves it)."""
         ch = (list(channels) + [0] * 8)[:8]
-        self.send(self.conn.mav.rc_channels_override_encode(
-            self.target_system, self.target_component, *ch))
+        mav = self.conn.mav
+        if self._override is None or mav.signing.sign_outgoing \
+                or mav.send_callback is not None:  # signed, MAVLink 1 or watched: pymavlink
+            self.send(mav.rc_channels_override_encode(
+                self.target_system, self.target_component, *ch))
+            return
+        self._send_frame(self._override.frame(
+            (self.target_system, self.target_component, *ch, *_NO_EXTENSIONS), mav.seq,
+            mav.srcSystem, mav.srcComponent))
 
     def statustext(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         """One STATUSTEXT, or a MAVLink 2 chunked series (id, chunk_seq) if longer than 50
