@@ -16,7 +16,9 @@ the link share only bytes (docs/architecture.md), as the companion and a real Ar
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -84,6 +86,9 @@ class ChannelMap:
     rc_range: dict[str, PwmRange]
     servo_index: dict[str, int]
     servo_range: dict[str, PwmRange]
+    _applied: list = field(default_factory=lambda: [None, None], init=False, repr=False,
+                           compare=False)
+    """The last servo PWM list ``applied`` was given and its answer."""
 
     @classmethod
     def from_params(cls, params: dict[str, float]) -> ChannelMap:
@@ -113,8 +118,12 @@ class ChannelMap:
             channels[self.rc_channel[surface] - 1] = pwm
         return channels
 
-    def applied(self, servo_pwm: list[int]) -> dict[str, float]:
-        """The normalized input the autopilot drove the servos with (SERVO_OUTPUT_RAW)."""
+    def applied(self, servo_pwm: list[int]) -> Mapping[str, float]:
+        """The normalized input the autopilot drove the servos with (SERVO_OUTPUT_RAW), read
+        only: the same mapping again while the PWM is the same (a frame asks several times)."""
+        memo = self._applied
+        if memo[0] == servo_pwm:
+            return memo[1]
         out = {}
         for surface in SURFACES:
             pwm = servo_pwm[self.servo_index[surface] - 1]
@@ -125,7 +134,8 @@ class ChannelMap:
                 out[surface] = r.pwm_to_range(pwm)
             else:
                 out[surface] = r.pwm_to_angle(pwm)
-        return out
+        memo[0], memo[1] = list(servo_pwm), MappingProxyType(out)
+        return memo[1]
 
 
 @dataclass(frozen=True)

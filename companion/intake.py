@@ -40,7 +40,9 @@ class Intake:
         jump, not folded in: the caller hands back, then ``new_clock``."""
         s = self.state
         self._see(msg)
-        air = (s.airspeed, s.alpha) if {"VFR_HUD", "AOA_SSA"} <= s.received.keys() else None
+        received = s.received
+        air = (s.airspeed, s.alpha) if "VFR_HUD" in received and "AOA_SSA" in received \
+            else None
         verdict = self.gate.attitude(msg, s.beta, applied, air)
         if verdict.repeat:
             # a vehicle repeating a frame we did not answer is waiting for that answer

@@ -63,12 +63,23 @@ class InternalsWire:
         return b"\xfd" + body + bytes((crc & 0xFF, crc >> 8))
 
     def named_value_float(self, time_boot_ms: int, name: bytes, value: float) -> bytes:
-        """One NAMED_VALUE_FLOAT frame (``name``: at most 10 bytes): ``_frame`` with the
-        message's header bytes made once (the one frame every internal is sent in)."""
-        payload = _NVF.pack(time_boot_ms, value, name).rstrip(b"\x00") or b"\x00"
-        body = bytes((len(payload), 0, 0, self.seq)) + self._nvf_ids + payload
-        self.seq = (self.seq + 1) & 0xFF
-        return b"\xfd" + body + crc_x25(body + self._nvf_extra).to_bytes(2, "little")
+        """One NAMED_VALUE_FLOAT frame (``name``: at most 10 bytes)."""
+        return self.named_value_floats(time_boot_ms, ((name, value),))[0]
+
+    def named_value_floats(self, time_boot_ms: int,
+                           named: Sequence[tuple[bytes, float]]) -> list[bytes]:
+        """A NAMED_VALUE_FLOAT frame of each (name, value), numbered in order: ``_frame``
+        with the message's header bytes made once, in one loop (a frame sends some 30)."""
+        pack, crc, ids, extra = _NVF.pack, crc_x25, self._nvf_ids, self._nvf_extra
+        seq = self.seq
+        frames = []
+        for name, value in named:
+            payload = pack(time_boot_ms, value, name).rstrip(b"\x00") or b"\x00"
+            body = bytes((len(payload), 0, 0, seq)) + ids + payload
+            seq = (seq + 1) & 0xFF
+            frames.append(b"\xfd" + body + crc(body + extra).to_bytes(2, "little"))
+        self.seq = seq
+        return frames
 
     def debug_float_array(self, time_usec: int, name: bytes, array_id: int,
                           data: Sequence[float]) -> bytes:

@@ -481,7 +481,7 @@ class Link:
         bytes), then a DEBUG_FLOAT_ARRAY per (name, array id, data), stamped with the frame's
         vehicle time (DEBUG_FLOAT_ARRAY: in microseconds)."""
         wire = self._wire
-        frames = [wire.named_value_float(time_boot_ms, name, value) for name, value in named]
+        frames = wire.named_value_floats(time_boot_ms, named)
         for name, array_id, data in arrays:
             frames.append(wire.debug_float_array(time_boot_ms * 1000, name, array_id, data))
         self.internal_frames(frames)

@@ -52,6 +52,7 @@ from .actuators import SURFACES, ChannelMap
 from .controller_config import ControllerConfig
 from .delay_estimate import DelayEstimate
 from .input_delay import InputDelayLine
+from .telemetry import servo_pwm
 from .timesync import ClockSync
 
 OFFSET_WINDOW_S = 2.0
@@ -268,7 +269,7 @@ class LoopDelay:
                                        math.radians(msg.SSA))
         elif kind == "SERVO_OUTPUT_RAW":
             t = _unwrap(msg.time_usec / 1e6, self._vehicle_s)
-            pwm = [getattr(msg, f"servo{i}_raw", 0) or 0 for i in range(1, 17)]
+            pwm = servo_pwm(msg)
             applied = channels.applied(pwm)
             self.actuator.add_input(t, applied["aileron"], applied["rudder"])
             self.link.servo(t, pwm)

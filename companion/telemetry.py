@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from operator import attrgetter
 
 SOURCES = ("ATTITUDE", "VFR_HUD", "GLOBAL_POSITION_INT", "AOA_SSA", "SERVO_OUTPUT_RAW",
            "HEARTBEAT", "RC_CHANNELS")
@@ -31,7 +32,25 @@ _FIELDS = {
     "GLOBAL_POSITION_INT": ("alt", "relative_alt", "vz"),
     "AOA_SSA": ("AOA", "SSA"),
 }
+_VALUES = {kind: attrgetter(*names) for kind, names in _FIELDS.items()}
 MAV_MODE_FLAG_SAFETY_ARMED = 128
+_SERVO_FIELDS = tuple(f"servo{i}_raw" for i in range(1, 17))
+_RC_FIELDS = tuple(f"chan{i}_raw" for i in range(1, 19))
+
+
+def _pwm(m, names: tuple[str, ...]) -> list[int]:
+    """The PWM fields ``names`` of ``m``, 0 for one absent or None (a MAVLink 1 message has no
+    extension fields)."""
+    try:
+        values = attrgetter(*names)(m)
+    except AttributeError:
+        values = (getattr(m, name, 0) for name in names)
+    return [v or 0 for v in values]
+
+
+def servo_pwm(m) -> list[int]:
+    """A SERVO_OUTPUT_RAW's 16 servo PWMs (0: not reported)."""
+    return _pwm(m, _SERVO_FIELDS)
 
 
 @dataclass
@@ -65,17 +84,21 @@ class VehicleState:
     def update(self, msg, t_rx: float) -> str | None:
         """Fold one message in; returns its source name if it is one we use, else None."""
         kind = msg.get_type()
-        if kind not in SOURCES:
+        fold = _FOLD.get(kind)
+        if fold is None:
             return None
         if kind == "ATTITUDE":
             self.vehicle_time_ms = msg.time_boot_ms  # the clock stays valid with a bad field
-        for name in _FIELDS.get(kind, ()):
-            value = getattr(msg, name)
-            if not math.isfinite(value):
-                self.rejected += 1
-                self.last_rejection = f"{kind}.{name} = {value}"
-                return None
-        getattr(self, "_" + kind.lower())(msg)
+        values = _VALUES.get(kind)
+        # one sum on the hot path (finite only if every term is); each value only if not
+        if values is not None and not math.isfinite(sum(values(msg))):
+            for name in _FIELDS[kind]:
+                value = getattr(msg, name)
+                if not math.isfinite(value):
+                    self.rejected += 1
+                    self.last_rejection = f"{kind}.{name} = {value}"
+                    return None
+        fold(self, msg)
         self.received[kind] = t_rx
         self.received_vehicle_ms[kind] = self.vehicle_time_ms
         return kind
@@ -108,11 +131,15 @@ class VehicleState:
         self.alpha, self.beta = math.radians(m.AOA), math.radians(m.SSA)
 
     def _servo_output_raw(self, m) -> None:
-        self.servo_pwm = [getattr(m, f"servo{i}_raw", 0) or 0 for i in range(1, 17)]
+        self.servo_pwm = servo_pwm(m)
 
     def _rc_channels(self, m) -> None:
-        self.rc_pwm = [getattr(m, f"chan{i}_raw", 0) or 0 for i in range(1, 19)]
+        self.rc_pwm = _pwm(m, _RC_FIELDS)
 
     def _heartbeat(self, m) -> None:
         self.armed = bool(m.base_mode & MAV_MODE_FLAG_SAFETY_ARMED)
         self.custom_mode = m.custom_mode
+
+
+_FOLD = {kind: getattr(VehicleState, "_" + kind.lower()) for kind in SOURCES}
+"""Each source's fold into the state."""

@@ -46,3 +46,23 @@ def test_limiter_saturates_and_rate_limits():
         SurfaceLimit(1.0, -1.0)
     with pytest.raises(ValueError):
         SurfaceLimit(-1.0, 1.0, rate_per_s=-1.0)
+
+
+def test_applied_is_worked_out_once_per_servo_report_and_read_only():
+    params = {"SERVO1_FUNCTION": 19, "SERVO2_FUNCTION": 4, "SERVO2_REVERSED": 1}
+    cmap = ChannelMap.from_params(params)
+    reports = [[1500 + 7 * k, 1400 - k, 1100 + 3 * k, 1500, 0, 0, 0, 0] for k in range(40)]
+    reports += [reports[3], [0] * 8, [0] * 8, reports[3]]
+    for pwm in reports:
+        fresh = ChannelMap.from_params(params).applied(pwm)
+        first = cmap.applied(pwm)
+        again = cmap.applied(list(pwm))  # a new list of the same PWM: the same answer object
+        assert again is first
+        assert dict(first) == pytest.approx(dict(fresh), nan_ok=True)
+        assert list(first) == ["aileron", "elevator", "throttle", "rudder"]
+    with pytest.raises(TypeError):
+        first["aileron"] = 0.0  # shared by the frame's readers: not to be changed
+    pwm = [1600, 1500, 1500, 1500, 0, 0, 0, 0]
+    before = cmap.applied(pwm)["elevator"]
+    pwm[0] = 1700  # the caller's list changed in place: not the answer of before
+    assert cmap.applied(pwm)["elevator"] > before

@@ -62,6 +62,20 @@ def test_named_value_float_bytes_equal_pymavlinks():
     assert checked > 2000 and wire.seq == checked % 256
 
 
+def test_a_frames_named_values_in_one_call_are_pymavlinks_in_sequence():
+    rng = random.Random(2)
+    wire = InternalsWire(255, 191)
+    wire.seq = 250  # the sequence wraps within the batch
+    named = [(rng.choice([b"lat_e_phi", b"dly_link", b"x"]), v) for v in _values(rng)][:40]
+    ref = _reference(255, 191, 250)
+    expected = []
+    for name, value in named:
+        expected.append(mavlink.MAVLink_named_value_float_message(7, name, value).pack(ref))
+        ref.seq = (ref.seq + 1) % 256
+    assert wire.named_value_floats(7, named) == expected
+    assert wire.seq == (250 + len(named)) % 256 and wire.named_value_floats(7, []) == []
+
+
 def test_an_all_zero_payload_keeps_one_byte_as_pymavlink():
     wire = InternalsWire(1, 1)
     expected = mavlink.MAVLink_named_value_float_message(0, b"", 0.0).pack(_reference(1, 1, 0))
