@@ -88,7 +88,7 @@ class PitchModel:
                 + self.b_th * (throttle - self.throttle) + self.b_e * (elevator - self.elevator))
 
 
-@dataclass
+@dataclass(frozen=True)
 class Verdict:
     """``ok``: fold the sample in; ``reason``: why not; ``repeat``: the time stamp of the
     last one again; ``clock_ok``: its time stamp is a plausible advance of the vehicle's clock
@@ -100,6 +100,12 @@ class Verdict:
     repeat: bool = False
     clock_ok: bool = False
     clock_event: str = ""
+
+
+_REPEAT = Verdict(False, repeat=True)
+_PLAUSIBLE = Verdict(True, clock_ok=True)
+_AIR_OK = Verdict(True)
+"""The verdicts of most samples, made once."""
 
 
 class SampleGate:
@@ -134,7 +140,7 @@ class SampleGate:
         if self.clock_ms is not None:
             dt_clock = t - self.clock_ms
             if dt_clock == 0:
-                return Verdict(False, repeat=True)
+                return _REPEAT
             if not 0 < dt_clock <= JUMP_S * 1000:
                 if self._candidate is None or not 0 < t - self._candidate <= JUMP_S * 1000:
                     self._candidate = t
@@ -156,7 +162,7 @@ class SampleGate:
                 return self._reject(reason, clock_ok=True)
         self.last = (t, *x)
         self.consecutive = 0
-        return Verdict(True, clock_ok=True, clock_event=event)
+        return Verdict(True, clock_ok=True, clock_event=event) if event else _PLAUSIBLE
 
     def _remember(self, t_ms: int, applied: tuple[float, ...]) -> None:
         """Keep the inputs reported over the last ``INPUT_SPAN_S`` (not reported yet: trim)."""
@@ -173,29 +179,27 @@ class SampleGate:
         _, roll0, pitch0, p0, q0, r0 = self.last
         columns = tuple(zip(*(u for _, u in self._inputs), strict=True))
         lo, hi = tuple(map(min, columns)), tuple(map(max, columns))
-        state = (beta, p0, r0, roll0)
-        ranges = {}
-        for name, (a, b, trimmed) in self._rows.items():
-            base = sum(a_j * x_j for a_j, x_j in zip(a, state, strict=True)) - trimmed
-            ranges[name] = (base, b, lo[:2], hi[:2])
+        bound = MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS
+        (a0, a1, a2, a3), b, trimmed = self._rows["p"]
+        base = 0 + a0 * beta + a1 * p0 + a2 * r0 + a3 * roll0 - trimmed
+        reason = _beyond("p", x[2], *_window(p0, dt, base, b, lo, hi), bound)
+        if reason:
+            return reason
         if self.pitch is not None and air is not None and len(lo) == 4:
             pm = self.pitch
             base = pm.q_dot(q0, air[0], air[1], pm.throttle, pm.elevator) \
                 - pm.b_th * pm.throttle - pm.b_e * pm.elevator
-            ranges["q"] = (base, (pm.b_th, pm.b_e), lo[2:], hi[2:])
-        bound = MAX_ACCEL_RPS2 * dt + RATE_NOISE_RPS
-        for name, got, held in (("p", x[2], p0), ("q", x[3], q0), ("r", x[4], r0)):
-            if name in ranges:
-                base, b, u_lo, u_hi = ranges[name]
-                ends = [(b_i * lo_i, b_i * hi_i) for b_i, lo_i, hi_i in zip(b, u_lo, u_hi,
-                                                                          strict=True)]
-                low = held + dt * (base + sum(min(e) for e in ends))
-                high = held + dt * (base + sum(max(e) for e in ends))
-            else:
-                low = high = held
-            if not low - bound <= got <= high + bound:
-                return (f"ATTITUDE {name} {got:.3g} rad/s, predicted {(low + high) / 2:.3g} "
-                        f"+- {(high - low) / 2 + bound:.2g}")
+            window = _window(q0, dt, base, (pm.b_th, pm.b_e), lo[2:], hi[2:])
+        else:
+            window = (q0, q0)  # no model: q held
+        reason = _beyond("q", x[3], *window, bound)
+        if reason:
+            return reason
+        (a0, a1, a2, a3), b, trimmed = self._rows["r"]
+        base = 0 + a0 * beta + a1 * p0 + a2 * r0 + a3 * roll0 - trimmed
+        reason = _beyond("r", x[4], *_window(r0, dt, base, b, lo, hi), bound)
+        if reason:
+            return reason
         step = MAX_ATTITUDE_STEP_RAD + MAX_RATE_RPS * dt
         roll_pred = roll0 + p0 * dt
         d_roll = (x[0] - roll_pred + math.pi) % (2 * math.pi) - math.pi
@@ -208,7 +212,7 @@ class SampleGate:
         if kind == "AOA_SSA":
             if abs(m.AOA) > MAX_AERO_ANGLE_DEG or abs(m.SSA) > MAX_AERO_ANGLE_DEG:
                 return self._reject(f"AOA_SSA out of bounds ({m.AOA:.3g}, {m.SSA:.3g} deg)")
-            return Verdict(True)
+            return _AIR_OK
         v = m.airspeed
         if not 0 <= v <= MAX_AIRSPEED_MPS:
             return self._reject(f"VFR_HUD airspeed {v:.3g} m/s out of bounds")
@@ -218,10 +222,27 @@ class SampleGate:
                 return self._reject(f"VFR_HUD airspeed step {self._last_air[1]:.3g} -> "
                                     f"{v:.3g} m/s")
         self._last_air = (t_ms, v)
-        return Verdict(True)
+        return _AIR_OK
 
     def _reject(self, reason: str, clock_ok: bool = False) -> Verdict:
         self.rejected += 1
         self.consecutive += 1
         self.last_reason = reason
         return Verdict(False, reason, clock_ok=clock_ok)
+
+
+def _window(held: float, dt: float, base: float, b: tuple[float, float],
+            lo: tuple[float, ...], hi: tuple[float, ...]) -> tuple[float, float]:
+    """The range of a rate the model predicts from ``held`` over ``dt``: ``base`` plus each
+    input's ``b`` times its lowest to highest value (``lo``, ``hi``)."""
+    e0, e1 = (b[0] * lo[0], b[0] * hi[0]), (b[1] * lo[1], b[1] * hi[1])
+    return (held + dt * (base + (0 + min(e0) + min(e1))),
+            held + dt * (base + (0 + max(e0) + max(e1))))
+
+
+def _beyond(name: str, got: float, low: float, high: float, bound: float) -> str:
+    """Why the rate ``got`` lies more than ``bound`` outside [low, high], or ""."""
+    if low - bound <= got <= high + bound:
+        return ""
+    return (f"ATTITUDE {name} {got:.3g} rad/s, predicted {(low + high) / 2:.3g} "
+            f"+- {(high - low) / 2 + bound:.2g}")
