@@ -51,6 +51,7 @@ class InternalsWire:
         self.sysid, self.compid = sysid, compid
         self.seq = 0
         self._dfa: dict[int, struct.Struct] = {}
+        self._nvf_whole: dict[bytes, tuple[struct.Struct, bytes] | None] = {}
         msgid, self._nvf_extra = NAMED_VALUE_FLOAT[0], bytes((NAMED_VALUE_FLOAT[1],))
         self._nvf_ids = bytes((sysid, compid)) + _MSGID.pack(msgid & 0xFFFF, msgid >> 16)
 
@@ -68,18 +69,36 @@ class InternalsWire:
 
     def named_value_floats(self, time_boot_ms: int,
                            named: Sequence[tuple[bytes, float]]) -> list[bytes]:
-        """A NAMED_VALUE_FLOAT frame of each (name, value), numbered in order: ``_frame``
-        with the message's header bytes made once, in one loop (a frame sends some 30)."""
+        """A NAMED_VALUE_FLOAT frame of each (name, value), numbered in order, in one loop (a
+        frame sends some 30): for a name that ends the payload, the frame but its CRC in one
+        ``struct`` call (``_whole_frame``); else ``_frame``'s way."""
         pack, crc, ids, extra = _NVF.pack, crc_x25, self._nvf_ids, self._nvf_extra
+        wholes = self._nvf_whole
         seq = self.seq
         frames = []
         for name, value in named:
-            payload = pack(time_boot_ms, value, name).rstrip(b"\x00") or b"\x00"
-            body = bytes((len(payload), 0, 0, seq)) + ids + payload
+            whole = wholes.get(name, False)
+            if whole is False:
+                whole = wholes[name] = self._whole_frame(name)
+            if whole is None:
+                payload = pack(time_boot_ms, value, name).rstrip(b"\x00") or b"\x00"
+                head = b"\xfd" + bytes((len(payload), 0, 0, seq)) + ids + payload
+            else:
+                head = whole[0].pack(whole[1], seq, ids, time_boot_ms, value, name)
             seq = (seq + 1) & 0xFF
-            frames.append(b"\xfd" + body + crc(body + extra).to_bytes(2, "little"))
+            frames.append(head + crc(head[1:] + extra).to_bytes(2, "little"))
         self.seq = seq
         return frames
+
+    @staticmethod
+    def _whole_frame(name: bytes) -> tuple[struct.Struct, bytes] | None:
+        """For a name of 1-10 bytes whose last is not zero (the payload's trailing zeros are
+        then the name's padding only, so its length is fixed): the struct of the frame but its
+        CRC and the frame's first 4 bytes; None for any other name."""
+        if not 0 < len(name) <= NAME_LEN or name[-1] == 0:
+            return None
+        return (struct.Struct(f"<4sB5sIf{len(name)}s"),
+                bytes((0xFD, _NVF.size - NAME_LEN + len(name), 0, 0)))
 
     def debug_float_array(self, time_usec: int, name: bytes, array_id: int,
                           data: Sequence[float]) -> bytes:

@@ -66,7 +66,8 @@ def test_a_frames_named_values_in_one_call_are_pymavlinks_in_sequence():
     rng = random.Random(2)
     wire = InternalsWire(255, 191)
     wire.seq = 250  # the sequence wraps within the batch
-    named = [(rng.choice([b"lat_e_phi", b"dly_link", b"x"]), v) for v in _values(rng)][:40]
+    names = [b"lat_e_phi", b"dly_link", b"x", b"ab\x00", b"", b"0123456789", b"01234567890"]
+    named = [(rng.choice(names), v) for v in _values(rng)][:80]
     ref = _reference(255, 191, 250)
     expected = []
     for name, value in named:
