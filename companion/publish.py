@@ -41,7 +41,12 @@ def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | N
         value = internals.get(key)
         if value is None:
             continue
-        flat = None if entries[0][1] is None else np.ravel(value).tolist()
+        if entries[0][1] is None:
+            flat = None
+        elif type(value) is np.ndarray and value.ndim == 1:
+            flat = value.tolist()
+        else:
+            flat = np.ravel(value).tolist()
         for name, index in entries:
             v = float(value if index is None else flat[index])
             if isfinite(v):
