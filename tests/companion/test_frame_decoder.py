@@ -37,6 +37,8 @@ def _same(a, b) -> None:
     assert (a.get_msgbuf(), a.get_payload(), a.get_crc(), a.get_signed(), a.get_link_id()) == (
         b.get_msgbuf(), b.get_payload(), b.get_crc(), b.get_signed(), b.get_link_id())
     assert vars(a.get_header()) == vars(b.get_header())
+    assert {k: v for k, v in vars(a).items() if k != "_header"} == {
+        k: v for k, v in vars(b).items() if k != "_header"}  # every attribute
     assert a.get_fieldnames() == b.get_fieldnames()
 
 
