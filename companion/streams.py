@@ -27,6 +27,7 @@ from collections import deque
 
 from .actuators import needed_params
 from .link import Link, LinkError, mavlink
+from .param_read import read_params
 from .timesync import REQUEST_EVERY_S
 
 STREAMS = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW")
@@ -45,8 +46,8 @@ def read_vehicle(link: Link, rate_hz: float,
     ask for every stream at ``rate_hz`` (RC_CHANNELS at 10 Hz); returns the parameters and
     the warnings to say (text, severity): a SYSID_MYGCS not ours means ArduPilot would
     ignore every override."""
-    params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
-                              timeout_s=timeout_s)
+    params = read_params(link, ["SYSID_MYGCS", "RC_OVERRIDE_TIME", *needed_params()],
+                         timeout_s=timeout_s)
     warnings = []
     mygcs = params.get("SYSID_MYGCS")
     if mygcs is None:

@@ -10,6 +10,7 @@ import time
 import pytest
 
 from companion.link import Link, LinkError, load_signing_key, parse_connection
+from companion.param_read import read_params
 
 PEER = textwrap.dedent("""
     import os, sys, time
@@ -48,7 +49,7 @@ def test_link_talks_to_a_separate_process(tmp_path, udp_port):
     try:
         link.wait_vehicle(5.0)
         assert (link.target_system, link.target_component) == (1, 1)
-        params = link.read_params(["SYSID_MYGCS", "RC_OVERRIDE_TIME", "NO_SUCH_PARAM"], 1.5)
+        params = read_params(link, ["SYSID_MYGCS", "RC_OVERRIDE_TIME", "NO_SUCH_PARAM"], 1.5)
         assert params == {"SYSID_MYGCS": 255.0, "RC_OVERRIDE_TIME": 3.0}
         got = None
         t_end = time.monotonic() + 3.0

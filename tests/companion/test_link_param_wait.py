@@ -9,6 +9,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega  # noqa: E402
 
 from companion.link import Link  # noqa: E402
+from companion.param_read import read_params  # noqa: E402
 from mission.pipe import pipe_pair  # noqa: E402
 
 
@@ -22,7 +23,7 @@ def test_read_params_waits_on_the_transport_and_keeps_the_other_messages():
     select = end.select
     end.select = lambda timeout: waits.append(timeout) or select(timeout)
     # nobody answers: the read ends after its retries, having waited on the pipe throughout
-    assert link.read_params(["SYSID_MYGCS"], timeout_s=0.3, retry_s=0.1, retries=2) == {}
+    assert read_params(link, ["SYSID_MYGCS"], timeout_s=0.3, retry_s=0.1, retries=2) == {}
     assert sum(waits) >= 0.05  # it waited till the retry (a spin returns at once, never waits)
     assert len(waits) < 200, len(waits)
     kept = link.poll(0.0)  # the messages that came meanwhile are there, in order
