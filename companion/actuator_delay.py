@@ -77,21 +77,34 @@ class Window:
 
 @dataclass(frozen=True, eq=False)
 class _Rows:
-    """A window's samples as the fit uses them: x_k, x_{k+1} and R_{k+1} .. R_{k+1-L} per row."""
+    """A window's samples as the fit uses them: x_k and x_{k+1} per row, and the reports
+    R_{k+1} .. R_{k+1-L} per channel, shift and row (each sum runs over contiguous rows)."""
 
     x: np.ndarray
     x_next: np.ndarray
-    u: np.ndarray
+    u: np.ndarray  # (2, L, rows)
+
+
+@dataclass(frozen=True, eq=False)
+class _InputSums:
+    """A window's sums over its rows of the input reports R_s (s = 0 .. L back), shared by
+    both rows' fits: sum R_s, sum R_s R_s^T, sum R_s R_{s+1}^T, and sum |R_s|^2 + count."""
+
+    count: int
+    one: np.ndarray  # (L, 2)
+    same: np.ndarray  # (L, 2, 2)
+    next: np.ndarray  # (L - 1, 2, 2)
+    trace: float
 
 
 @dataclass(frozen=True, eq=False)
 class _Slice:
-    """An evaluation's first slice: its window's end and samples, design matrix, the roll
-    row's costs and the candidates' aileron gains."""
+    """An evaluation's first slice: its window's end, samples and input sums, the roll row's
+    costs and the candidates' aileron gains."""
 
     end: int
     rows: _Rows
-    Z: np.ndarray
+    sums: _InputSums
     costs: np.ndarray
     gain: np.ndarray
 
@@ -106,26 +119,16 @@ class ActuatorDelayEstimator:
         frames = self.taus * rate_hz
         self._n = np.floor(frames + 1e-9).astype(np.int64)
         self._f = np.where(frames - self._n > 1e-9, frames - self._n, 0.0)
-        # candidate c's regressors in Z (``_fit``): the model's state term, the input delayed
-        # by tau_c (its interval mean: two columns of Z, weights 1 - f and f) and the bias
+        # candidate c's delayed input mixes the reports n_c and n_c + 1 back, weights 1 - f, f
         self._shifts = int(self._n.max()) + 2
-        self._I = np.zeros((len(self.taus), 4, 2), dtype=np.int64)
-        self._V = np.zeros((len(self.taus), 4, 2))
-        for c, (n, f) in enumerate(zip(self._n, self._f, strict=True)):
-            self._V[c, 0, 0] = 1.0  # column 0: the state term
-            for i in range(2):
-                self._I[c, 1 + i] = (1 + 2 * n + i, 1 + 2 * (n + 1) + i)
-                self._V[c, 1 + i] = (1.0 - f, f)
-            self._I[c, 3, 0] = 2 * self._shifts + 1  # the bias
-            self._V[c, 3, 0] = 1.0
+        self._w0, self._w1 = 1.0 - self._f, self._f
+        self._cand = np.arange(len(self.taus))
         self._lag = int(math.ceil(MAX_DELAY_S * rate_hz)) + 2
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
         self._every = max(1, int(round(EVERY_S * rate_hz)))
         self._back = 1 - np.arange(self._shifts)  # a row's input reports R_{k+1} .. R_{k+1-L}
-        self._weights = self._V[:, :, None, :, None] * self._V[:, None, :, None, :]
-        self._pairs = (self._I[:, :, None, :, None], self._I[:, None, :, None, :])
-        self._eye = np.eye(self._I.shape[1])
+        self._eye = np.eye(4)
         self.reset()
 
     def reset(self) -> None:
@@ -221,8 +224,8 @@ class ActuatorDelayEstimator:
             sliced = self._first_slice(end)
             if sliced is None:
                 return None
-        self._row_cost(sliced.rows, sliced.Z, ROWS[1], sliced.costs)
-        return self._decide(sliced.costs, sliced.gain, sliced.rows.u[:, 0, 0],
+        self._row_cost(sliced.rows, sliced.sums, ROWS[1], sliced.costs)
+        return self._decide(sliced.costs, sliced.gain, sliced.rows.u[0, 0],
                             float(end) / self.rate_hz)
 
     def _rows(self, end: int) -> _Rows | None:
@@ -239,37 +242,56 @@ class ActuatorDelayEstimator:
         rows = j[full[j] & full[j + 1] & u_ok]
         if len(rows) < self._window // 2:
             return None
-        return _Rows(x[rows], x[rows + 1], u[rows[:, None] + self._back])
+        return _Rows(x[rows], x[rows + 1], np.take(u.T, self._back[:, None] + rows, axis=1))
 
     def _first_slice(self, end: int) -> _Slice | None:
-        """The design matrix of the window ending at ``end`` and its roll row's fit."""
+        """The input sums of the window ending at ``end`` and its roll row's fit."""
         rows = self._rows(end)
         if rows is None:
             return None
-        # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressor p is
-        # sum_a V[c, p, a] Z[:, I[c, p, a]] (``_I``, ``_V``), so one Gram matrix of Z per row
-        # serves every candidate. No BLAS call: small sums in numpy's own loops, which start
+        # candidate c's regressors are [A_p[row] x_mid, its aileron, its rudder, 1]; its Gram
+        # matrix needs only sums of products of reports at most one shift apart, shared by all
+        # candidates and both rows. No BLAS call: small sums in numpy's own loops, which start
         # no threads to contend with the loop on a small computer.
-        n = len(rows.x)
-        Z = np.empty((n, 2 * self._shifts + 2))
-        Z[:, 1:-1] = rows.u.reshape(n, -1)
-        Z[:, -1] = 1.0
+        u, count = rows.u, len(rows.x)
+        same = np.einsum("isn,jsn->sij", u, u)
+        sums = _InputSums(count, np.einsum("isn->si", u), same,
+                          np.einsum("isn,jsn->sij", u[:, :-1], u[:, 1:]),
+                          float(np.einsum("sii->", same)) + count)
         costs = np.zeros(len(self.taus))
-        theta = self._row_cost(rows, Z, ROWS[0], costs)
+        theta = self._row_cost(rows, sums, ROWS[0], costs)
         gain = theta[:, 1] / self.B_p[ROWS[0], 0]  # aileron's, relative to the design's
-        return _Slice(end, rows, Z, costs, gain)
+        return _Slice(end, rows, sums, costs, gain)
 
-    def _row_cost(self, rows: _Rows, Z: np.ndarray, row: int, costs: np.ndarray) -> np.ndarray:
+    def _row_cost(self, rows: _Rows, sums: _InputSums, row: int,
+                  costs: np.ndarray) -> np.ndarray:
         """Fit ``row`` of the model for every candidate: its unexplained fraction added to
-        ``costs``; the candidates' parameters."""
-        mid = 0.5 * (rows.x + rows.x_next)
-        I, V = self._I, self._V
-        Z[:, 0] = np.einsum("nj,j->n", mid, self.A_p[row])
+        ``costs``; the candidates' parameters [a, g_a, g_r, c]."""
+        z = np.einsum("nj,j->n", 0.5 * (rows.x + rows.x_next), self.A_p[row])
         y = (rows.x_next[:, row] - rows.x[:, row]) * self.rate_hz
-        S = np.einsum("ni,nj->ij", Z, Z)
-        gram = np.einsum("cpqab,cpqab->cpq", self._weights, S[self._pairs])
-        gram += 1e-12 * np.trace(S) * self._eye
-        rhs = np.einsum("cpa,cpa->cp", V, np.einsum("ni,n->i", Z, y)[I])
+        u = rows.u
+        n, w0, w1 = self._n, self._w0, self._w1
+        wa, wb = w0[:, None], w1[:, None]
+
+        def mixed(per_shift: np.ndarray) -> np.ndarray:  # (L, 2) -> each candidate's (C, 2)
+            return wa * per_shift[n] + wb * per_shift[n + 1]
+
+        zz = float(np.einsum("n,n->", z, z))
+        gram = np.empty((len(n), 4, 4))
+        gram[:, 0, 0] = zz
+        gram[:, 0, 1:3] = gram[:, 1:3, 0] = mixed(np.einsum("isn,n->si", u, z))
+        gram[:, 0, 3] = gram[:, 3, 0] = float(np.sum(z))
+        gram[:, 3, 1:3] = gram[:, 1:3, 3] = mixed(sums.one)
+        gram[:, 3, 3] = sums.count
+        cross = sums.next[n] + np.transpose(sums.next[n], (0, 2, 1))
+        gram[:, 1:3, 1:3] = ((w0 * w0)[:, None, None] * sums.same[n]
+                             + (w0 * w1)[:, None, None] * cross
+                             + (w1 * w1)[:, None, None] * sums.same[n + 1])
+        gram += 1e-12 * (zz + sums.trace) * self._eye
+        rhs = np.empty((len(n), 4))
+        rhs[:, 0] = float(np.einsum("n,n->", z, y))
+        rhs[:, 1:3] = mixed(np.einsum("isn,n->si", u, y))
+        rhs[:, 3] = float(np.sum(y))
         theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
         rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
         costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
