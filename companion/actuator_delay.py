@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .actuator_fit_kernel import input_sums, row_cost, warm
 from .input_delay import MAX_DELAY_S
 
 GRID_S = 0.005
@@ -88,12 +89,11 @@ class _Rows:
 @dataclass(frozen=True, eq=False)
 class _InputSums:
     """A window's sums over its rows of the input reports R_s (s = 0 .. L back), shared by
-    both rows' fits: sum R_s, sum R_s R_s^T, sum R_s R_{s+1}^T, and sum |R_s|^2 + count."""
+    both rows' fits (``actuator_fit_kernel.input_sums``)."""
 
-    count: int
     one: np.ndarray  # (L, 2)
     same: np.ndarray  # (L, 2, 2)
-    next: np.ndarray  # (L - 1, 2, 2)
+    next: np.ndarray  # (L, 2, 2), the last shift's unused
     trace: float
 
 
@@ -122,13 +122,12 @@ class ActuatorDelayEstimator:
         # candidate c's delayed input mixes the reports n_c and n_c + 1 back, weights 1 - f, f
         self._shifts = int(self._n.max()) + 2
         self._w0, self._w1 = 1.0 - self._f, self._f
-        self._cand = np.arange(len(self.taus))
+        warm(self._shifts, self._n, self._w0, self._w1)
         self._lag = int(math.ceil(MAX_DELAY_S * rate_hz)) + 2
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
         self._every = max(1, int(round(EVERY_S * rate_hz)))
         self._back = 1 - np.arange(self._shifts)  # a row's input reports R_{k+1} .. R_{k+1-L}
-        self._eye = np.eye(4)
         self.reset()
 
     def reset(self) -> None:
@@ -249,15 +248,9 @@ class ActuatorDelayEstimator:
         rows = self._rows(end)
         if rows is None:
             return None
-        # candidate c's regressors are [A_p[row] x_mid, its aileron, its rudder, 1]; its Gram
-        # matrix needs only sums of products of reports at most one shift apart, shared by all
-        # candidates and both rows. No BLAS call: small sums in numpy's own loops, which start
-        # no threads to contend with the loop on a small computer.
-        u, count = rows.u, len(rows.x)
-        same = np.einsum("isn,jsn->sij", u, u)
-        sums = _InputSums(count, np.einsum("isn->si", u), same,
-                          np.einsum("isn,jsn->sij", u[:, :-1], u[:, 1:]),
-                          float(np.einsum("sii->", same)) + count)
+        L = self._shifts
+        one, same, nxt = np.empty((L, 2)), np.empty((L, 2, 2)), np.zeros((L, 2, 2))
+        sums = _InputSums(one, same, nxt, input_sums(rows.u, one, same, nxt))
         costs = np.zeros(len(self.taus))
         theta = self._row_cost(rows, sums, ROWS[0], costs)
         gain = theta[:, 1] / self.B_p[ROWS[0], 0]  # aileron's, relative to the design's
@@ -267,34 +260,10 @@ class ActuatorDelayEstimator:
                   costs: np.ndarray) -> np.ndarray:
         """Fit ``row`` of the model for every candidate: its unexplained fraction added to
         ``costs``; the candidates' parameters [a, g_a, g_r, c]."""
-        z = np.einsum("nj,j->n", 0.5 * (rows.x + rows.x_next), self.A_p[row])
-        y = (rows.x_next[:, row] - rows.x[:, row]) * self.rate_hz
-        u = rows.u
-        n, w0, w1 = self._n, self._w0, self._w1
-        wa, wb = w0[:, None], w1[:, None]
-
-        def mixed(per_shift: np.ndarray) -> np.ndarray:  # (L, 2) -> each candidate's (C, 2)
-            return wa * per_shift[n] + wb * per_shift[n + 1]
-
-        zz = float(np.einsum("n,n->", z, z))
-        gram = np.empty((len(n), 4, 4))
-        gram[:, 0, 0] = zz
-        gram[:, 0, 1:3] = gram[:, 1:3, 0] = mixed(np.einsum("isn,n->si", u, z))
-        gram[:, 0, 3] = gram[:, 3, 0] = float(np.sum(z))
-        gram[:, 3, 1:3] = gram[:, 1:3, 3] = mixed(sums.one)
-        gram[:, 3, 3] = sums.count
-        cross = sums.next[n] + np.transpose(sums.next[n], (0, 2, 1))
-        gram[:, 1:3, 1:3] = ((w0 * w0)[:, None, None] * sums.same[n]
-                             + (w0 * w1)[:, None, None] * cross
-                             + (w1 * w1)[:, None, None] * sums.same[n + 1])
-        gram += 1e-12 * (zz + sums.trace) * self._eye
-        rhs = np.empty((len(n), 4))
-        rhs[:, 0] = float(np.einsum("n,n->", z, y))
-        rhs[:, 1:3] = mixed(np.einsum("isn,n->si", u, y))
-        rhs[:, 3] = float(np.sum(y))
-        theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
-        rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
-        costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
+        theta = np.empty((len(self.taus), 4))
+        row_cost(rows.x, rows.x_next, rows.u, self.A_p[row], row, float(self.rate_hz),
+                 self._n, self._w0, self._w1, sums.one, sums.same, sums.next, sums.trace,
+                 costs, theta)
         return theta
 
     def _decide(self, costs: np.ndarray, gain: np.ndarray, aileron: np.ndarray,

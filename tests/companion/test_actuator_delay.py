@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import companion.controller_config
+from companion import actuator_delay
 from companion.actuator_delay import GRID_S, MIN_AILERON_VAR, ActuatorDelayEstimator
 from companion.controller_config import load_controller
 
@@ -121,12 +122,12 @@ def test_an_evaluation_is_split_over_two_frames_with_the_whole_evaluations_resul
     # the loop runs the fit after a frame's override: at most one row's fit per frame, and
     # every window, estimate and confidence exactly those of the whole evaluation
     frames = fly(*model, 0.04, 30.0, 20.0)
-    solves = []
-    real_solve = np.linalg.solve
+    fits = []  # per frame: the rows of the model fitted
+    real_fit = actuator_delay.row_cost
 
     def counting(*args):
-        solves[-1] += 1
-        return real_solve(*args)
+        fits[-1] += 1
+        return real_fit(*args)
 
     est, whole = ActuatorDelayEstimator(*model, RATE_HZ), ActuatorDelayEstimator(*model, RATE_HZ)
     evaluated = 0
@@ -136,17 +137,17 @@ def test_an_evaluation_is_split_over_two_frames_with_the_whole_evaluations_resul
             e.add_state(t, float(x[1]), float(x[2]), float(x[3]))
             e.add_input(t, float(u[0]), float(u[1]))
         due = est._newest >= est._next_eval
-        solves.append(0)
-        np.linalg.solve = counting
+        fits.append(0)
+        actuator_delay.row_cost = counting
         try:
             window = est.update()
         finally:
-            np.linalg.solve = real_solve
+            actuator_delay.row_cost = real_fit
         # the reference: no first slice on the frame before (updated at the evaluations only)
         if due:
             assert window == whole.update()
             evaluated += window is not None
-    assert evaluated > 30 and max(solves) == 1
+    assert evaluated > 30 and max(fits) == 1
     assert est.ready and (est.estimate_s, est.confidence) == (whole.estimate_s, whole.confidence)
 
 

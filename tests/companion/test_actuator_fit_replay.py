@@ -45,6 +45,7 @@ class DesignMatrixFit(ActuatorDelayEstimator):
             self._V[c, 3, 0] = 1.0
         self._weights = self._V[:, :, None, :, None] * self._V[:, None, :, None, :]
         self._pairs = (self._I[:, :, None, :, None], self._I[:, None, :, None, :])
+        self._eye = np.eye(4)
 
     def _first_slice(self, end: int) -> _Slice | None:
         rows = self._rows(end)

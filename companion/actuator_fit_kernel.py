@@ -1,0 +1,152 @@
+"""The actuator delay fit's arithmetic compiled (``companion.actuator_delay``'s method).
+
+Candidate c's regressors on a window's rows are [A_p[row] x_mid, its aileron, its rudder, 1],
+its delayed input mixing the reports n_c and n_c + 1 back with weights 1 - f_c and f_c. Its
+4 x 4 Gram matrix needs only sums over the rows of products of reports at most one shift
+apart (``input_sums``, shared by every candidate and both rows of the model), of the state
+term with each report and of the state term with itself (``row_cost``); each candidate's
+normal equations are solved by Gaussian elimination with partial pivoting. The formulation on
+the whole design matrix Z = [A_p[row] x_mid, R_{k+1} .. R_{k+1-L}, 1] is the readable
+reference (tests/companion/test_actuator_fit_replay.py replays a recorded flight through
+both). ``@njit(cache=True)``, no fastmath; built and warmed when an estimator is built
+(``warm``), and by ``python -m companion.warm`` into numba's on-disk cache.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+RIDGE = 1e-12  # of the trace of the row's Gram matrix of Z, added to every diagonal
+
+
+@njit(cache=True)
+def input_sums(u, one, same, nxt):
+    """Of the reports u[i, s, k] (channel, shift, row): one[s, i] = sum_k u[i, s, k],
+    same[s, i, j] = sum_k u[i, s, k] u[j, s, k], nxt[s, i, j] = sum_k u[i, s, k] u[j, s + 1, k];
+    returns sum of squares of every report plus the row count (the trace of Z^T Z but its
+    state term's)."""
+    shifts, rows = u.shape[1], u.shape[2]
+    trace = float(rows)
+    for s in range(shifts):
+        for i in range(2):
+            acc = 0.0
+            for k in range(rows):
+                acc += u[i, s, k]
+            one[s, i] = acc
+            for j in range(2):
+                acc = 0.0
+                for k in range(rows):
+                    acc += u[i, s, k] * u[j, s, k]
+                same[s, i, j] = acc
+                if s + 1 < shifts:
+                    acc = 0.0
+                    for k in range(rows):
+                        acc += u[i, s, k] * u[j, s + 1, k]
+                    nxt[s, i, j] = acc
+            trace += same[s, i, i]
+    return trace
+
+
+@njit(cache=True)
+def _solve4(G, b, out):
+    """out = G^-1 b for a 4 x 4 G (G and b overwritten); 0 where G is singular."""
+    for col in range(4):
+        pivot = col
+        for r in range(col + 1, 4):
+            if abs(G[r, col]) > abs(G[pivot, col]):
+                pivot = r
+        if G[pivot, col] == 0.0:
+            out[:] = 0.0
+            return
+        if pivot != col:
+            for j in range(4):
+                G[col, j], G[pivot, j] = G[pivot, j], G[col, j]
+            b[col], b[pivot] = b[pivot], b[col]
+        for r in range(col + 1, 4):
+            m = G[r, col] / G[col, col]
+            for j in range(col, 4):
+                G[r, j] -= m * G[col, j]
+            b[r] -= m * b[col]
+    for r in range(3, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, 4):
+            acc -= G[r, j] * out[j]
+        out[r] = acc / G[r, r]
+
+
+@njit(cache=True)
+def row_cost(x, x_next, u, a_row, row, rate_hz, cand_n, w0, w1, one, same, nxt, trace,
+             costs, theta):
+    """Fit model row ``row`` (a_row = A_p[row]) on the rows x_k, x_{k+1}, reports u for every
+    candidate (delay n + f frames: cand_n, w0 = 1 - f, w1 = f): its unexplained fraction
+    (residual sum of squares over the derivative's variance times the row count) added to
+    ``costs``, its parameters [a, g_a, g_r, c] into ``theta``."""
+    rows, shifts = x.shape[0], u.shape[1]
+    z = np.empty(rows)
+    y = np.empty(rows)
+    zz = z1 = yz = y1 = yy = 0.0
+    for k in range(rows):
+        acc = 0.0
+        for j in range(4):
+            acc += 0.5 * (x[k, j] + x_next[k, j]) * a_row[j]
+        z[k] = acc
+        y[k] = (x_next[k, row] - x[k, row]) * rate_hz
+        zz += acc * acc
+        z1 += acc
+        yz += acc * y[k]
+        y1 += y[k]
+        yy += y[k] * y[k]
+    mean = y1 / rows
+    var = 0.0
+    for k in range(rows):
+        var += (y[k] - mean) ** 2
+    scale = max(var, 1e-30)  # the variance times the row count
+    zu = np.empty((shifts, 2))
+    yu = np.empty((shifts, 2))
+    for s in range(shifts):
+        for i in range(2):
+            a = b = 0.0
+            for k in range(rows):
+                a += z[k] * u[i, s, k]
+                b += y[k] * u[i, s, k]
+            zu[s, i], yu[s, i] = a, b
+    ridge = RIDGE * (zz + trace)
+    G = np.empty((4, 4))
+    rhs = np.empty(4)
+    b = np.empty(4)
+    sol = np.empty(4)
+    for c in range(cand_n.shape[0]):
+        n, p, q = cand_n[c], w0[c], w1[c]
+        G[0, 0], G[0, 3], G[3, 3] = zz, z1, float(rows)
+        rhs[0], rhs[3] = yz, y1
+        for i in range(2):
+            G[0, 1 + i] = p * zu[n, i] + q * zu[n + 1, i]
+            G[1 + i, 3] = p * one[n, i] + q * one[n + 1, i]
+            rhs[1 + i] = p * yu[n, i] + q * yu[n + 1, i]
+            for j in range(2):
+                G[1 + i, 1 + j] = (p * p * same[n, i, j] + p * q * (nxt[n, i, j] + nxt[n, j, i])
+                                   + q * q * same[n + 1, i, j])
+        for i in range(4):
+            for j in range(i):
+                G[i, j] = G[j, i]
+            G[i, i] += ridge
+            b[i] = rhs[i]
+        _solve4(G, b, sol)
+        rss = yy
+        for i in range(4):
+            theta[c, i] = sol[i]
+            rss -= sol[i] * rhs[i]
+        costs[c] += max(rss, 0.0) / scale
+
+
+def warm(shifts: int, cand_n: np.ndarray, w0: np.ndarray, w1: np.ndarray) -> None:
+    """Compile (or load from the cache) both kernels with a flight's argument types, on
+    scratch arrays."""
+    rows = 8
+    u = np.zeros((2, shifts, rows))
+    one, same, nxt = np.empty((shifts, 2)), np.empty((shifts, 2, 2)), np.empty((shifts, 2, 2))
+    trace = input_sums(u, one, same, nxt)
+    x = np.zeros((rows, 4))
+    row_cost(x, x, u, np.zeros(4), 1, 50.0, cand_n, w0, w1, one, same, nxt, trace,
+             np.zeros(len(cand_n)), np.empty((len(cand_n), 4)))
