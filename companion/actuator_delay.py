@@ -48,7 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator_fit_kernel import input_sums, row_cost, warm
+from .actuator_fit_kernel import input_sums, row_cost, warm, window_rows
 from .input_delay import MAX_DELAY_S
 
 GRID_S = 0.005
@@ -127,7 +127,6 @@ class ActuatorDelayEstimator:
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
         self._every = max(1, int(round(EVERY_S * rate_hz)))
-        self._back = 1 - np.arange(self._shifts)  # a row's input reports R_{k+1} .. R_{k+1-L}
         self.reset()
 
     def reset(self) -> None:
@@ -230,18 +229,11 @@ class ActuatorDelayEstimator:
     def _rows(self, end: int) -> _Rows | None:
         """The fit's samples of the window ending at grid index ``end``: a row needs x at k and
         k + 1 and every input report the grid can reach (None: under half the window)."""
-        k = np.arange(end - self._window, end)  # rows: intervals [t_k, t_k+1]
-        span = np.arange(k[0] - self._lag, end + 1)
-        slots = span % self._capacity
-        full = (self._x_at[slots] == span) & (self._beta_at[slots] == span)
-        have_u = self._u_at[slots] == span
-        x, u = self._x[slots], self._u[slots]
-        j = k - span[0]
-        u_ok = np.convolve(have_u, np.ones(self._lag + 1), "full")[j + 1] == self._lag + 1
-        rows = j[full[j] & full[j + 1] & u_ok]
-        if len(rows) < self._window // 2:
+        x, x_next, u = window_rows(self._x, self._x_at, self._beta_at, self._u, self._u_at,
+                                   end, self._window, self._lag, self._shifts)
+        if len(x) < self._window // 2:
             return None
-        return _Rows(x[rows], x[rows + 1], np.take(u.T, self._back[:, None] + rows, axis=1))
+        return _Rows(x, x_next, u)
 
     def _first_slice(self, end: int) -> _Slice | None:
         """The input sums of the window ending at ``end`` and its roll row's fit."""

@@ -1,14 +1,15 @@
 """The actuator delay fit's arithmetic compiled (``companion.actuator_delay``'s method).
 
-Candidate c's regressors on a window's rows are [A_p[row] x_mid, its aileron, its rudder, 1],
-its delayed input mixing the reports n_c and n_c + 1 back with weights 1 - f_c and f_c. Its
-4 x 4 Gram matrix needs only sums over the rows of products of reports at most one shift
-apart (``input_sums``, shared by every candidate and both rows of the model), of the state
-term with each report and of the state term with itself (``row_cost``); each candidate's
-normal equations are solved by Gaussian elimination with partial pivoting. The formulation on
-the whole design matrix Z = [A_p[row] x_mid, R_{k+1} .. R_{k+1-L}, 1] is the readable
-reference (tests/companion/test_actuator_fit_replay.py replays a recorded flight through
-both). ``@njit(cache=True)``, no fastmath; built and warmed when an estimator is built
+``window_rows`` takes a window's complete rows from the sample ring buffers. Candidate c's
+regressors on them are [A_p[row] x_mid, its aileron, its rudder, 1], its delayed input mixing
+the reports n_c and n_c + 1 back with weights 1 - f_c and f_c. Its 4 x 4 Gram matrix needs
+only sums over the rows of products of reports at most one shift apart (``input_sums``,
+shared by every candidate and both rows of the model), of the state term with each report
+and with itself (``row_cost``); each candidate's normal equations are solved by Gaussian
+elimination with partial pivoting. The formulation on the whole design matrix
+Z = [A_p[row] x_mid, R_{k+1} .. R_{k+1-L}, 1] is the readable reference
+(tests/companion/test_actuator_fit_replay.py replays a recorded flight through both).
+``@njit(cache=True)``, no fastmath; compiled or loaded and warmed when an estimator is built
 (``warm``), and by ``python -m companion.warm`` into numba's on-disk cache.
 """
 
@@ -18,6 +19,47 @@ import numpy as np
 from numba import njit
 
 RIDGE = 1e-12  # of the trace of the row's Gram matrix of Z, added to every diagonal
+
+
+@njit(cache=True)
+def window_rows(x_buf, x_at, beta_at, u_buf, u_at, end, window, lag, shifts):
+    """The rows k = end - window .. end - 1 of the ring buffers (slot m % capacity holds grid
+    index m where its ``*_at`` says so) that have x at k and k + 1 and the reports
+    R_{k+1-lag} .. R_{k+1}: x_k (rows, 4), x_{k+1} and the reports R_{k+1} .. R_{k+2-shifts}
+    (2, shifts, rows)."""
+    capacity = x_buf.shape[0]
+    start = end - window - lag  # the span read: start .. end
+    span = end + 1 - start
+    have_x = np.empty(span, dtype=np.bool_)
+    run = np.empty(span, dtype=np.int64)  # reports present in a row up to here
+    xs = np.empty((span, 4))
+    us = np.empty((span, 2))
+    count = 0
+    for t in range(span):
+        m = start + t
+        i = m % capacity
+        have_x[t] = x_at[i] == m and beta_at[i] == m
+        count = count + 1 if u_at[i] == m else 0
+        run[t] = count
+        xs[t] = x_buf[i]
+        us[t] = u_buf[i]
+    keep = np.empty(window, dtype=np.int64)
+    rows = 0
+    for t in range(lag, lag + window):  # t: row k's place in the span
+        if have_x[t] and have_x[t + 1] and run[t + 1] >= lag + 1:
+            keep[rows] = t
+            rows += 1
+    x = np.empty((rows, 4))
+    x_next = np.empty((rows, 4))
+    u = np.empty((2, shifts, rows))
+    for r in range(rows):
+        t = keep[r]
+        x[r] = xs[t]
+        x_next[r] = xs[t + 1]
+        for s in range(shifts):
+            u[0, s, r] = us[t + 1 - s, 0]
+            u[1, s, r] = us[t + 1 - s, 1]
+    return x, x_next, u
 
 
 @njit(cache=True)
@@ -141,9 +183,11 @@ def row_cost(x, x_next, u, a_row, row, rate_hz, cand_n, w0, w1, one, same, nxt, 
 
 
 def warm(shifts: int, cand_n: np.ndarray, w0: np.ndarray, w1: np.ndarray) -> None:
-    """Compile (or load from the cache) both kernels with a flight's argument types, on
+    """Compile (or load from the cache) the kernels with a flight's argument types, on
     scratch arrays."""
     rows = 8
+    at = np.full(4, -1, dtype=np.int64)
+    window_rows(np.zeros((4, 4)), at, at, np.zeros((4, 2)), at, 2, 1, 1, shifts)
     u = np.zeros((2, shifts, rows))
     one, same, nxt = np.empty((shifts, 2)), np.empty((shifts, 2, 2)), np.empty((shifts, 2, 2))
     trace = input_sums(u, one, same, nxt)
