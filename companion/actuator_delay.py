@@ -25,12 +25,13 @@ vehicle's whole 1/120 s steps, would otherwise read up to ``GRID_S`` / 2 off: 45
 41.7 ms of 30 ms of SIM_ACT_DELAY and JSBSim's step). Window: the last ``WINDOW_S`` (10 s)
 of frames with every sample present, evaluated every ``EVERY_S``.
 
-Cost per frame. An evaluation is a few ms on a loaded small computer: it runs after the
-frame's override, in two slices. The frame before it fits the roll row on the window the
-evaluation will take (its samples are all in by then: the window ends two frames back); the
-evaluation's frame fits the yaw row and decides, on that slice's work unless a sample of the
-window arrived in between (a late one: then it evaluates whole), so that every estimate is the
-one a whole evaluation would give, at the same vehicle time.
+Cost per frame. The arithmetic is compiled (``companion.actuator_fit_kernel``: each
+candidate's 4 x 4 normal equations from sums shared by all candidates). An evaluation runs
+after the frame's override, in two slices. The frame before it fits the roll row on the
+window the evaluation will take (its samples are all in by then: the window ends two frames
+back); the evaluation's frame fits the yaw row and decides, on that slice's work unless a
+sample of the window arrived in between (a late one: then it evaluates whole), so that every
+estimate is the one a whole evaluation would give, at the same vehicle time.
 
 A window counts (``Window.accepted``) when the aileron command varied (variance >=
 ``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
@@ -79,7 +80,7 @@ class Window:
 @dataclass(frozen=True, eq=False)
 class _Rows:
     """A window's samples as the fit uses them: x_k and x_{k+1} per row, and the reports
-    R_{k+1} .. R_{k+1-L} per channel, shift and row (each sum runs over contiguous rows)."""
+    R_{k+1} .. R_{k+1-L} per channel, shift and row."""
 
     x: np.ndarray
     x_next: np.ndarray
@@ -113,7 +114,7 @@ class ActuatorDelayEstimator:
     """Fed samples on the vehicle clock; ``estimate_s`` / ``confidence`` / ``ready``."""
 
     def __init__(self, A_p: np.ndarray, B_p: np.ndarray, rate_hz: float) -> None:
-        self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
+        self.A_p, self.B_p = np.ascontiguousarray(A_p, float), np.asarray(B_p, float)
         self.rate_hz = rate_hz
         self.taus = np.arange(0.0, MAX_DELAY_S + 1e-9, GRID_S)
         frames = self.taus * rate_hz
