@@ -80,11 +80,11 @@ class Window:
 @dataclass(frozen=True, eq=False)
 class _Rows:
     """A window's samples as the fit uses them: x_k and x_{k+1} per row, and the reports
-    R_{k+1} .. R_{k+1-L} per channel, shift and row."""
+    R_{k+1} .. R_{k+1-L} per row, shift and channel."""
 
     x: np.ndarray
     x_next: np.ndarray
-    u: np.ndarray  # (2, L, rows)
+    u: np.ndarray  # (rows, L, 2)
 
 
 @dataclass(frozen=True, eq=False)
@@ -224,7 +224,7 @@ class ActuatorDelayEstimator:
             if sliced is None:
                 return None
         self._row_cost(sliced.rows, sliced.sums, ROWS[1], sliced.costs)
-        return self._decide(sliced.costs, sliced.gain, sliced.rows.u[0, 0],
+        return self._decide(sliced.costs, sliced.gain, sliced.rows.u[:, 0, 0],
                             float(end) / self.rate_hz)
 
     def _rows(self, end: int) -> _Rows | None:

@@ -26,7 +26,7 @@ def window_rows(x_buf, x_at, beta_at, u_buf, u_at, end, window, lag, shifts):
     """The rows k = end - window .. end - 1 of the ring buffers (slot m % capacity holds grid
     index m where its ``*_at`` says so) that have x at k and k + 1 and the reports
     R_{k+1-lag} .. R_{k+1}: x_k (rows, 4), x_{k+1} and the reports R_{k+1} .. R_{k+2-shifts}
-    (2, shifts, rows)."""
+    (rows, shifts, 2)."""
     capacity = x_buf.shape[0]
     start = end - window - lag  # the span read: start .. end
     span = end + 1 - start
@@ -51,42 +51,38 @@ def window_rows(x_buf, x_at, beta_at, u_buf, u_at, end, window, lag, shifts):
             rows += 1
     x = np.empty((rows, 4))
     x_next = np.empty((rows, 4))
-    u = np.empty((2, shifts, rows))
+    u = np.empty((rows, shifts, 2))
     for r in range(rows):
         t = keep[r]
         x[r] = xs[t]
         x_next[r] = xs[t + 1]
         for s in range(shifts):
-            u[0, s, r] = us[t + 1 - s, 0]
-            u[1, s, r] = us[t + 1 - s, 1]
+            u[r, s] = us[t + 1 - s]
     return x, x_next, u
 
 
 @njit(cache=True)
 def input_sums(u, one, same, nxt):
-    """Of the reports u[i, s, k] (channel, shift, row): one[s, i] = sum_k u[i, s, k],
-    same[s, i, j] = sum_k u[i, s, k] u[j, s, k], nxt[s, i, j] = sum_k u[i, s, k] u[j, s + 1, k];
-    returns sum of squares of every report plus the row count (the trace of Z^T Z but its
-    state term's)."""
-    shifts, rows = u.shape[1], u.shape[2]
+    """Of the reports u[k, s, i] (row, shift, channel): one[s, i] = sum_k u[k, s, i],
+    same[s, i, j] = sum_k u[k, s, i] u[k, s, j], nxt[s, i, j] = sum_k u[k, s, i] u[k, s + 1, j];
+    returns the sum of squares of every report plus the row count (the trace of Z^T Z but its
+    state term's). Rows outermost: every sum is its own accumulator."""
+    rows, shifts = u.shape[0], u.shape[1]
+    one[:] = 0.0
+    same[:] = 0.0
+    nxt[:] = 0.0
+    for k in range(rows):
+        for s in range(shifts):
+            for i in range(2):
+                a = u[k, s, i]
+                one[s, i] += a
+                for j in range(2):
+                    same[s, i, j] += a * u[k, s, j]
+                    if s + 1 < shifts:
+                        nxt[s, i, j] += a * u[k, s + 1, j]
     trace = float(rows)
     for s in range(shifts):
-        for i in range(2):
-            acc = 0.0
-            for k in range(rows):
-                acc += u[i, s, k]
-            one[s, i] = acc
-            for j in range(2):
-                acc = 0.0
-                for k in range(rows):
-                    acc += u[i, s, k] * u[j, s, k]
-                same[s, i, j] = acc
-                if s + 1 < shifts:
-                    acc = 0.0
-                    for k in range(rows):
-                        acc += u[i, s, k] * u[j, s + 1, k]
-                    nxt[s, i, j] = acc
-            trace += same[s, i, i]
+        trace += same[s, 0, 0] + same[s, 1, 1]
     return trace
 
 
@@ -125,34 +121,30 @@ def row_cost(x, x_next, u, a_row, row, rate_hz, cand_n, w0, w1, one, same, nxt, 
     (residual sum of squares over the derivative's variance times the row count) added to
     ``costs``, its parameters [a, g_a, g_r, c] into ``theta``."""
     rows, shifts = x.shape[0], u.shape[1]
-    z = np.empty(rows)
     y = np.empty(rows)
+    zu = np.zeros((shifts, 2))
+    yu = np.zeros((shifts, 2))
     zz = z1 = yz = y1 = yy = 0.0
     for k in range(rows):
-        acc = 0.0
+        zk = 0.0
         for j in range(4):
-            acc += 0.5 * (x[k, j] + x_next[k, j]) * a_row[j]
-        z[k] = acc
-        y[k] = (x_next[k, row] - x[k, row]) * rate_hz
-        zz += acc * acc
-        z1 += acc
-        yz += acc * y[k]
-        y1 += y[k]
-        yy += y[k] * y[k]
+            zk += 0.5 * (x[k, j] + x_next[k, j]) * a_row[j]
+        yk = (x_next[k, row] - x[k, row]) * rate_hz
+        y[k] = yk
+        zz += zk * zk
+        z1 += zk
+        yz += zk * yk
+        y1 += yk
+        yy += yk * yk
+        for s in range(shifts):
+            for i in range(2):
+                zu[s, i] += zk * u[k, s, i]
+                yu[s, i] += yk * u[k, s, i]
     mean = y1 / rows
     var = 0.0
     for k in range(rows):
         var += (y[k] - mean) ** 2
     scale = max(var, 1e-30)  # the variance times the row count
-    zu = np.empty((shifts, 2))
-    yu = np.empty((shifts, 2))
-    for s in range(shifts):
-        for i in range(2):
-            a = b = 0.0
-            for k in range(rows):
-                a += z[k] * u[i, s, k]
-                b += y[k] * u[i, s, k]
-            zu[s, i], yu[s, i] = a, b
     ridge = RIDGE * (zz + trace)
     G = np.empty((4, 4))
     rhs = np.empty(4)
@@ -188,7 +180,7 @@ def warm(shifts: int, cand_n: np.ndarray, w0: np.ndarray, w1: np.ndarray) -> Non
     rows = 8
     at = np.full(4, -1, dtype=np.int64)
     window_rows(np.zeros((4, 4)), at, at, np.zeros((4, 2)), at, 2, 1, 1, shifts)
-    u = np.zeros((2, shifts, rows))
+    u = np.zeros((rows, shifts, 2))
     one, same, nxt = np.empty((shifts, 2)), np.empty((shifts, 2, 2)), np.empty((shifts, 2, 2))
     trace = input_sums(u, one, same, nxt)
     x = np.zeros((rows, 4))

@@ -53,7 +53,7 @@ class DesignMatrixFit(ActuatorDelayEstimator):
             return None
         n = len(rows.x)
         Z = np.empty((n, 2 * self._shifts + 2))
-        Z[:, 1:-1] = rows.u.transpose(2, 1, 0).reshape(n, -1)  # column 1 + 2 s + channel
+        Z[:, 1:-1] = rows.u.reshape(n, -1)  # column 1 + 2 s + channel
         Z[:, -1] = 1.0
         costs = np.zeros(len(self.taus))
         theta = self._row_cost(rows, Z, ROWS[0], costs)
