@@ -25,12 +25,13 @@ vehicle's whole 1/120 s steps, would otherwise read up to ``GRID_S`` / 2 off: 45
 41.7 ms of 30 ms of SIM_ACT_DELAY and JSBSim's step). Window: the last ``WINDOW_S`` (10 s)
 of frames with every sample present, evaluated every ``EVERY_S``.
 
-Cost per frame. An evaluation is a few ms on a loaded small computer: it runs after the
-frame's override, in two slices. The frame before it fits the roll row on the window the
-evaluation will take (its samples are all in by then: the window ends two frames back); the
-evaluation's frame fits the yaw row and decides, on that slice's work unless a sample of the
-window arrived in between (a late one: then it evaluates whole), so that every estimate is the
-one a whole evaluation would give, at the same vehicle time.
+Cost per frame. The arithmetic is compiled (``companion.actuator_fit_kernel``: each
+candidate's 4 x 4 normal equations from sums shared by all candidates). An evaluation runs
+after the frame's override, in two slices. The frame before it fits the roll row on the
+window the evaluation will take (its samples are all in by then: the window ends two frames
+back); the evaluation's frame fits the yaw row and decides, on that slice's work unless a
+sample of the window arrived in between (a late one: then it evaluates whole), so that every
+estimate is the one a whole evaluation would give, at the same vehicle time.
 
 A window counts (``Window.accepted``) when the aileron command varied (variance >=
 ``MIN_AILERON_VAR``: a standard deviation of 0.032, 13 PWM steps; a bank step does, a steady
@@ -48,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .actuator_fit_kernel import input_sums, row_cost, warm, window_rows
 from .input_delay import MAX_DELAY_S
 
 GRID_S = 0.005
@@ -77,21 +79,33 @@ class Window:
 
 @dataclass(frozen=True, eq=False)
 class _Rows:
-    """A window's samples as the fit uses them: x_k, x_{k+1} and R_{k+1} .. R_{k+1-L} per row."""
+    """A window's samples as the fit uses them: x_k and x_{k+1} per row, and the reports
+    R_{k+1} .. R_{k+1-L} per row, shift and channel."""
 
     x: np.ndarray
     x_next: np.ndarray
-    u: np.ndarray
+    u: np.ndarray  # (rows, L, 2)
+
+
+@dataclass(frozen=True, eq=False)
+class _InputSums:
+    """A window's sums over its rows of the input reports R_s (s = 0 .. L back), shared by
+    both rows' fits (``actuator_fit_kernel.input_sums``)."""
+
+    one: np.ndarray  # (L, 2)
+    same: np.ndarray  # (L, 2, 2)
+    next: np.ndarray  # (L, 2, 2), the last shift's unused
+    trace: float
 
 
 @dataclass(frozen=True, eq=False)
 class _Slice:
-    """An evaluation's first slice: its window's end and samples, design matrix, the roll
-    row's costs and the candidates' aileron gains."""
+    """An evaluation's first slice: its window's end, samples and input sums, the roll row's
+    costs and the candidates' aileron gains."""
 
     end: int
     rows: _Rows
-    Z: np.ndarray
+    sums: _InputSums
     costs: np.ndarray
     gain: np.ndarray
 
@@ -100,32 +114,20 @@ class ActuatorDelayEstimator:
     """Fed samples on the vehicle clock; ``estimate_s`` / ``confidence`` / ``ready``."""
 
     def __init__(self, A_p: np.ndarray, B_p: np.ndarray, rate_hz: float) -> None:
-        self.A_p, self.B_p = np.asarray(A_p, float), np.asarray(B_p, float)
+        self.A_p, self.B_p = np.ascontiguousarray(A_p, float), np.asarray(B_p, float)
         self.rate_hz = rate_hz
         self.taus = np.arange(0.0, MAX_DELAY_S + 1e-9, GRID_S)
         frames = self.taus * rate_hz
         self._n = np.floor(frames + 1e-9).astype(np.int64)
         self._f = np.where(frames - self._n > 1e-9, frames - self._n, 0.0)
-        # candidate c's regressors in Z (``_fit``): the model's state term, the input delayed
-        # by tau_c (its interval mean: two columns of Z, weights 1 - f and f) and the bias
+        # candidate c's delayed input mixes the reports n_c and n_c + 1 back, weights 1 - f, f
         self._shifts = int(self._n.max()) + 2
-        self._I = np.zeros((len(self.taus), 4, 2), dtype=np.int64)
-        self._V = np.zeros((len(self.taus), 4, 2))
-        for c, (n, f) in enumerate(zip(self._n, self._f, strict=True)):
-            self._V[c, 0, 0] = 1.0  # column 0: the state term
-            for i in range(2):
-                self._I[c, 1 + i] = (1 + 2 * n + i, 1 + 2 * (n + 1) + i)
-                self._V[c, 1 + i] = (1.0 - f, f)
-            self._I[c, 3, 0] = 2 * self._shifts + 1  # the bias
-            self._V[c, 3, 0] = 1.0
+        self._w0, self._w1 = 1.0 - self._f, self._f
+        warm(self._shifts, self._n, self._w0, self._w1)
         self._lag = int(math.ceil(MAX_DELAY_S * rate_hz)) + 2
         self._window = int(round(WINDOW_S * rate_hz))
         self._capacity = self._window + self._lag + 2
         self._every = max(1, int(round(EVERY_S * rate_hz)))
-        self._back = 1 - np.arange(self._shifts)  # a row's input reports R_{k+1} .. R_{k+1-L}
-        self._weights = self._V[:, :, None, :, None] * self._V[:, None, :, None, :]
-        self._pairs = (self._I[:, :, None, :, None], self._I[:, None, :, None, :])
-        self._eye = np.eye(self._I.shape[1])
         self.reset()
 
     def reset(self) -> None:
@@ -221,58 +223,40 @@ class ActuatorDelayEstimator:
             sliced = self._first_slice(end)
             if sliced is None:
                 return None
-        self._row_cost(sliced.rows, sliced.Z, ROWS[1], sliced.costs)
+        self._row_cost(sliced.rows, sliced.sums, ROWS[1], sliced.costs)
         return self._decide(sliced.costs, sliced.gain, sliced.rows.u[:, 0, 0],
                             float(end) / self.rate_hz)
 
     def _rows(self, end: int) -> _Rows | None:
         """The fit's samples of the window ending at grid index ``end``: a row needs x at k and
         k + 1 and every input report the grid can reach (None: under half the window)."""
-        k = np.arange(end - self._window, end)  # rows: intervals [t_k, t_k+1]
-        span = np.arange(k[0] - self._lag, end + 1)
-        slots = span % self._capacity
-        full = (self._x_at[slots] == span) & (self._beta_at[slots] == span)
-        have_u = self._u_at[slots] == span
-        x, u = self._x[slots], self._u[slots]
-        j = k - span[0]
-        u_ok = np.convolve(have_u, np.ones(self._lag + 1), "full")[j + 1] == self._lag + 1
-        rows = j[full[j] & full[j + 1] & u_ok]
-        if len(rows) < self._window // 2:
+        x, x_next, u = window_rows(self._x, self._x_at, self._beta_at, self._u, self._u_at,
+                                   end, self._window, self._lag, self._shifts)
+        if len(x) < self._window // 2:
             return None
-        return _Rows(x[rows], x[rows + 1], u[rows[:, None] + self._back])
+        return _Rows(x, x_next, u)
 
     def _first_slice(self, end: int) -> _Slice | None:
-        """The design matrix of the window ending at ``end`` and its roll row's fit."""
+        """The input sums of the window ending at ``end`` and its roll row's fit."""
         rows = self._rows(end)
         if rows is None:
             return None
-        # Z = [A_p[row] x_mid, R_{k+1}, R_k, ..., R_{k+1-L}, 1]: candidate c's regressor p is
-        # sum_a V[c, p, a] Z[:, I[c, p, a]] (``_I``, ``_V``), so one Gram matrix of Z per row
-        # serves every candidate. No BLAS call: small sums in numpy's own loops, which start
-        # no threads to contend with the loop on a small computer.
-        n = len(rows.x)
-        Z = np.empty((n, 2 * self._shifts + 2))
-        Z[:, 1:-1] = rows.u.reshape(n, -1)
-        Z[:, -1] = 1.0
+        L = self._shifts
+        one, same, nxt = np.empty((L, 2)), np.empty((L, 2, 2)), np.zeros((L, 2, 2))
+        sums = _InputSums(one, same, nxt, input_sums(rows.u, one, same, nxt))
         costs = np.zeros(len(self.taus))
-        theta = self._row_cost(rows, Z, ROWS[0], costs)
+        theta = self._row_cost(rows, sums, ROWS[0], costs)
         gain = theta[:, 1] / self.B_p[ROWS[0], 0]  # aileron's, relative to the design's
-        return _Slice(end, rows, Z, costs, gain)
+        return _Slice(end, rows, sums, costs, gain)
 
-    def _row_cost(self, rows: _Rows, Z: np.ndarray, row: int, costs: np.ndarray) -> np.ndarray:
+    def _row_cost(self, rows: _Rows, sums: _InputSums, row: int,
+                  costs: np.ndarray) -> np.ndarray:
         """Fit ``row`` of the model for every candidate: its unexplained fraction added to
-        ``costs``; the candidates' parameters."""
-        mid = 0.5 * (rows.x + rows.x_next)
-        I, V = self._I, self._V
-        Z[:, 0] = np.einsum("nj,j->n", mid, self.A_p[row])
-        y = (rows.x_next[:, row] - rows.x[:, row]) * self.rate_hz
-        S = np.einsum("ni,nj->ij", Z, Z)
-        gram = np.einsum("cpqab,cpqab->cpq", self._weights, S[self._pairs])
-        gram += 1e-12 * np.trace(S) * self._eye
-        rhs = np.einsum("cpa,cpa->cp", V, np.einsum("ni,n->i", Z, y)[I])
-        theta = np.linalg.solve(gram, rhs[:, :, None])[:, :, 0]
-        rss = float(np.einsum("n,n->", y, y)) - np.sum(theta * rhs, axis=1)
-        costs += np.maximum(rss, 0.0) / max(float(np.var(y)) * len(y), 1e-30)
+        ``costs``; the candidates' parameters [a, g_a, g_r, c]."""
+        theta = np.empty((len(self.taus), 4))
+        row_cost(rows.x, rows.x_next, rows.u, self.A_p[row], row, float(self.rate_hz),
+                 self._n, self._w0, self._w1, sums.one, sums.same, sums.next, sums.trace,
+                 costs, theta)
         return theta
 
     def _decide(self, costs: np.ndarray, gain: np.ndarray, aileron: np.ndarray,
