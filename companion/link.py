@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import re
 import socket
 import struct
@@ -53,6 +54,15 @@ FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_
 """The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 _NO_EXTENSIONS = (0,) * 10
 """RC_CHANNELS_OVERRIDE's channels 9-18 (extensions): 0, as pymavlink's encoder defaults."""
+_TIMESPEC = struct.Struct("@ll")
+"""The kernel's receive stamp (SO_TIMESTAMPNS: a struct timespec on CLOCK_REALTIME)."""
+_ANCILLARY = socket.CMSG_SPACE(_TIMESPEC.size) if hasattr(socket, "CMSG_SPACE") else 0
+_LINUX_GENERIC = ("x86_64", "i386", "i686", "aarch64", "armv6l", "armv7l", "riscv64",
+                  "ppc64le", "s390x")
+SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform == "linux"
+                         and platform.machine() in _LINUX_GENERIC else None)
+"""Python's socket module does not name it; Linux's asm-generic value (SO_TIMESTAMPNS_OLD,
+also SCM_TIMESTAMPNS) on the machines that use those numbers, else None: no stamp."""
 
 
 class LinkError(RuntimeError):
@@ -139,6 +149,30 @@ def signature_checker(signing, key: bytes):
     return check_signature
 
 
+def enable_arrival_stamps(sock: socket.socket) -> bool:
+    """Ask the kernel to stamp each datagram at its arrival (SO_TIMESTAMPNS); False where the
+    OS gives no such stamp."""
+    if SO_TIMESTAMPNS is None or not hasattr(sock, "recvmsg"):
+        return False
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+        return sock.getsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS) == 1
+    except OSError:
+        return False
+
+
+def arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float | None:
+    """A datagram's arrival on ``time.monotonic``'s clock from its SO_TIMESTAMPNS stamp (None
+    without one): now less the stamp's age on the real-time clock."""
+    for level, kind, data in ancillary:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS \
+                and len(data) >= _TIMESPEC.size:
+            sec, nsec = _TIMESPEC.unpack_from(data)
+            age_ns = time.time_ns() - (sec * 1_000_000_000 + nsec)
+            return time.monotonic() - age_ns / 1e9
+    return None
+
+
 def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
     """The fast decoder of ``FAST_DECODED`` with the classes of the dialect ``mav`` decodes
     with (whatever dialect the connection was opened with)."""
@@ -223,11 +257,17 @@ class Link:
         self.target_component = 0
         self.vehicle_address: tuple | None = None
         self._server = isinstance(conn, mavutil.mavudp) and conn.udp_server
+        self.arrival_stamps = self._server and enable_arrival_stamps(conn.port)
+        """Each datagram read carries the kernel's arrival stamp (``t_arrival`` of its
+        messages, monotonic s): on a ``udpin`` socket where the OS gives SO_TIMESTAMPNS."""
         self._pending: deque = deque()
         self._heartbeat_s = heartbeat_s
         self._last_heartbeat = -1e9
         self._datagrams = isinstance(conn, mavutil.mavudp) or getattr(conn, "datagrams", False)
         self.stopped = lambda: False  # a stop request (signal) ends the waits
+        self.log_at_safe_points = False
+        """A flying loop writes the tlog itself after each override (``flush_log_if_due``);
+        ``poll`` then leaves it alone."""
         self.bad_frames = 0
         self.foreign = 0
         self.received = 0
@@ -290,9 +330,14 @@ class Link:
                 continue
             for msg in batch:
                 self._accept(msg, out)
+        if not self.log_at_safe_points:
+            self.flush_log_if_due()
+        return out
+
+    def flush_log_if_due(self) -> None:
+        """Write the tlog's held frames to its file if due (``TlogWriter.flush_if_due``)."""
         if self.tlog is not None:
             self.tlog.flush_if_due()
-        return out
 
     def newer_frame_waiting(self, t_ms: int) -> bool:
         """Whether an ATTITUDE of the vehicle newer than ``t_ms`` is already waiting on the
@@ -311,11 +356,15 @@ class Link:
         if not self._datagrams:
             msg = self.conn.recv_match(blocking=False)
             return [] if msg is None else [msg]
-        address = None
+        address = arrival = None
         if self._server:
             # read the socket ourselves: pymavlink's recv would make every sender a destination
             try:
-                data, address = self.conn.port.recvfrom(65535)
+                if self.arrival_stamps:
+                    data, ancillary, _, address = self.conn.port.recvmsg(65535, _ANCILLARY)
+                    arrival = arrival_time(ancillary)
+                else:
+                    data, address = self.conn.port.recvfrom(65535)
             except BlockingIOError:
                 return []
             if self.vehicle_address is not None and address != self.vehicle_address:
@@ -329,6 +378,7 @@ class Link:
         self.bad_frames += cut
         for msg in msgs:
             msg.src_address = address
+            msg.t_arrival = arrival
         return msgs
 
     def _is_vehicle(self, msg) -> bool:

@@ -157,6 +157,7 @@ class Companion:
         ``duration_s``."""
         link = self.link
         frame_gc.start()
+        link.log_at_safe_points = True
         try:
             while not self._stop:
                 link.heartbeat_if_due()
@@ -176,17 +177,20 @@ class Companion:
                     if i < first:
                         self.dropped_frames += verdict == "frame"
                     elif verdict == "frame":
-                        self._frame(getattr(msg, "t_rx", now), send=i == last)
+                        self._frame(getattr(msg, "t_rx", now), send=i == last,
+                                    t_arrival=getattr(msg, "t_arrival", None))
                         framed = True
                     elif verdict == "rejected":
                         self._hold(now, send=i == last)
                         framed = True
                 if not framed and self.supervisor.engaged:
                     self._check_only(now)
+                link.flush_log_if_due()
                 frame_gc.safe_point()
                 if duration_s is not None and self.flight_s >= duration_s:
                     break
         finally:
+            link.log_at_safe_points = False
             frame_gc.stop()
             event = self.supervisor.stop()
             if event:
@@ -275,12 +279,13 @@ class Companion:
         """Vehicle seconds since the frame of the last override we sent."""
         return (self.intake.flight_ms - self._sent_ms) / 1000.0
 
-    def _frame(self, t_rx: float, send: bool = True) -> None:
+    def _frame(self, t_rx: float, send: bool = True, t_arrival: float | None = None) -> None:
         """Fly one frame: the law is stepped on every frame, in the vehicle's order, so that
         it runs on the vehicle's time whatever the batching; the override goes out only if no
         newer frame waits (``send`` false: a newer one came in the same read). A frame not
         sent is still engaged (published so): our last override is in force and younger than
-        stale_s, else this frame hands back as a stall."""
+        stale_s, else this frame hands back as a stall. ``t_arrival``: the ATTITUDE's datagram's
+        arrival (the kernel's stamp), if known: its latency goes beside the receipt's."""
         self.frames += 1
         failure = self.intake.enforce_rates(self.link, self.flight_s, self.supervisor.engaged,
                                             self.announcer.notice)
@@ -332,7 +337,8 @@ class Companion:
         self.intake.answered_ms = self.state.vehicle_time_ms
         latency = (self._answered_at - t_rx) * 1e6
         self.latency_us.append(latency)
-        self._publish(latency, commands)
+        from_arrival = None if t_arrival is None else (self._answered_at - t_arrival) * 1e6
+        self._publish(latency, commands, from_arrival)
         self.delay_meter.frame(self.link, self.state.vehicle_time_ms,
                                self.controller.applied_delay, self.announcer.announce)
 
@@ -373,9 +379,10 @@ class Companion:
             self.link.command_ack(msg.command, result, msg.get_srcSystem(),
                                   msg.get_srcComponent())
 
-    def _publish(self, latency_us: float | None, c: Commands) -> None:
+    def _publish(self, latency_us: float | None, c: Commands,
+                 arrival_us: float | None = None) -> None:
         publish(self.link, self.state.vehicle_time_ms, self.controller.internals(), c,
-                latency_us)
+                latency_us, arrival_us)
 
 
 def _flown_span(messages: list, from_vehicle: Callable[[object], bool]

@@ -28,13 +28,16 @@ _BY_KEY = tuple((key, tuple((name, index) for name, k, index in _ENTRIES if k ==
 """The entries grouped by internal, each read once (an internal's entries are adjacent)."""
 assert [e for _, entries in _BY_KEY for e in entries] == [(n, i) for n, _, i in _ENTRIES]
 _COMMANDS = tuple(name.encode() for name in ("lat_phi_c", "lat_bet_c", "lon_V_c", "lon_h_c"))
-_LOOP_US, _ENGAGED, _WEIGHTS = b"loop_us", b"engaged", b"lat_W"
+_LOOP_US, _ARRIVAL_US, _ENGAGED, _WEIGHTS = b"loop_us", b"loop_us_ar", b"engaged", b"lat_W"
 assert all(len(name) <= 10 for name, _, _ in _ENTRIES), "NAMED_VALUE_FLOAT names: 10 bytes"
 
 
-def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | None) -> None:
-    """One frame's internals, commands, loop latency (None: no override went out for this
-    frame) and the engaged flag on ``link``, in one write (non-finite internals are left out)."""
+def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | None,
+            arrival_us: float | None = None) -> None:
+    """One frame's internals, commands, loop latency (``loop_us``: from the ATTITUDE's read;
+    None: no override went out for this frame), the same from its datagram's arrival
+    (``loop_us_ar``: None where the link has no kernel stamp) and the engaged flag on
+    ``link``, in one write (non-finite internals are left out)."""
     named = []
     isfinite = math.isfinite
     for key, entries in _BY_KEY:
@@ -55,6 +58,8 @@ def publish(link, t_ms: int, internals: dict, c: Commands, latency_us: float | N
                              float(c.altitude_m)), strict=True)
     if latency_us is not None:
         named.append((_LOOP_US, float(latency_us)))
+    if arrival_us is not None:
+        named.append((_ARRIVAL_US, float(arrival_us)))
     named.append((_ENGAGED, 1.0))
     W = internals.get("lat.W_hat")
     arrays = [] if W is None else [(_WEIGHTS, j, column.tolist())

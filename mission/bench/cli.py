@@ -22,11 +22,12 @@ def _bench(args: argparse.Namespace) -> None:
     options = [*(["--rt-priority", str(args.rt_priority)] if args.rt_priority is not None
                  else []),
                *(["--cpu", str(args.cpu)] if args.cpu is not None else [])]
-    figures = run_bench(args.scenario, args.campaign_cases, args.control_steps, args.law,
-                        realtime_options=tuple(options))
+    figures, arrival = run_bench(args.scenario, args.campaign_cases, args.control_steps,
+                                 args.law, realtime_options=tuple(options))
     width = max(len(k) for k in KEYS)
     for key in KEYS:
         print(f"{key:{width}s}  {figures[key]}")
+    print(arrival)
     if args.json:
         print(json.dumps(figures))
 
@@ -40,7 +41,9 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
                     "alone, lockstep over the pipe and over UDP (real-time factors of the "
                     "bridge's loop), the control step, the loop latency of a real-time UDP "
                     "flight, a campaign's real-time factor per worker and its scaling from 1 "
-                    "to 2 workers. Run it on a quiet machine: every figure is wall time.")
+                    "to 2 workers; then, on its own line, the real-time flight's latency from "
+                    "the datagrams' arrival (the kernel's receive stamp). Run it on a quiet "
+                    "machine: every figure is wall time.")
     p.add_argument("--json", action="store_true",
                    help="also print the figures as one JSON object, the last line")
     p.add_argument("--scenario", default=str(BENCH_SCENARIO),

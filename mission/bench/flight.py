@@ -2,7 +2,10 @@
 time, and what it shows: the whole flight's real-time factor (start-up and frame-0 hold
 included), the bridge's own loop (its summary line: frames flown with the companion answering
 every frame, the hold excluded) and the companion's loop latency (telemetry receipt to override
-sent, ``timing.json``)."""
+sent, ``timing.json``); in real time also the same latency from the ATTITUDE datagram's
+arrival (the kernel's receive stamp, the tlog's ``loop_us_ar``; None where the companion's
+link had no such stamp), which also counts the time a datagram waited before the companion
+read it."""
 
 from __future__ import annotations
 
@@ -38,6 +41,7 @@ def measure_flight(scenario: str | Path | None = None, law: str | None = None,
         wall_total = time.perf_counter() - t0
         timing = json.loads((out / "timing.json").read_text())
         bridge = (out / "bridge.log").read_text()
+        arrival = arrival_latency_us(out / "companion.tlog") if realtime else []
     m = BRIDGE_SUMMARY.search(bridge)
     if m is None:
         raise BenchError(f"plant-bridge's summary line not found in its log: {bridge[-200:]!r}")
@@ -48,7 +52,35 @@ def measure_flight(scenario: str | Path | None = None, law: str | None = None,
             "flight_wall_s": timing["wall_s"], "fly_call_wall_s": wall_total,
             "flight_rtf": sim_s / timing["wall_s"],
             "bridge_rtf": sim_s / max(1e-9, bridge_wall - held), "held_s": held,
-            "loop_us_median": timing["loop_us_median"], "loop_us_p99": timing["loop_us_p99"]}
+            "loop_us_median": timing["loop_us_median"], "loop_us_p99": timing["loop_us_p99"],
+            "arrival_us_median": _quantile(arrival, 0.5),
+            "arrival_us_p99": _quantile(arrival, 0.99)}
+
+
+def arrival_latency_us(tlog: Path) -> list[float]:
+    """The companion's per-frame latency from its ATTITUDE datagram's arrival (``loop_us_ar``
+    of the tlog), sorted."""
+    from ..fly.flight import COMPANION_SYSID
+    from ..fly.tlog import tlog_messages
+
+    return sorted(m.value for _, m in tlog_messages(tlog, (251,), fast_named=True)
+                  if m.get_srcSystem() == COMPANION_SYSID and m.name == "loop_us_ar")
+
+
+def _quantile(ordered: list[float], q: float) -> float | None:
+    """The ``q`` quantile of sorted values as ``timing.json``'s (None if there are none)."""
+    return round(ordered[min(len(ordered) - 1, int(q * len(ordered)))], 1) if ordered else None
+
+
+def arrival_text(r: dict[str, float]) -> str:
+    """The real-time flight's latency from the datagram's arrival, beside the receipt's."""
+    if r["arrival_us_median"] is None:
+        return ("latency from the datagram's arrival: not measured (the companion's link gave "
+                "no kernel receive stamp)")
+    return (f"latency from the datagram's arrival (kernel stamp): p50 "
+            f"{r['arrival_us_median'] / 1000:.3f} ms, p99 {r['arrival_us_p99'] / 1000:.3f} ms "
+            f"(from its read: p50 {r['loop_us_median'] / 1000:.3f}, p99 "
+            f"{r['loop_us_p99'] / 1000:.3f} ms)")
 
 
 def report_flight(r: dict[str, float]) -> str:

@@ -9,7 +9,7 @@ from typing import TextIO
 from ..scenario import DEFAULT_SCENARIO
 from .campaign import measure_campaign, report_campaign
 from .control import control_step_us
-from .flight import measure_flight, report_flight
+from .flight import arrival_text, measure_flight, report_flight
 from .plant import jsbsim_alone_x
 
 BENCH_SCENARIO = DEFAULT_SCENARIO.parent / "bench.toml"
@@ -22,11 +22,12 @@ KEYS = ("jsbsim_alone_x", "lockstep_pipe_x", "lockstep_udp_x", "control_step_us_
 def run_bench(scenario: str | Path = BENCH_SCENARIO, campaign_cases: int = 20,
               control_steps: int = 5000, law: str = "ir_mrac",
               log: TextIO | None = None, realtime_options: tuple[str, ...] = ()
-              ) -> dict[str, float]:
+              ) -> tuple[dict[str, float], str]:
     """Fly the benchmark flights of ``scenario`` with ``law`` (lockstep over the pipe and over
     UDP, then real time over UDP, its companion with ``realtime_options``), time the control
     step and a campaign of ``campaign_cases`` 8 s flights on 1 and 2 workers; each part's
-    line goes to ``log``."""
+    line goes to ``log``. The figures (``KEYS``), and the line of the real-time latency from
+    the datagrams' arrival (``flight.arrival_text``)."""
     from ..scenario import load_scenario
 
     log = log or sys.stderr
@@ -58,4 +59,4 @@ def run_bench(scenario: str | Path = BENCH_SCENARIO, campaign_cases: int = 20,
             "latency_ms_p50": round(live["loop_us_median"] / 1000.0, 3),
             "latency_ms_p99": round(live["loop_us_p99"] / 1000.0, 3),
             "campaign_x_per_worker": round(camp["x_per_worker"], 2),
-            "campaign_scaling": round(camp["scaling"], 3)}
+            "campaign_scaling": round(camp["scaling"], 3)}, arrival_text(live)

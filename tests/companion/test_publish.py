@@ -27,7 +27,7 @@ def test_every_internal_reaches_the_tlog_and_not_the_vehicle(tmp_path):
     link = Link("pipe", sysid=255, compid=191, tlog_path=tmp_path / "c.tlog", conn=end)
     internals = _internals()
     c = Commands(bank_rad=0.25, sideslip_rad=-0.01, airspeed_mps=51.0, altitude_m=1010.0)
-    publish(link, 1230, internals, c, 812.0)
+    publish(link, 1230, internals, c, 812.0, 1290.0)
     publish(link, 1250, internals, c, 790.0)
     link.close()
     assert vehicle.recv() == b""  # nothing went to the vehicle
@@ -44,7 +44,9 @@ def test_every_internal_reaches_the_tlog_and_not_the_vehicle(tmp_path):
         assert named[name] == f32(value), name
     assert (named["lat_phi_c"], named["lat_bet_c"], named["lon_V_c"], named["lon_h_c"]) == (
         f32(0.25), f32(-0.01), 51.0, 1010.0)
-    assert (named["loop_us"], named["engaged"]) == (812.0, 1.0)
+    assert (named["loop_us"], named["loop_us_ar"], named["engaged"]) == (812.0, 1290.0, 1.0)
+    later = {m.name for m in msgs if getattr(m, "time_boot_ms", None) == 1250}
+    assert "loop_us" in later and "loop_us_ar" not in later  # no arrival stamp: left out
     arrays = [m for m in first if m.get_type() == "DEBUG_FLOAT_ARRAY"]
     assert [(m.name, m.array_id) for m in arrays] == [("lat_W", 0), ("lat_W", 1)]
     for m in arrays:

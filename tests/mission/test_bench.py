@@ -48,9 +48,12 @@ def test_bench_prints_every_figure_and_json_last(tmp_path: Path) -> None:
     assert tuple(figures) == ISSUE_KEYS
     assert all(isinstance(v, int | float) and math.isfinite(v) and v > 0
                for v in figures.values()), figures
-    table = dict(line.split() for line in lines[:-1])
+    table = dict(line.split() for line in lines[:-2])
     assert tuple(table) == ISSUE_KEYS
     assert all(float(table[k]) == figures[k] for k in ISSUE_KEYS)
+    # the latency from the datagrams' arrival on its own line between (Linux gives the stamp)
+    assert lines[-2].startswith("latency from the datagram's arrival (kernel stamp): p50 "), \
+        lines[-2]
     # each part said what it flew, on stderr (the campaign: 2 cases, none failed)
     assert proc.stderr.count("mission bench: ") == 6, proc.stderr
     assert "campaign of 2 cases" in proc.stderr and "failed cases 0 / 0" in proc.stderr
