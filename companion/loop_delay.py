@@ -46,7 +46,8 @@ unknown), ``dly_conf``, ``dly_ready``, ``dly_used`` (the delay the laws' applied
 NaN while not flying), ``dly_sync`` (1: clocks by TIMESYNC, 0: by receipts) and ``dly_down``
 (the downlink part, NaN unless by TIMESYNC) to the tlog
 and monitor (``Link.internals``, in one write); a TIMESYNC request every
-``timesync.REQUEST_EVERY_S`` of vehicle time, at an ATTITUDE (before its override); a
+``timesync.REQUEST_EVERY_S`` of vehicle time (in lockstep at an ATTITUDE, before its override;
+free-running after the frame's override, off the latency path); a
 STATUSTEXT when the estimate first becomes ready and when its total moves by more than
 ``ANNOUNCE_STEP_S`` from the last one said. With ``[actuators] input_delay_s = "auto"`` the
 laws' applied input follows the actuator part once it is ready (``InputDelayLine.set_delay``).
@@ -291,7 +292,8 @@ class LoopDelay:
         if kind == "ATTITUDE":
             self._vehicle_s = msg.time_boot_ms / 1000.0
             self.link.received(self._vehicle_s, self._ours(t_rx))
-            self._request_clock()
+            if self.lockstep:
+                self._request_clock()
             self.actuator.add_state(self._vehicle_s, msg.rollspeed, msg.yawspeed, msg.roll)
         elif kind == "AOA_SSA":
             self.actuator.add_sideslip(_unwrap(msg.time_usec / 1e6, self._vehicle_s),
@@ -314,9 +316,11 @@ class LoopDelay:
         return self._vehicle_s if self.lockstep else t
 
     def _request_clock(self) -> None:
-        """At a frame, before its override: a TIMESYNC request when one is due. First, so that
-        a lockstep vehicle, which waits for the override, has the request before it goes on:
-        handled in the frame it came in, whatever the wall time (lockstep repeats)."""
+        """A TIMESYNC request when one is due. In lockstep at the frame's ATTITUDE, before its
+        override, so that the vehicle, which waits for the override, has the request before it
+        goes on: handled in the frame it came in, whatever the wall time (lockstep repeats).
+        Free-running after the override (``frame``): its send (which wakes the vehicle's
+        process on one machine) is then not part of the frame's latency."""
         sync = self.link.sync
         if self._out is not None and sync.request_due(self._vehicle_s):
             self._out.timesync(sync.sent(self._ours(time.monotonic())))
@@ -325,7 +329,10 @@ class LoopDelay:
               applied_delay: InputDelayLine | None, announce: Callable[[str], None]) -> None:
         """Once a frame, after the override went out: evaluate when due, hand the actuator
         part to ``applied_delay`` (the flying controller's ``InputDelayLine``, or None) when
-        "auto", publish, and ``announce`` the news, if any."""
+        "auto", publish, and ``announce`` the news, if any (free-running: and the TIMESYNC
+        request, if due)."""
+        if not self.lockstep:
+            self._request_clock()
         self.actuator.update()
         est = self.estimate
         if self.auto and applied_delay is not None and est.actuator_s is not None \
