@@ -14,6 +14,7 @@ import argparse
 import dataclasses
 import functools
 import gc
+import subprocess
 import sys
 import tempfile
 import time
@@ -96,8 +97,6 @@ def fly_stamped(duration_s: float | None = None, law: str = "ir_mrac") -> tuple:
         scn = dataclasses.replace(scn, duration_s=duration_s)
     port = free_udp_port()
     stamps = Stamps()
-    import subprocess
-
     with tempfile.TemporaryDirectory() as tmp:
         args = build_parser().parse_args(
             ["--connect", f"udpin:127.0.0.1:{port}",
@@ -111,8 +110,8 @@ def fly_stamped(duration_s: float | None = None, law: str = "ir_mrac") -> tuple:
             instrument(companion, stamps)
             companion.run(scn.duration_s)
         finally:
-            gc.callbacks.remove(stamps.gc_callback) if stamps.gc_callback in gc.callbacks \
-                else None
+            if stamps.gc_callback in gc.callbacks:
+                gc.callbacks.remove(stamps.gc_callback)
             companion.link.close()
             stop_process(bridge)
     return stamps, companion
@@ -124,7 +123,7 @@ def analyse(stamps: Stamps) -> list[dict]:
     ev = sorted(stamps.events, key=lambda e: e[1])
     frames = []
     pending = None  # the newest ATTITUDE being flown: (t_arrival, t_rx, frame start)
-    for k, (label, t0, t1, c0, c1, note) in enumerate(ev):
+    for label, t0, t1, c0, c1, note in ev:
         if label == "_receive" and note[0] == "ATTITUDE" and note[1] is not None:
             pending = [note[1], note[2], None]
         elif label == "_frame" and pending is not None:
@@ -132,7 +131,7 @@ def analyse(stamps: Stamps) -> list[dict]:
         elif label == "rc_override" and pending is not None and pending[2] is not None:
             arrival, read, start = pending
             frames.append({"arrival": arrival, "read": read, "frame": start, "send": t0,
-                           "sent": t1, "send_cpu": c1 - c0, "k": k})
+                           "sent": t1, "send_cpu": c1 - c0})
             pending = None
     for f in frames:
         f["total_ms"] = (f["sent"] - f["arrival"]) * 1e3
@@ -202,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
                                 description=__doc__)
     p.add_argument("--duration-s", type=float, default=None, help="vehicle seconds (30)")
     args = p.parse_args(argv)
-    stamps, companion = fly_stamped(args.duration_s)
+    stamps, _ = fly_stamped(args.duration_s)
     print(report(analyse(stamps)))
     print(per_call(stamps))
     return 0

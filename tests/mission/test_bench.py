@@ -104,3 +104,18 @@ def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None
     assert 1000 < figures["tlog_bytes_per_frame"] < 2000
     assert figures["tracked_objects_kept"] <= 0  # the frames keep nothing (the warm-up may free)
     assert main([str(tmp_path / "missing.tlog")]) == 2
+
+
+def test_frame_stages_stamps_every_frame_sent_from_its_arrival() -> None:
+    """A 2 s real-time flight, stamped: every override sent has its datagram's arrival, its
+    read, its frame and its send in that order, the segments adding up to the whole."""
+    from mission.bench.frame_stages import SEGMENTS, analyse, fly_stamped, per_call, report
+
+    stamps, companion = fly_stamped(2.0)
+    frames = analyse(stamps)
+    assert len(frames) >= 0.8 * len(companion.latency_us) > 0
+    for f in frames:
+        assert f["arrival"] <= f["read"] <= f["frame"] <= f["send"] <= f["sent"]
+        assert abs(f["total_ms"] - sum(f[k] for k in SEGMENTS[1:])) < 1e-9
+    assert report(frames).startswith(f"{len(frames)} frames sent")
+    assert "control step" in per_call(stamps)
