@@ -4,8 +4,9 @@ recorded every frame).
 
 The package by responsibility: ``plant`` (JSBSim alone), ``flight`` (one ``mission fly`` and
 its figures), ``control`` (the control step timed), ``campaign`` (a campaign on 1 and 2
-workers), ``run`` (all of them: ``run_bench``), ``cli``. The scripts in ``bench/`` print the
-same measurements under pytest-benchmark.
+workers), ``run`` (all of them: ``run_bench``), ``cli``; ``frame_stages`` (where a real-time
+frame's latency goes, stage by stage: ``python -m mission.bench.frame_stages``). The scripts
+in ``bench/`` print the same measurements under pytest-benchmark.
 """
 
 from .cli import add_bench_parser
