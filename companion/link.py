@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import platform
 import re
 import socket
 import struct
@@ -40,6 +39,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
+from .arrival_stamp import ANCILLARY_BYTES, arrival_time, enable_arrival_stamps  # noqa: E402
 from .frame_decoder import FrameDecoder  # noqa: E402
 from .frame_encoder import FrameEncoder  # noqa: E402
 from .internals_wire import InternalsWire  # noqa: E402
@@ -54,16 +54,6 @@ FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_
 """The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 _NO_EXTENSIONS = (0,) * 10
 """RC_CHANNELS_OVERRIDE's channels 9-18 (extensions): 0, as pymavlink's encoder defaults."""
-_TIMESPEC = struct.Struct("@ll")
-"""The kernel's receive stamp (SO_TIMESTAMPNS: a struct timespec on CLOCK_REALTIME)."""
-_ANCILLARY = socket.CMSG_SPACE(_TIMESPEC.size) if hasattr(socket, "CMSG_SPACE") else 0
-_LINUX_GENERIC = ("x86_64", "i386", "i686", "aarch64", "armv6l", "armv7l", "riscv64",
-                  "ppc64le", "s390x")
-SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform == "linux"
-                         and platform.machine() in _LINUX_GENERIC else None)
-"""Python's socket module does not name it; Linux's asm-generic value (SO_TIMESTAMPNS_OLD,
-also SCM_TIMESTAMPNS) on the machines that use those numbers, else None: no stamp."""
-
 
 class LinkError(RuntimeError):
     """A link problem a user can cause or see: bad connection string, no vehicle, dead link."""
@@ -147,30 +137,6 @@ def signature_checker(signing, key: bytes):
         return True
 
     return check_signature
-
-
-def enable_arrival_stamps(sock: socket.socket) -> bool:
-    """Ask the kernel to stamp each datagram at its arrival (SO_TIMESTAMPNS); False where the
-    OS gives no such stamp."""
-    if SO_TIMESTAMPNS is None or not hasattr(sock, "recvmsg"):
-        return False
-    try:
-        sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
-        return sock.getsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS) == 1
-    except OSError:
-        return False
-
-
-def arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float | None:
-    """A datagram's arrival on ``time.monotonic``'s clock from its SO_TIMESTAMPNS stamp (None
-    without one): now less the stamp's age on the real-time clock."""
-    for level, kind, data in ancillary:
-        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS \
-                and len(data) >= _TIMESPEC.size:
-            sec, nsec = _TIMESPEC.unpack_from(data)
-            age_ns = time.time_ns() - (sec * 1_000_000_000 + nsec)
-            return time.monotonic() - age_ns / 1e9
-    return None
 
 
 def _frame_decoder(mav: mavlink.MAVLink) -> FrameDecoder:
@@ -361,7 +327,7 @@ class Link:
             # read the socket ourselves: pymavlink's recv would make every sender a destination
             try:
                 if self.arrival_stamps:
-                    data, ancillary, _, address = self.conn.port.recvmsg(65535, _ANCILLARY)
+                    data, ancillary, _, address = self.conn.port.recvmsg(65535, ANCILLARY_BYTES)
                     arrival = arrival_time(ancillary)
                 else:
                     data, address = self.conn.port.recvfrom(65535)
