@@ -19,6 +19,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 
 SLOW_MS = 2.0
@@ -31,12 +32,14 @@ class Stamps:
 
     def __init__(self) -> None:
         self.events: list[tuple] = []
-        self.frames: list[tuple] = []  # (t_arrival, t_rx, override sent) of each frame sent
         self._gc_start: list[tuple[float, float]] = []
+        self._wrapped: list[tuple[object, str, object]] = []
 
-    def wrap(self, obj: object, name: str, label: str | None = None, note=None) -> None:
+    def wrap(self, obj: object, name: str, label: str | None = None,
+             note: Callable[[tuple, object], object] | None = None) -> None:
         """Stamp every call of ``obj.name`` (``note(args, result)``: kept with the stamps)."""
         inner = getattr(obj, name)
+        self._wrapped.append((obj, name, vars(obj).get(name)))
         events, wall, cpu = self.events, time.monotonic, time.thread_time
 
         @functools.wraps(inner)
@@ -47,6 +50,17 @@ class Stamps:
                            None if note is None else note(args, result)))
             return result
         setattr(obj, name, stamped)
+
+    def unwrap(self) -> None:
+        """Every wrapped call as it was (a class's or a module's too)."""
+        for obj, name, own in reversed(self._wrapped):
+            if own is None:
+                delattr(obj, name)
+            else:
+                setattr(obj, name, own)
+        self._wrapped.clear()
+        if self.gc_callback in gc.callbacks:
+            gc.callbacks.remove(self.gc_callback)
 
     def gc_callback(self, phase: str, info: dict) -> None:
         if phase == "start":
@@ -86,7 +100,7 @@ def instrument(companion, stamps: Stamps) -> None:
 
 def fly_stamped(duration_s: float | None = None, law: str = "ir_mrac") -> tuple:
     """The bench scenario flown in real time over UDP (plant-bridge in its own process, the
-    companion here, stamped); (stamps, the companion's latencies)."""
+    companion here, stamped); (the stamps, the companion that flew)."""
     from companion.cli import build_parser, make_companion
     from mission.fly.flight import companion_args
     from mission.fly.udp import bridge_command, free_udp_port, stop_process
@@ -110,8 +124,7 @@ def fly_stamped(duration_s: float | None = None, law: str = "ir_mrac") -> tuple:
             instrument(companion, stamps)
             companion.run(scn.duration_s)
         finally:
-            if stamps.gc_callback in gc.callbacks:
-                gc.callbacks.remove(stamps.gc_callback)
+            stamps.unwrap()
             companion.link.close()
             stop_process(bridge)
     return stamps, companion

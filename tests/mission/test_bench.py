@@ -109,9 +109,13 @@ def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None
 def test_frame_stages_stamps_every_frame_sent_from_its_arrival() -> None:
     """A 2 s real-time flight, stamped: every override sent has its datagram's arrival, its
     read, its frame and its send in that order, the segments adding up to the whole."""
+    from companion import frame_gc
+    from companion.core import FlightController
     from mission.bench.frame_stages import SEGMENTS, analyse, fly_stamped, per_call, report
 
+    step, safe_point = FlightController.step, frame_gc.safe_point
     stamps, companion = fly_stamped(2.0)
+    assert (FlightController.step, frame_gc.safe_point) == (step, safe_point)  # unwrapped
     frames = analyse(stamps)
     assert len(frames) >= 0.8 * len(companion.latency_us) > 0
     for f in frames:
