@@ -39,6 +39,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
+from .arrival_stamp import ANCILLARY_BYTES, arrival_time, enable_arrival_stamps  # noqa: E402
 from .frame_decoder import FrameDecoder  # noqa: E402
 from .frame_encoder import FrameEncoder  # noqa: E402
 from .internals_wire import InternalsWire  # noqa: E402
@@ -53,7 +54,6 @@ FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_
 """The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 _NO_EXTENSIONS = (0,) * 10
 """RC_CHANNELS_OVERRIDE's channels 9-18 (extensions): 0, as pymavlink's encoder defaults."""
-
 
 class LinkError(RuntimeError):
     """A link problem a user can cause or see: bad connection string, no vehicle, dead link."""
@@ -223,11 +223,17 @@ class Link:
         self.target_component = 0
         self.vehicle_address: tuple | None = None
         self._server = isinstance(conn, mavutil.mavudp) and conn.udp_server
+        self.arrival_stamps = self._server and enable_arrival_stamps(conn.port)
+        """Each datagram read carries the kernel's arrival stamp (``t_arrival`` of its
+        messages, monotonic s): on a ``udpin`` socket where the OS gives SO_TIMESTAMPNS."""
         self._pending: deque = deque()
         self._heartbeat_s = heartbeat_s
         self._last_heartbeat = -1e9
         self._datagrams = isinstance(conn, mavutil.mavudp) or getattr(conn, "datagrams", False)
         self.stopped = lambda: False  # a stop request (signal) ends the waits
+        self.log_at_safe_points = False
+        """A flying loop writes the tlog itself after each override (``flush_log_if_due``);
+        ``poll`` then leaves it alone."""
         self.bad_frames = 0
         self.foreign = 0
         self.received = 0
@@ -290,9 +296,14 @@ class Link:
                 continue
             for msg in batch:
                 self._accept(msg, out)
+        if not self.log_at_safe_points:
+            self.flush_log_if_due()
+        return out
+
+    def flush_log_if_due(self) -> None:
+        """Write the tlog's held frames to its file if due (``TlogWriter.flush_if_due``)."""
         if self.tlog is not None:
             self.tlog.flush_if_due()
-        return out
 
     def newer_frame_waiting(self, t_ms: int) -> bool:
         """Whether an ATTITUDE of the vehicle newer than ``t_ms`` is already waiting on the
@@ -311,11 +322,15 @@ class Link:
         if not self._datagrams:
             msg = self.conn.recv_match(blocking=False)
             return [] if msg is None else [msg]
-        address = None
+        address = arrival = None
         if self._server:
             # read the socket ourselves: pymavlink's recv would make every sender a destination
             try:
-                data, address = self.conn.port.recvfrom(65535)
+                if self.arrival_stamps:
+                    data, ancillary, _, address = self.conn.port.recvmsg(65535, ANCILLARY_BYTES)
+                    arrival = arrival_time(ancillary)
+                else:
+                    data, address = self.conn.port.recvfrom(65535)
             except BlockingIOError:
                 return []
             if self.vehicle_address is not None and address != self.vehicle_address:
@@ -329,6 +344,7 @@ class Link:
         self.bad_frames += cut
         for msg in msgs:
             msg.src_address = address
+            msg.t_arrival = arrival
         return msgs
 
     def _is_vehicle(self, msg) -> bool:

@@ -48,9 +48,12 @@ def test_bench_prints_every_figure_and_json_last(tmp_path: Path) -> None:
     assert tuple(figures) == ISSUE_KEYS
     assert all(isinstance(v, int | float) and math.isfinite(v) and v > 0
                for v in figures.values()), figures
-    table = dict(line.split() for line in lines[:-1])
+    table = dict(line.split() for line in lines[:-2])
     assert tuple(table) == ISSUE_KEYS
     assert all(float(table[k]) == figures[k] for k in ISSUE_KEYS)
+    # the latency from the datagrams' arrival on its own line between (Linux gives the stamp)
+    assert lines[-2].startswith("latency from the datagram's arrival (kernel stamp): p50 "), \
+        lines[-2]
     # each part said what it flew, on stderr (the campaign: 2 cases, none failed)
     assert proc.stderr.count("mission bench: ") == 6, proc.stderr
     assert "campaign of 2 cases" in proc.stderr and "failed cases 0 / 0" in proc.stderr
@@ -101,3 +104,22 @@ def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None
     assert 1000 < figures["tlog_bytes_per_frame"] < 2000
     assert figures["tracked_objects_kept"] <= 0  # the frames keep nothing (the warm-up may free)
     assert main([str(tmp_path / "missing.tlog")]) == 2
+
+
+def test_frame_stages_stamps_every_frame_sent_from_its_arrival() -> None:
+    """A 2 s real-time flight, stamped: every override sent has its datagram's arrival, its
+    read, its frame and its send in that order, the segments adding up to the whole."""
+    from companion import frame_gc
+    from companion.core import FlightController
+    from mission.bench.frame_stages import SEGMENTS, analyse, fly_stamped, per_call, report
+
+    step, safe_point = FlightController.step, frame_gc.safe_point
+    stamps, companion = fly_stamped(2.0)
+    assert (FlightController.step, frame_gc.safe_point) == (step, safe_point)  # unwrapped
+    frames = analyse(stamps)
+    assert len(frames) >= 0.8 * len(companion.latency_us) > 0
+    for f in frames:
+        assert f["arrival"] <= f["read"] <= f["frame"] <= f["send"] <= f["sent"]
+        assert abs(f["total_ms"] - sum(f[k] for k in SEGMENTS[1:])) < 1e-9
+    assert report(frames).startswith(f"{len(frames)} frames sent")
+    assert "control step" in per_call(stamps)
