@@ -43,3 +43,17 @@ def arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float | None:
             age_ns = time.time_ns() - (sec * 1_000_000_000 + nsec)
             return time.monotonic() - age_ns / 1e9
     return None
+
+
+def read_datagram(sock: socket.socket, stamped: bool
+                  ) -> tuple[bytes, tuple, float | None] | None:
+    """One datagram waiting on ``sock``: (its bytes, its sender, its arrival stamp if
+    ``stamped`` and the kernel gave one), or None if none waits."""
+    try:
+        if stamped:
+            data, ancillary, _, address = sock.recvmsg(65535, ANCILLARY_BYTES)
+            return data, address, arrival_time(ancillary)
+        data, address = sock.recvfrom(65535)
+    except BlockingIOError:
+        return None
+    return data, address, None

@@ -4,6 +4,8 @@ altitude and, at each engagement, from where the aircraft is."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import replace
 
 from .controller_config import ControllerConfig
@@ -58,3 +60,14 @@ class Commanding:
         MAV_RESULT to acknowledge it with (None: no answer) and the refusal to say, if any."""
         self.ground, result, refusal = ground_command(msg, self.ground, self.config.commands)
         return result, refusal
+
+    def answer(self, msg, link, notice: Callable[[str, str, float], object]) -> None:
+        """Take ``msg`` if it is addressed to ``link``'s system and component (or all
+        components): say its refusal by ``notice``, acknowledge it with COMMAND_ACK."""
+        if msg.target_system != link.sysid or msg.target_component not in (link.compid, 0):
+            return
+        result, refusal = self.command(msg)
+        if refusal:
+            notice("refused", refusal, time.monotonic())
+        if result is not None:
+            link.command_ack(msg.command, result, msg.get_srcSystem(), msg.get_srcComponent())

@@ -39,7 +39,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
-from .arrival_stamp import ANCILLARY_BYTES, arrival_time, enable_arrival_stamps  # noqa: E402
+from .arrival_stamp import enable_arrival_stamps, read_datagram  # noqa: E402
 from .frame_decoder import FrameDecoder  # noqa: E402
 from .frame_encoder import FrameEncoder  # noqa: E402
 from .internals_wire import InternalsWire  # noqa: E402
@@ -54,6 +54,7 @@ FAST_DECODED = ("ATTITUDE", "VFR_HUD", "AOA_SSA", "GLOBAL_POSITION_INT", "SERVO_
 """The streams every frame brings, decoded by ``companion.frame_decoder`` when unsigned."""
 _NO_EXTENSIONS = (0,) * 10
 """RC_CHANNELS_OVERRIDE's channels 9-18 (extensions): 0, as pymavlink's encoder defaults."""
+
 
 class LinkError(RuntimeError):
     """A link problem a user can cause or see: bad connection string, no vehicle, dead link."""
@@ -223,17 +224,16 @@ class Link:
         self.target_component = 0
         self.vehicle_address: tuple | None = None
         self._server = isinstance(conn, mavutil.mavudp) and conn.udp_server
+        # each datagram read carries the kernel's arrival stamp (its messages' ``t_arrival``,
+        # monotonic s): on a ``udpin`` socket where the OS gives SO_TIMESTAMPNS
         self.arrival_stamps = self._server and enable_arrival_stamps(conn.port)
-        """Each datagram read carries the kernel's arrival stamp (``t_arrival`` of its
-        messages, monotonic s): on a ``udpin`` socket where the OS gives SO_TIMESTAMPNS."""
         self._pending: deque = deque()
         self._heartbeat_s = heartbeat_s
         self._last_heartbeat = -1e9
         self._datagrams = isinstance(conn, mavutil.mavudp) or getattr(conn, "datagrams", False)
         self.stopped = lambda: False  # a stop request (signal) ends the waits
+        # a flying loop writes the tlog itself after each override (``flush_log_if_due``)
         self.log_at_safe_points = False
-        """A flying loop writes the tlog itself after each override (``flush_log_if_due``);
-        ``poll`` then leaves it alone."""
         self.bad_frames = 0
         self.foreign = 0
         self.received = 0
@@ -277,10 +277,8 @@ class Link:
     # --- receiving ----------------------------------------------------------------------
 
     def poll(self, timeout_s: float = 0.0) -> list:
-        """Every message available now, waiting up to ``timeout_s`` for the first one.
-
-        Garbage and frames that fail CRC or signing are counted in ``bad_frames`` and dropped.
-        """
+        """Every message available now, waiting up to ``timeout_s`` for the first one; garbage
+        and frames that fail CRC or signing are counted in ``bad_frames`` and dropped."""
         out = list(self._pending)
         self._pending.clear()
         deadline = time.monotonic() + timeout_s
@@ -325,14 +323,10 @@ class Link:
         address = arrival = None
         if self._server:
             # read the socket ourselves: pymavlink's recv would make every sender a destination
-            try:
-                if self.arrival_stamps:
-                    data, ancillary, _, address = self.conn.port.recvmsg(65535, ANCILLARY_BYTES)
-                    arrival = arrival_time(ancillary)
-                else:
-                    data, address = self.conn.port.recvfrom(65535)
-            except BlockingIOError:
+            got = read_datagram(self.conn.port, self.arrival_stamps)
+            if got is None:
                 return []
+            data, address, arrival = got
             if self.vehicle_address is not None and address != self.vehicle_address:
                 self.foreign += 1
                 return []
@@ -473,11 +467,6 @@ class Link:
         for name, array_id, data in arrays:
             frames.append(wire.debug_float_array(time_boot_ms * 1000, name, array_id, data))
         self.internal_frames(frames)
-
-    def named_value_float(self, time_boot_ms: int, name: str, value: float) -> None:
-        if len(name) > 10:
-            raise ValueError(f"NAMED_VALUE_FLOAT names have at most 10 characters: {name!r}")
-        self.internals(time_boot_ms, [(name.encode(), value)])
 
     def command_ack(self, command: int, result: int, target_system: int,
                     target_component: int) -> None:

@@ -205,7 +205,7 @@ class Companion:
         (implausible: hold) or "repeat" (a frame already answered)."""
         kind = msg.get_type()
         if kind in ("COMMAND_LONG", "SET_ATTITUDE_TARGET"):
-            self._ground_command(msg)
+            self.commanding.answer(msg, self.link, self.announcer.notice)
             return None
         if not self.link.from_vehicle(msg):
             return None
@@ -303,7 +303,7 @@ class Companion:
             self._on_event(event)
         if not self.supervisor.engaged:
             self._release()
-            self.link.named_value_float(self.state.vehicle_time_ms, "engaged", 0.0)
+            self.link.internals(self.state.vehicle_time_ms, [(b"engaged", 0.0)])
             self.delay_meter.frame(self.link, self.state.vehicle_time_ms, None,
                                    self.announcer.announce)
             if self.supervisor.waiting_for_pilot and not self._said_waiting \
@@ -367,17 +367,6 @@ class Companion:
 
     def _commands(self) -> Commands:
         return self.commanding.at(self.intake.flight_ms, self.vehicle_time())
-
-    def _ground_command(self, msg) -> None:
-        if msg.target_system != self.link.sysid or msg.target_component not in (
-                self.link.compid, 0):
-            return
-        result, refusal = self.commanding.command(msg)
-        if refusal:
-            self.announcer.notice("refused", refusal, time.monotonic())
-        if result is not None:
-            self.link.command_ack(msg.command, result, msg.get_srcSystem(),
-                                  msg.get_srcComponent())
 
     def _publish(self, latency_us: float | None, c: Commands,
                  arrival_us: float | None = None) -> None:
