@@ -23,17 +23,20 @@ WARMUP_FRAMES = 200
 
 def vehicle_frames(tlog: Path) -> list[list[bytes]]:
     """The vehicle's frames of a tlog as the datagrams it sent, one list per ATTITUDE (the
-    first list: what came before the first ATTITUDE, the heartbeat among it)."""
+    first list: what came before the first ATTITUDE after the vehicle's first heartbeat, that
+    heartbeat among it: a link counts nothing before it has heard one)."""
     from mission.fly.tlog import tlog_frames
 
     data = tlog.read_bytes()
     frames: list[list[bytes]] = [[]]
+    heard = False
     for j, end, msgid in tlog_frames(data):
         src = data[j + 5] if data[j] == 0xFD else data[j + 3]
         if src != VEHICLE_SYSID:
             continue
-        if msgid == 30 and frames[-1]:
+        if msgid == 30 and frames[-1] and heard:
             frames.append([])
+        heard = heard or msgid == 0
         frames[-1].append(bytes(data[j:end]))
     return frames
 

@@ -69,8 +69,9 @@ def test_bench_without_json_and_a_bad_setting_is_one_line(tmp_path: Path) -> Non
     assert "--campaign-cases" in err[0]
 
 
-def _vehicle_tlog(path: Path, frames: int) -> Path:
-    """A tlog of a fixed-wing vehicle's heartbeat and ``frames`` 50 Hz frames."""
+def _vehicle_tlog(path: Path, frames: int, heartbeat_after: int = 0) -> Path:
+    """A tlog of a fixed-wing vehicle's heartbeat and ``frames`` 50 Hz frames (the heartbeat
+    after the first ``heartbeat_after`` frames' messages, as a flight's tlog can have it)."""
     import os
     import struct
 
@@ -78,9 +79,11 @@ def _vehicle_tlog(path: Path, frames: int) -> Path:
     from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
-    records = [mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING,
-                                    mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 0, 4)]
+    records = []
     for k in range(frames):
+        if k == heartbeat_after:
+            records.append(mav.heartbeat_encode(mavlink.MAV_TYPE_FIXED_WING,
+                                                mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 1, 0, 4))
         t = 20 * k
         records += [mav.servo_output_raw_encode(t * 1000, 0, *[1500] * 8),
                     mav.attitude_encode(t, 0.01 * k, 0.05, 0.0, 0.01, 0.0, 0.0),
@@ -104,6 +107,14 @@ def test_companion_io_replays_a_flight_and_keeps_nothing(tmp_path: Path) -> None
     assert 1000 < figures["tlog_bytes_per_frame"] < 2000
     assert figures["tracked_objects_kept"] <= 0  # the frames keep nothing (the warm-up may free)
     assert main([str(tmp_path / "missing.tlog")]) == 2
+
+
+def test_companion_io_replays_a_flight_whose_first_attitude_came_before_the_heartbeat(
+        tmp_path: Path) -> None:
+    from mission.bench.companion_io import WARMUP_FRAMES, companion_io_us
+
+    tlog = _vehicle_tlog(tmp_path / "v.tlog", WARMUP_FRAMES + 60, heartbeat_after=2)
+    assert companion_io_us(tlog, 20)["frames"] == 20
 
 
 def test_frame_stages_stamps_every_frame_sent_from_its_arrival() -> None:
