@@ -67,7 +67,7 @@ from .controller_config import ControllerConfig
 from .delay_estimate import DelayEstimate
 from .input_delay import InputDelayLine
 from .telemetry import servo_pwm
-from .timesync import ClockSync
+from .timesync import ClockSync, trimmed_mean
 
 OFFSET_WINDOW_S = 2.0
 MATCH_WINDOW_S = 0.5
@@ -120,10 +120,7 @@ class LinkDelayMeter:
     def _trimmed_mean(self) -> float | None:
         if len(self.samples) < MIN_SAMPLES:
             return None
-        ordered = sorted(self.samples)
-        cut = len(ordered) // 10
-        central = ordered[cut:len(ordered) - cut]
-        return max(0.0, sum(central) / len(central))
+        return max(0.0, trimmed_mean(self.samples))
 
     def received(self, t_vehicle: float, t_rx: float) -> None:
         """A frame stamped ``t_vehicle`` (s) arrived at ``t_rx`` on our clock."""

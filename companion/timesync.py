@@ -52,6 +52,7 @@ firmware, or a router that drops it), ``ready`` is false and the caller keeps it
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterable
 
 REQUEST_EVERY_S = 0.5
 KEEP = 60
@@ -138,7 +139,7 @@ class ClockSync:
         self.answers += 1
         if len(self._trips) >= MIN_ROUND_TRIPS:
             if self.lockstep:
-                self._offset = _trimmed_mean([mid - v for _, mid, v, _ in self._trips])
+                self._offset = trimmed_mean([mid - v for _, mid, v, _ in self._trips])
             else:
                 self._fit()
 
@@ -161,10 +162,10 @@ class ClockSync:
         latencies = [v - heard[1] - rate * (mid - heard[0])
                      for _, mid, v, heard in self._trips if heard is not None]
         if latencies:
-            self.downlink_s = _trimmed_mean(latencies)
+            self.downlink_s = trimmed_mean(latencies)
 
 
-def _trimmed_mean(values: list[float]) -> float:
+def trimmed_mean(values: Iterable[float]) -> float:
     """The mean less the highest and lowest tenth."""
     ordered = sorted(values)
     cut = len(ordered) // 10
